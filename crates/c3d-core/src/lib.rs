@@ -1,0 +1,13 @@
+//! Types shared by every c3d stage.
+//!
+//! **Conventions** (hold for every model and file c3d touches): Z is up,
+//! gravity points along −Z, lengths are metres, time is seconds. These are
+//! Blender's and CLOTH3D's conventions.
+//!
+//! `c3d-core` knows nothing about files or the GPU; stage crates build on it
+//! and never on each other.
+
+pub mod mesh;
+
+pub use glam;
+pub use mesh::{MeshError, TriMesh};

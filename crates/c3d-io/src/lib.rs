@@ -1,0 +1,15 @@
+//! c3d's file formats, in pure Rust: PC2/PC16 point caches and OBJ meshes.
+//!
+//! **c3d-io knows nothing about the GPU.** Every error names its file; every
+//! whole-file write is atomic (a temporary file, then a rename).
+
+pub mod atomic;
+pub mod error;
+pub mod obj;
+pub mod pointcache;
+pub mod stats;
+
+pub use error::{Error, ErrorKind, Result};
+pub use obj::{read_obj, write_obj};
+pub use pointcache::{f16_error_bound, Header, PointCache, PointCacheReader, PointCacheWriter, Precision};
+pub use stats::{Distance, FrameDistance, Range};
