@@ -1,0 +1,4 @@
+//! c3d's integration tests: one binary, one module per area.
+
+mod codec;
+mod gpu;
