@@ -1,0 +1,3 @@
+//! Host sides of the WGSL kernels: pipelines, buffers, dispatch.
+
+pub mod integrate;

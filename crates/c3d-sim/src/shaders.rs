@@ -1,0 +1,90 @@
+//! The WGSL sources, embedded at build time from the top-level `shaders/`.
+
+/// One embedded WGSL file.
+#[derive(Clone, Copy, Debug)]
+pub struct Shader {
+    /// File name inside `shaders/`.
+    pub name: &'static str,
+    pub source: &'static str,
+}
+
+macro_rules! shader {
+    ($file:literal) => {
+        Shader { name: $file, source: include_str!(concat!("../../../shaders/", $file)) }
+    };
+}
+
+/// The predict step: gravity and symplectic Euler.
+pub const INTEGRATE: Shader = shader!("integrate.wgsl");
+
+/// Every shader c3d embeds; a test checks this matches `shaders/`.
+pub const ALL: &[Shader] = &[INTEGRATE];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn shader_dir() -> &'static Path {
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shaders"))
+    }
+
+    /// Parses and validates WGSL, returning naga's diagnostics as text.
+    fn validate(path: &str, source: &str) -> Result<naga::Module, String> {
+        let module = naga::front::wgsl::parse_str(source).map_err(|e| e.emit_to_string_with_path(source, path))?;
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+            .validate(&module)
+            .map_err(|e| e.emit_to_string_with_path(source, path))?;
+        Ok(module)
+    }
+
+    #[test]
+    fn every_shader_file_parses_and_validates() {
+        let mut failures = Vec::new();
+        let mut names = Vec::new();
+        for entry in std::fs::read_dir(shader_dir()).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "wgsl") {
+                let source = std::fs::read_to_string(&path).unwrap();
+                if let Err(diagnostic) = validate(&path.display().to_string(), &source) {
+                    failures.push(diagnostic);
+                }
+                names.push(path.file_name().unwrap().to_string_lossy().into_owned());
+            }
+        }
+        assert!(failures.is_empty(), "invalid shaders:\n{}", failures.join("\n"));
+        names.sort();
+        let mut embedded: Vec<_> = ALL.iter().map(|s| s.name.to_string()).collect();
+        embedded.sort();
+        assert_eq!(names, embedded, "shaders/ and shaders::ALL must list the same files");
+    }
+
+    #[test]
+    fn diagnostics_are_readable() {
+        let broken = "@compute @workgroup_size(1)\nfn main() {\n    let x: f32 = 1u;\n}\n";
+        let text = validate("broken.wgsl", broken).unwrap_err();
+        assert!(text.contains("broken.wgsl:3"), "{text}");
+    }
+
+    /// The Rust mirrors of WGSL structs have the sizes and offsets naga
+    /// computes for the WGSL side.
+    #[test]
+    fn uniform_structs_match_wgsl_layout() {
+        use crate::kernels::integrate::IntegrateParams;
+        let module = validate(INTEGRATE.name, INTEGRATE.source).unwrap();
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).unwrap();
+        let (handle, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("IntegrateParams")).unwrap();
+        let naga::TypeInner::Struct { members, .. } = &ty.inner else { panic!("not a struct") };
+        let offsets: Vec<(String, u32)> = members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect();
+        assert_eq!(
+            offsets,
+            [
+                ("gravity".to_string(), std::mem::offset_of!(IntegrateParams, gravity) as u32),
+                ("dt".to_string(), std::mem::offset_of!(IntegrateParams, dt) as u32),
+                ("count".to_string(), std::mem::offset_of!(IntegrateParams, count) as u32),
+            ]
+        );
+        assert_eq!(layouter[handle].size as usize, std::mem::size_of::<IntegrateParams>());
+    }
+}
