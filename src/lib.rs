@@ -13,3 +13,5 @@ pub use c3d_core::*;
 pub use c3d_garment as garment;
 pub use c3d_io as io;
 pub use c3d_sim as sim;
+
+pub mod demo;

@@ -13,7 +13,8 @@ use crate::pointcache::Precision;
 #[error("{}: {kind}", path.display())]
 pub struct Error {
     pub path: PathBuf,
-    #[source]
+    // Not a `#[source]`: the message already includes it, and a cause chain
+    // would print it twice.
     pub kind: ErrorKind,
 }
 

@@ -360,6 +360,34 @@ pub fn f16_error_bound(max_abs: f32) -> f32 {
     2f32.powi(exponent - 11)
 }
 
+/// What [`convert`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Conversion {
+    pub from: Precision,
+    pub to: Precision,
+    pub points: usize,
+    pub samples: usize,
+    /// Largest |coordinate change|, measured on the file as written.
+    pub max_error: f32,
+}
+
+/// Converts a point cache between precisions, chosen by the extensions.
+/// The output is written atomically and read back to measure the error.
+pub fn convert(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Conversion> {
+    let (input, output) = (input.as_ref(), output.as_ref());
+    let from = Precision::from_path(input)?;
+    let to = Precision::from_path(output)?;
+    let cache = PointCache::read(input)?;
+    cache.write(output)?;
+    let back = PointCache::read(output)?;
+    let max_error = cache
+        .positions()
+        .iter()
+        .zip(back.positions())
+        .fold(0.0f32, |m, (a, b)| m.max((*a - *b).abs().max_element()));
+    Ok(Conversion { from, to, points: cache.points(), samples: cache.samples(), max_error })
+}
+
 /// Random access to the frames of a file, without reading it whole.
 #[derive(Debug)]
 pub struct PointCacheReader {

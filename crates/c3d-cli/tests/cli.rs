@@ -1,0 +1,202 @@
+//! Drives the real `c3d` binary: output, exit codes, one-line errors.
+
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+
+use assert_cmd::Command;
+use c3d::glam::Vec3;
+use c3d::io::PointCache;
+use predicates::prelude::*;
+
+fn c3d() -> Command {
+    let mut c = Command::cargo_bin("c3d").unwrap();
+    c.env("XDG_RUNTIME_DIR", std::env::temp_dir());
+    c
+}
+
+/// A cache of `points` points over `samples` frames with values up to `scale`.
+fn write_cache(path: &Path, points: usize, samples: usize, scale: f32) -> PointCache {
+    let data = (0..points * samples)
+        .map(|i| {
+            let t = i as f32 * 0.618;
+            Vec3::new(t.sin(), t.cos(), (2.0 * t).sin()) * scale
+        })
+        .collect();
+    let c = PointCache::from_frames(points, data).unwrap();
+    c.write(path).unwrap();
+    c
+}
+
+/// The command failed with exactly one `error: <path>: …` line and no panic.
+fn one_line_error(path: &Path, reason: &str) -> impl Predicate<str> {
+    let prefix = format!("error: {}: ", path.display());
+    let reason = reason.to_string();
+    predicate::function(move |s: &str| {
+        s.lines().count() == 1 && s.starts_with(&prefix) && s.contains(&reason) && !s.contains("panicked")
+    })
+}
+
+#[test]
+fn demo_writes_obj_and_pc16_and_inspects_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    c3d().args(["pc16", "demo"]).arg(&out).assert().success().stdout(
+        predicate::str::contains("points       1681")
+            .and(predicate::str::contains("samples      60"))
+            .and(predicate::str::contains("size         605192 bytes (expected 605192)")),
+    );
+    let mesh = c3d::io::read_obj(out.join("Sheet.obj")).unwrap();
+    let cache = PointCache::read(out.join("Sheet.pc16")).unwrap();
+    assert_eq!(mesh.positions.len(), cache.points());
+}
+
+#[test]
+fn inspect_json_reports_header_range_and_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("a.pc16");
+    write_cache(&f, 5, 3, 1.5);
+    let out = c3d().args(["pc16", "inspect", "--json"]).arg(&f).assert().success().get_output().stdout.clone();
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    assert_eq!(v["format"], "pc16");
+    assert_eq!((v["points"].as_u64(), v["samples"].as_u64(), v["version"].as_i64()), (Some(5), Some(3), Some(1)));
+    assert_eq!(v["expected_bytes"], 32 + 5 * 3 * 6);
+    assert_eq!(v["actual_bytes"], v["expected_bytes"]);
+    assert!(v["max_abs"].as_f64().unwrap() <= 1.5);
+    assert_eq!(v["f16_error_bound"].as_f64().unwrap(), 2f64.powi(-11));
+    assert_eq!(v["within_safe_range"], true);
+    assert_eq!(v["min"].as_array().unwrap().len(), 3);
+}
+
+#[test]
+fn inspect_warns_outside_safe_range_and_reads_pc2() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("world.pc2");
+    write_cache(&f, 4, 2, 3.0);
+    c3d()
+        .args(["pc16", "inspect"])
+        .arg(&f)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("PC2 (f32)").and(predicate::str::contains("warning: values leave [-2, 2]")));
+}
+
+#[test]
+fn convert_round_trip_reports_error_within_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let (pc2, pc16, back) = (dir.path().join("a.pc2"), dir.path().join("a.pc16"), dir.path().join("b.pc2"));
+    let original = write_cache(&pc2, 50, 4, 1.0);
+    let out = c3d().args(["pc16", "convert"]).arg(&pc2).arg(&pc16).assert().success().get_output().stdout.clone();
+    let text = String::from_utf8(out).unwrap();
+    let err: f32 = text.lines().last().unwrap().rsplit(' ').next().unwrap().parse().unwrap();
+    assert!(err > 0.0 && err <= 2f32.powi(-11), "{text}");
+    c3d().args(["pc16", "convert"]).arg(&pc16).arg(&back).assert().success().stdout(predicate::str::ends_with("0e0\n"));
+    let restored = PointCache::read(&back).unwrap();
+    assert_eq!(restored.points(), original.points());
+}
+
+#[test]
+fn convert_refuses_values_beyond_f16_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (pc2, pc16) = (dir.path().join("big.pc2"), dir.path().join("big.pc16"));
+    write_cache(&pc2, 3, 2, 1e5);
+    c3d()
+        .args(["pc16", "convert"])
+        .arg(&pc2)
+        .arg(&pc16)
+        .assert()
+        .code(1)
+        .stderr(one_line_error(&pc16, "beyond f16's finite range"));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no output or temp file left");
+}
+
+#[test]
+fn diff_exit_codes_follow_tolerance() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.pc2"), dir.path().join("b.pc16"));
+    write_cache(&a, 20, 3, 1.0);
+    c3d().args(["pc16", "convert"]).arg(&a).arg(&b).assert().success();
+    c3d().args(["pc16", "diff"]).arg(&a).arg(&a).assert().success().stdout(predicate::str::contains("  all "));
+    c3d().args(["pc16", "diff"]).arg(&a).arg(&b).assert().code(1).stderr(one_line_error(&b, "differs from"));
+    c3d().args(["pc16", "diff", "--tol", "0.001"]).arg(&a).arg(&b).assert().success();
+    let out = c3d().args(["pc16", "diff", "--json"]).arg(&a).arg(&b).assert().code(1).get_output().stdout.clone();
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    assert_eq!(v["frames"].as_array().unwrap().len(), 3);
+    assert!(v["max"].as_f64().unwrap() > 0.0 && v["differ"] == true);
+
+    let c = dir.path().join("c.pc2");
+    write_cache(&c, 21, 3, 1.0);
+    c3d().args(["pc16", "diff"]).arg(&a).arg(&c).assert().code(1).stderr(one_line_error(&c, "vertex count mismatch"));
+}
+
+#[test]
+fn malformed_files_get_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.pc16");
+    write_cache(&good, 10, 2, 1.0);
+    let bytes = std::fs::read(&good).unwrap();
+    let case = |name: &str, data: &[u8], reason: &str| {
+        let p: PathBuf = dir.path().join(name);
+        std::fs::write(&p, data).unwrap();
+        c3d().args(["pc16", "inspect"]).arg(&p).assert().code(1).stderr(one_line_error(&p, reason));
+    };
+    case("cut.pc16", &bytes[..bytes.len() - 7], "truncated payload");
+    case("short.pc16", &bytes[..10], "truncated header");
+    let mut bad = bytes.clone();
+    bad[0] = b'X';
+    case("sig.pc16", &bad, "bad signature");
+    let mut neg = bytes.clone();
+    neg[16..20].copy_from_slice(&(-1i32).to_le_bytes());
+    case("neg.pc16", &neg, "negative point count");
+    case("mislabelled.pc2", &bytes, "fits a PC16 (f16) payload");
+    let mut long = bytes.clone();
+    long.extend([0u8; 5]);
+    case("long.pc16", &long, "matches neither precision");
+    case("a.txt", &bytes, "unknown point-cache extension");
+    let missing = dir.path().join("missing.pc16");
+    c3d().args(["pc16", "inspect"]).arg(&missing).assert().code(1).stderr(one_line_error(&missing, ""));
+    // Garbage of every length up to 100 bytes: errors, never panics.
+    for n in 0..100 {
+        let garbage: Vec<u8> = (0..n).map(|i| (i * 37 + 11) as u8).collect();
+        let p = dir.path().join(format!("g{n}.pc2"));
+        std::fs::write(&p, &garbage).unwrap();
+        c3d().args(["pc16", "inspect"]).arg(&p).assert().code(1).stderr(one_line_error(&p, ""));
+    }
+}
+
+#[test]
+fn usage_errors_exit_2_and_help_has_examples() {
+    c3d().args(["pc16", "inspect"]).assert().code(2);
+    c3d().args(["pc16", "frobnicate"]).assert().code(2);
+    c3d().args(["pc16", "diff", "a.pc2", "b.pc2", "--tol", "-1"]).assert().code(2);
+    for sub in ["inspect", "convert", "diff", "demo"] {
+        c3d().args(["pc16", sub, "--help"]).assert().success().stdout(predicate::str::contains("Example"));
+    }
+    c3d().args(["device", "--help"]).assert().success().stdout(predicate::str::contains("Example"));
+}
+
+#[test]
+fn closed_stdout_is_not_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.pc2");
+    write_cache(&a, 10, 20_000, 1.0);
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("c3d"))
+        .args(["pc16", "diff"])
+        .arg(&a)
+        .arg(&a)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn device_reports_the_adapter() {
+    c3d().arg("device").assert().success().stdout(predicate::str::starts_with("adapter: "));
+    let out = c3d().args(["device", "--json"]).assert().success().get_output().stdout.clone();
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    assert!(v["name"].as_str().is_some_and(|n| !n.is_empty()));
+}
