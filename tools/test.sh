@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Installs what the tests need, then runs every test of the workspace.
+# Usage: bash tools/test.sh        (from the repository root; no input needed)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Mesa's lavapipe: a software Vulkan device, so GPU tests run without a GPU.
+if [ ! -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || ! ldconfig -p | grep -q libvulkan.so.1; then
+    sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo="sudo"
+    export DEBIAN_FRONTEND=noninteractive
+    $sudo apt-get update -qq
+    $sudo apt-get install -y -qq --no-install-recommends mesa-vulkan-drivers libvulkan1 </dev/null
+fi
+# Silences a harmless Vulkan loader warning.
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
+
+cargo build --workspace --all-targets --locked
+echo "== GPU adapter used by the tests"
+cargo run --quiet --locked -p c3d-cli -- device
+cargo test --workspace --all-targets --locked
+cargo test --workspace --doc --locked
+
+# Independent readers: numpy decodes c3d's files as CLOTH3D users do.
+echo "== Python checks (numpy)"
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/pip install --quiet --disable-pip-version-check numpy pytest
+.venv/bin/python -m pytest -q tests/python
