@@ -83,7 +83,7 @@ pub enum ErrorKind {
     NonFiniteValue { frame: usize, vertex: usize, value: f32 },
     #[error("frame {frame}, vertex {vertex}: {value} is beyond f16's finite range (|v| <= 65504)")]
     F16Overflow { frame: usize, vertex: usize, value: f32 },
-    #[error("vertex count mismatch: got {got} values, not a whole number of {points}-point frames")]
+    #[error("vertex count mismatch: {got} vertices are not a whole number of {points}-vertex frames")]
     PartialFrame { got: usize, points: usize },
     #[error("vertex count mismatch: {what}")]
     CountMismatch { what: String },
