@@ -146,9 +146,10 @@ impl Header {
         u64::from(self.points) * 3 * precision.value_bytes()
     }
 
-    /// The exact file size this header implies.
+    /// The exact file size this header implies. Saturates for headers no
+    /// real file can match (2^31 points x 2^31 samples overflows u64).
     pub fn file_size(&self, precision: Precision) -> u64 {
-        HEADER_LEN + self.frame_bytes(precision) * u64::from(self.samples)
+        self.frame_bytes(precision).saturating_mul(u64::from(self.samples)).saturating_add(HEADER_LEN)
     }
 
     /// Checks an actual file size against this header, telling truncation,
@@ -578,6 +579,17 @@ mod tests {
         let h = Header::decode(&good).unwrap();
         assert!(matches!(h.check_size(Precision::F16, 1000), Err(ErrorKind::Truncated { .. })));
         assert!(matches!(h.check_size(Precision::F16, 700_000), Err(ErrorKind::SizeMismatch { .. })));
+    }
+
+    /// Found by the fuzzer: the implied size overflowed u64.
+    #[test]
+    fn huge_counts_are_truncation_not_overflow() {
+        let h = Header::new(i32::MAX as u32, i32::MAX as u32, 0.0, 1.0);
+        assert_eq!(h.file_size(Precision::F32), u64::MAX);
+        assert!(matches!(h.check_size(Precision::F32, 64), Err(ErrorKind::Truncated { .. })));
+        let mut bytes = h.encode().to_vec();
+        bytes.extend([0u8; 24]);
+        assert!(PointCache::decode(&bytes, Precision::F16).is_err());
     }
 
     #[test]
