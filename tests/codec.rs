@@ -10,9 +10,8 @@ use proptest::prelude::*;
 /// A cache of 1..40 points and 0..8 samples with values in [-lim, lim].
 fn cache(lim: f32) -> impl Strategy<Value = PointCache> {
     (1usize..40, 0usize..8).prop_flat_map(move |(points, samples)| {
-        prop::collection::vec(prop::array::uniform3(-lim..=lim), points * samples).prop_map(move |v| {
-            PointCache::from_frames(points, v.into_iter().map(Vec3::from_array).collect()).unwrap()
-        })
+        prop::collection::vec(prop::array::uniform3(-lim..=lim), points * samples)
+            .prop_map(move |v| PointCache::from_frames(points, v.into_iter().map(Vec3::from_array).collect()).unwrap())
     })
 }
 

@@ -15,6 +15,8 @@ fi
 # Silences a harmless Vulkan loader warning.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 
+cargo fmt --all --check
+cargo clippy --workspace --all-targets --locked -- -D warnings
 cargo build --workspace --all-targets --locked
 echo "== GPU adapter used by the tests"
 cargo run --quiet --locked -p c3d-cli -- device

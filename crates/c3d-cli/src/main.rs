@@ -35,7 +35,10 @@ enum Command {
 pub enum Outcome {
     Success,
     /// Not an error, but a failed check (such as files that differ): exit 1.
-    Failed { path: PathBuf, reason: String },
+    Failed {
+        path: PathBuf,
+        reason: String,
+    },
 }
 
 fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {

@@ -11,5 +11,7 @@ pub mod stats;
 
 pub use error::{Error, ErrorKind, Result};
 pub use obj::{read_obj, write_obj};
-pub use pointcache::{convert, f16_error_bound, Conversion, Header, PointCache, PointCacheReader, PointCacheWriter, Precision};
+pub use pointcache::{
+    convert, f16_error_bound, Conversion, Header, PointCache, PointCacheReader, PointCacheWriter, Precision,
+};
 pub use stats::{Distance, FrameDistance, Range};

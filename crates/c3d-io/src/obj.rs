@@ -150,7 +150,8 @@ pub fn write_obj(path: impl AsRef<Path>, mesh: &TriMesh) -> Result<()> {
 mod tests {
     use super::*;
 
-    const QUAD: &str = "# a unit quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n";
+    const QUAD: &str =
+        "# a unit quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n";
 
     #[test]
     fn quads_split_as_cloth3d() {
@@ -192,9 +193,8 @@ mod tests {
         let opts = tobj::LoadOptions { triangulate: true, ..Default::default() };
         let (models, _) = tobj::load_obj_buf(&mut text.as_bytes(), &opts, |_| unreachable!()).unwrap();
         let t = &models[0].mesh;
-        let tri_positions = |p: &dyn Fn(usize) -> Vec3, idx: &[u32]| -> Vec<Vec3> {
-            idx.iter().map(|&i| p(i as usize)).collect()
-        };
+        let tri_positions =
+            |p: &dyn Fn(usize) -> Vec3, idx: &[u32]| -> Vec<Vec3> { idx.iter().map(|&i| p(i as usize)).collect() };
         let ours: Vec<u32> = m.faces.concat();
         let theirs = tri_positions(&|i| Vec3::from_slice(&t.positions[3 * i..3 * i + 3]), &t.indices);
         assert_eq!(tri_positions(&|i| m.positions[i], &ours), theirs);

@@ -118,7 +118,11 @@ impl Header {
         };
         let real = |field, at| {
             let value = f32::from_le_bytes(word(at));
-            if value.is_finite() { Ok(value) } else { Err(ErrorKind::NonFiniteHeader { field, value }) }
+            if value.is_finite() {
+                Ok(value)
+            } else {
+                Err(ErrorKind::NonFiniteHeader { field, value })
+            }
         };
         Ok(Header {
             version,
@@ -282,15 +286,13 @@ fn whole_frames(values: usize, points: usize) -> Result<usize, ErrorKind> {
     match (values, points) {
         (0, _) => Ok(0),
         (_, 0) => Err(ErrorKind::PartialFrame { got: values, points }),
-        _ if values % points != 0 => Err(ErrorKind::PartialFrame { got: values, points }),
+        _ if !values.is_multiple_of(points) => Err(ErrorKind::PartialFrame { got: values, points }),
         _ => Ok(values / points),
     }
 }
 
 fn to_i32_count(what: &'static str, count: usize) -> Result<u32, ErrorKind> {
-    i32::try_from(count)
-        .map(|c| c as u32)
-        .map_err(|_| ErrorKind::TooLarge { what, count, max: i32::MAX as usize })
+    i32::try_from(count).map(|c| c as u32).map_err(|_| ErrorKind::TooLarge { what, count, max: i32::MAX as usize })
 }
 
 /// Decodes a payload whose length is exactly `out.len() * 3` values.
@@ -381,11 +383,8 @@ pub fn convert(input: impl AsRef<Path>, output: impl AsRef<Path>) -> Result<Conv
     let cache = PointCache::read(input)?;
     cache.write(output)?;
     let back = PointCache::read(output)?;
-    let max_error = cache
-        .positions()
-        .iter()
-        .zip(back.positions())
-        .fold(0.0f32, |m, (a, b)| m.max((*a - *b).abs().max_element()));
+    let max_error =
+        cache.positions().iter().zip(back.positions()).fold(0.0f32, |m, (a, b)| m.max((*a - *b).abs().max_element()));
     Ok(Conversion { from, to, points: cache.points(), samples: cache.samples(), max_error })
 }
 
@@ -606,10 +605,7 @@ mod tests {
     fn encode_rejects_unstorable_values() {
         let mut c = PointCache::new(2);
         c.push_frames(&[Vec3::ZERO, Vec3::ONE, Vec3::ZERO, Vec3::new(0.0, 70000.0, 0.0)]).unwrap();
-        assert!(matches!(
-            c.encode(Precision::F16),
-            Err(ErrorKind::F16Overflow { frame: 1, vertex: 1, .. })
-        ));
+        assert!(matches!(c.encode(Precision::F16), Err(ErrorKind::F16Overflow { frame: 1, vertex: 1, .. })));
         assert!(c.encode(Precision::F32).is_ok());
         let c = PointCache::from_frames(1, vec![Vec3::new(f32::NAN, 0.0, 0.0)]).unwrap();
         assert!(matches!(c.encode(Precision::F32), Err(ErrorKind::NonFiniteValue { frame: 0, vertex: 0, .. })));
@@ -620,11 +616,8 @@ mod tests {
     fn f16_rounds_to_nearest_even() {
         // 1 + 2^-11 lies halfway between 1 and 1 + 2^-10: ties go to even (1).
         // 1 + 3·2^-11 lies halfway between 1 + 2^-10 and 1 + 2^-9: even is 1 + 2^-9.
-        let c = PointCache::from_frames(
-            1,
-            vec![Vec3::new(1.0 + 2f32.powi(-11), 1.0 + 3.0 * 2f32.powi(-11), 65504.0)],
-        )
-        .unwrap();
+        let c = PointCache::from_frames(1, vec![Vec3::new(1.0 + 2f32.powi(-11), 1.0 + 3.0 * 2f32.powi(-11), 65504.0)])
+            .unwrap();
         let back = PointCache::decode(&c.encode(Precision::F16).unwrap(), Precision::F16).unwrap();
         assert_eq!(back.frame(0).unwrap()[0], Vec3::new(1.0, 1.0 + 2f32.powi(-9), 65504.0));
     }

@@ -18,9 +18,8 @@ pub struct Range {
 
 impl Range {
     pub fn of(values: &[Vec3]) -> Range {
-        let (min, max) = values
-            .iter()
-            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+        let (min, max) =
+            values.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &p| (lo.min(p), hi.max(p)));
         let max_abs = values.iter().fold(0.0f32, |m, p| m.max(p.abs().max_element()));
         Range { min, max, max_abs }
     }

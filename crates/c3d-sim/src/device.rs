@@ -59,7 +59,7 @@ pub enum DeviceError {
     RequestDevice {
         adapter: AdapterSummary,
         #[source]
-        source: wgpu::RequestDeviceError,
+        source: Box<wgpu::RequestDeviceError>,
     },
 }
 
@@ -122,7 +122,7 @@ impl Gpu {
         let (device, queue) = adapter
             .request_device(&descriptor)
             .await
-            .map_err(|source| DeviceError::RequestDevice { adapter: summary.clone(), source })?;
+            .map_err(|source| DeviceError::RequestDevice { adapter: summary.clone(), source: Box::new(source) })?;
         Ok(Gpu { device, queue, adapter: summary })
     }
 
