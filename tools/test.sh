@@ -15,8 +15,13 @@ fi
 # Silences a harmless Vulkan loader warning.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 
-cargo fmt --all --check
-cargo clippy --workspace --all-targets --locked -- -D warnings
+# Style and lints, where the toolchain has them (rustup's default profile does).
+if cargo fmt --version >/dev/null 2>&1; then cargo fmt --all --check; else echo "rustfmt missing: skipped"; fi
+if cargo clippy --version >/dev/null 2>&1; then
+    cargo clippy --workspace --all-targets --locked -- -D warnings
+else
+    echo "clippy missing: skipped"
+fi
 cargo build --workspace --all-targets --locked
 echo "== GPU adapter used by the tests"
 cargo run --quiet --locked -p c3d-cli -- device
