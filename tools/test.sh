@@ -24,7 +24,7 @@ else
 fi
 cargo build --workspace --all-targets --locked
 echo "== GPU adapter used by the tests"
-cargo run --quiet --locked -p c3d-cli -- device
+"${CARGO_TARGET_DIR:-target}/debug/c3d" device
 cargo test --workspace --all-targets --locked
 cargo test --workspace --doc --locked
 
