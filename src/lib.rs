@@ -10,6 +10,7 @@
 //! The body stage will live in `c3d-core`, beside the shared types.
 
 pub use c3d_core::*;
+
 pub use c3d_garment as garment;
 pub use c3d_io as io;
 pub use c3d_sim as sim;

@@ -1,4 +1,5 @@
 //! c3d's integration tests: one binary, one module per area.
 
+mod body;
 mod codec;
 mod gpu;

@@ -7,7 +7,9 @@
 //! `c3d-core` knows nothing about files or the GPU; stage crates build on it
 //! and never on each other.
 
+pub mod body;
 pub mod mesh;
 
+pub use body::{BodyError, BodyModel, Gender, Posed, Shaped, Theta, JOINTS, JOINT_NAMES};
 pub use glam;
 pub use mesh::{MeshError, TriMesh};

@@ -93,4 +93,8 @@ pub enum ErrorKind {
     Obj { line: usize, msg: String },
     #[error(transparent)]
     Mesh(#[from] MeshError),
+    #[error("{0}")]
+    Format(String),
+    #[error(transparent)]
+    Body(#[from] c3d_core::BodyError),
 }

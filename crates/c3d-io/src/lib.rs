@@ -5,8 +5,10 @@
 
 pub mod atomic;
 pub mod error;
+pub mod npz;
 pub mod obj;
 pub mod pointcache;
+pub mod smpl;
 pub mod stats;
 
 pub use error::{Error, ErrorKind, Result};
@@ -14,4 +16,5 @@ pub use obj::{read_obj, write_obj};
 pub use pointcache::{
     convert, f16_error_bound, Conversion, Header, PointCache, PointCacheReader, PointCacheWriter, Precision,
 };
+pub use smpl::{default_model, read_body_model};
 pub use stats::{Distance, FrameDistance, Range};

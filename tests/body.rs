@@ -1,0 +1,100 @@
+//! The embedded open body model: shape space, posing, geometry.
+
+use c3d::body::{vertex_normals, Theta, JOINTS, UPRIGHT};
+use c3d::glam::{Quat, Vec3};
+use c3d::io::default_model;
+use c3d::Gender;
+
+fn upright() -> Theta {
+    let mut t = [Vec3::ZERO; JOINTS];
+    t[0] = UPRIGHT;
+    t
+}
+
+fn height(v: &[Vec3]) -> f32 {
+    let (lo, hi) = v.iter().fold((f32::MAX, f32::MIN), |(lo, hi), p| (lo.min(p.z), hi.max(p.z)));
+    hi - lo
+}
+
+fn volume(v: &[Vec3], f: &[[u32; 3]]) -> f32 {
+    f.iter().map(|t| v[t[0] as usize].dot(v[t[1] as usize].cross(v[t[2] as usize])) / 6.0).sum()
+}
+
+#[test]
+fn default_bodies_stand_1_5_to_1_95_m_tall_in_z_up() {
+    for g in [Gender::Female, Gender::Male] {
+        let m = default_model(g);
+        let p = m.pose(&[], &upright(), Vec3::ZERO).unwrap();
+        let h = height(&p.vertices);
+        assert!((1.5..=1.95).contains(&h), "{g:?} is {h} m");
+        // Head above pelvis above ankles, in world Z.
+        assert!(p.joints[15].z > p.joints[0].z && p.joints[0].z > p.joints[7].z);
+        // Facing -Y: the nose (front-most head vertex) has negative Y relative to the head joint.
+        let front = p.vertices.iter().map(|v| v.y).fold(f32::MAX, f32::min);
+        assert!(front < p.joints[0].y - 0.05);
+        // The left hand is at +X (the body's left when facing -Y is the viewer's right).
+        assert!(p.joints[22].x > 0.5 && p.joints[23].x < -0.5, "T-pose arms");
+    }
+}
+
+#[test]
+fn beta1_is_size_and_beta2_is_fatness() {
+    let m = default_model(Gender::Female);
+    let pose = |b: &[f32]| m.pose(b, &upright(), Vec3::ZERO).unwrap().vertices;
+    let (small, big) = (pose(&[-2.0]), pose(&[2.0]));
+    assert!(height(&big) > height(&small) + 0.2, "{} vs {}", height(&big), height(&small));
+    assert!(volume(&big, &m.faces) > volume(&small, &m.faces));
+    let (thin, fat) = (pose(&[0.0, -2.0]), pose(&[0.0, 2.0]));
+    assert!(volume(&fat, &m.faces) > 1.2 * volume(&thin, &m.faces));
+    assert!((height(&fat) - height(&thin)).abs() < 0.05, "beta2 barely changes height");
+}
+
+#[test]
+fn surface_is_closed_and_outward() {
+    let m = default_model(Gender::Male);
+    let mut edges = std::collections::HashMap::new();
+    for f in &m.faces {
+        for k in 0..3 {
+            *edges.entry((f[k], f[(k + 1) % 3])).or_insert(0) += 1;
+        }
+    }
+    assert!(edges.iter().all(|(&(a, b), &n)| n == 1 && edges.get(&(b, a)) == Some(&1)), "closed, oriented");
+    let volume_l = volume(&m.template, &m.faces) * 1000.0;
+    assert!((40.0..120.0).contains(&volume_l), "{volume_l} L, positive means outward normals");
+}
+
+#[test]
+fn joints_follow_the_regressor_and_rotation_rotates_everything() {
+    let m = default_model(Gender::Female);
+    let betas = [1.0, -0.5, 0.3];
+    let shaped = m.shape(&betas).unwrap();
+    let rest = m.pose_shaped(&shaped, &[Vec3::ZERO; JOINTS], Vec3::ZERO).unwrap();
+    let worst = rest.vertices.iter().zip(&shaped.vertices).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+    assert!(worst < 1e-5, "zero pose is the shaped template (off by {worst} m)");
+    let regressed = m.regress(&shaped.vertices);
+    for j in 0..JOINTS {
+        assert!(rest.joints[j].abs_diff_eq(regressed[j], 1e-5));
+    }
+    let mut theta = [Vec3::ZERO; JOINTS];
+    let axis_angle = Vec3::new(0.3, -1.1, 0.4);
+    theta[0] = axis_angle;
+    let rotated = m.pose_shaped(&shaped, &theta, Vec3::new(0.1, 0.2, 0.3)).unwrap();
+    let q = Quat::from_scaled_axis(axis_angle);
+    let root = shaped.joints[0];
+    for (p, r) in rotated.vertices.iter().zip(&shaped.vertices) {
+        let expect = q * (*r - root) + root + Vec3::new(0.1, 0.2, 0.3);
+        assert!(p.abs_diff_eq(expect, 1e-4), "{p} vs {expect}");
+    }
+}
+
+#[test]
+fn normals_point_outward() {
+    let m = default_model(Gender::Female);
+    let n = vertex_normals(&m.template, &m.faces);
+    // At the extreme vertex along each axis the normal points further along it.
+    for axis in [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z] {
+        let far = (0..m.template.len()).max_by(|&a, &b| m.template[a].dot(axis).total_cmp(&m.template[b].dot(axis)));
+        let far = far.unwrap();
+        assert!(n[far].dot(axis) > 0.5, "{axis}: {}", n[far]);
+    }
+}
