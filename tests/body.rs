@@ -72,8 +72,8 @@ fn joints_follow_the_regressor_and_rotation_rotates_everything() {
     let worst = rest.vertices.iter().zip(&shaped.vertices).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
     assert!(worst < 1e-5, "zero pose is the shaped template (off by {worst} m)");
     let regressed = m.regress(&shaped.vertices);
-    for j in 0..JOINTS {
-        assert!(rest.joints[j].abs_diff_eq(regressed[j], 1e-5));
+    for (a, b) in rest.joints.iter().zip(&regressed) {
+        assert!(a.abs_diff_eq(*b, 1e-5));
     }
     let mut theta = [Vec3::ZERO; JOINTS];
     let axis_angle = Vec3::new(0.3, -1.1, 0.4);

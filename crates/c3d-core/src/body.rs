@@ -275,6 +275,39 @@ impl BodyModel {
     }
 }
 
+/// A motion posed on one body, standing on the ground.
+#[derive(Clone, Debug)]
+pub struct PosedMotion {
+    pub frames: Vec<Posed>,
+    /// SMPL's `trans` per frame: what, added after skinning, put each frame
+    /// where it is (as CLOTH3D's `info.mat` stores it).
+    pub smpl_trans: Vec<Vec3>,
+}
+
+impl BodyModel {
+    /// Poses every frame of a motion on shape β, in parallel. The root joint
+    /// follows `motion.trans`, shifted vertically so that the lowest vertex
+    /// over the whole motion touches z = 0 (see `crate::motion`).
+    pub fn pose_motion(&self, betas: &[f32], motion: &crate::motion::Motion) -> Result<PosedMotion, BodyError> {
+        let shaped = self.shape(betas)?;
+        let root = shaped.joints[0];
+        let mut frames: Vec<Posed> = motion
+            .poses
+            .par_iter()
+            .zip(&motion.trans)
+            .map(|(theta, &t)| self.pose_shaped(&shaped, theta, t - root))
+            .collect::<Result<_, _>>()?;
+        let lowest = frames.iter().flat_map(|f| f.vertices.iter().map(|v| v.z)).fold(f32::INFINITY, f32::min);
+        let lift = Vec3::new(0.0, 0.0, -lowest);
+        frames.par_iter_mut().for_each(|f| {
+            f.vertices.iter_mut().for_each(|v| *v += lift);
+            f.joints.iter_mut().for_each(|j| *j += lift);
+        });
+        let smpl_trans = motion.trans.iter().map(|&t| t - root + lift).collect();
+        Ok(PosedMotion { frames, smpl_trans })
+    }
+}
+
 /// SMPL's pose-corrective features: (R_j − I) flattened row-major, joints 1..23.
 fn pose_features(rots: &[Mat3; JOINTS]) -> [f32; POSE_FEATURES] {
     let mut f = [0.0; POSE_FEATURES];

@@ -9,7 +9,9 @@
 
 pub mod body;
 pub mod mesh;
+pub mod motion;
 
 pub use body::{BodyError, BodyModel, Gender, Posed, Shaped, Theta, JOINTS, JOINT_NAMES};
 pub use glam;
 pub use mesh::{MeshError, TriMesh};
+pub use motion::{Motion, MotionError};

@@ -1,0 +1,433 @@
+//! c3d's built-in motions, the paper's top action categories, generated as
+//! smooth functions of time in SMPL's joint frames.
+//!
+//! **Joint conventions** (SMPL model frame: Y up, +Z forward, +X left):
+//! hip flexion (leg forward) is −X, knee flexion +X, ankle dorsiflexion −X,
+//! spine forward bend +X, twist about Y. A T-pose arm is lowered by −Z (left)
+//! or +Z (right) at the shoulder; the elbow flexes about −Y (left) / +Y
+//! (right). The root orientation is heading (about world Z) × [`UPRIGHT`].
+//!
+//! **Feet.** Gaits move the root at the speed the stance foot moves back
+//! relative to the pelvis (4·L·f·sin A for leg length L, cadence f and hip
+//! amplitude A), and squats and jumps lower the root by exactly what the
+//! bent legs lose in height, so feet don't slide or sink.
+
+use std::f32::consts::{PI, TAU};
+
+use glam::{Quat, Vec3};
+use rand::{Rng, SeedableRng};
+
+use super::{Motion, MotionError, FPS};
+use crate::body::{Theta, JOINTS, UPRIGHT};
+
+/// Nominal thigh and shin lengths, m (hip to knee, knee to ankle).
+const THIGH: f32 = 0.42;
+const SHIN: f32 = 0.42;
+/// Nominal leg length from hip to sole, m.
+const LEG: f32 = THIGH + SHIN + 0.07;
+
+/// Parameters every built-in motion takes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    /// Tempo multiplier (0.5..=2): cadence, spin rate, repetition rate.
+    pub speed: f32,
+    /// Amplitude multiplier (0.5..=1.5) of the main joint excursions.
+    pub amplitude: f32,
+    /// Seeds small per-sequence variations of phase, amplitude and posture.
+    pub seed: u64,
+    /// Length, s.
+    pub seconds: f32,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params { speed: 1.0, amplitude: 1.0, seed: 0, seconds: 10.0 }
+    }
+}
+
+impl Params {
+    fn check(&self) -> Result<(), MotionError> {
+        let bad = |m: String| Err(MotionError::BadParameter(m));
+        if !(0.5..=2.0).contains(&self.speed) {
+            return bad(format!("speed {} is outside 0.5..=2", self.speed));
+        }
+        if !(0.5..=1.5).contains(&self.amplitude) {
+            return bad(format!("amplitude {} is outside 0.5..=1.5", self.amplitude));
+        }
+        if !(self.seconds.is_finite() && self.seconds > 0.0 && self.seconds <= 600.0) {
+            return bad(format!("seconds {} is outside (0, 600]", self.seconds));
+        }
+        Ok(())
+    }
+}
+
+type Generator = fn(f32, &Params, &Style) -> (Theta, Vec3);
+
+struct Entry {
+    name: &'static str,
+    about: &'static str,
+    generate: Generator,
+}
+
+const LIBRARY: &[Entry] = &[
+    Entry { name: "walk", about: "walking forward with arm swing (about 1 m/s)", generate: walk },
+    Entry { name: "run", about: "running forward, elbows bent (about 2.5 m/s)", generate: run },
+    Entry { name: "jump", about: "countermovement jumps in place", generate: jump },
+    Entry { name: "turn", about: "stepping in place while turning 180 degrees and back", generate: turn },
+    Entry { name: "wave", about: "standing, waving the right hand overhead", generate: wave },
+    Entry { name: "squat", about: "repeated deep squats, arms forward", generate: squat },
+    Entry { name: "arms_raise", about: "raising both arms overhead and lowering them", generate: arms_raise },
+    Entry { name: "dance", about: "spinning on the spot with swaying hips and arms", generate: dance },
+];
+
+/// The built-in motions' names.
+pub fn names() -> Vec<&'static str> {
+    LIBRARY.iter().map(|e| e.name).collect()
+}
+
+/// Name and one-line description of each built-in motion.
+pub fn descriptions() -> Vec<(&'static str, &'static str)> {
+    LIBRARY.iter().map(|e| (e.name, e.about)).collect()
+}
+
+/// Generates a built-in motion at 30 fps.
+pub fn generate(name: &str, params: &Params) -> Result<Motion, MotionError> {
+    generate_at(name, params, FPS)
+}
+
+/// Generates a built-in motion at any frame rate (the functions are smooth
+/// in time, so tests can sample them finely).
+pub fn generate_at(name: &str, params: &Params, fps: f32) -> Result<Motion, MotionError> {
+    params.check()?;
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(MotionError::BadFps(fps));
+    }
+    let entry = LIBRARY.iter().find(|e| e.name == name).ok_or_else(|| MotionError::Unknown { name: name.into() })?;
+    let style = Style::new(params.seed);
+    let frames = (params.seconds * fps).round() as usize + 1;
+    let (poses, trans) = (0..frames).map(|k| (entry.generate)(k as f32 / fps, params, &style)).unzip();
+    Motion::new(name, fps, poses, trans)
+}
+
+/// Seeded variation: phase offset, amplitude scale and posture offsets, plus
+/// slow smooth sway of spine and neck.
+struct Style {
+    phase: f32,
+    scale: f32,
+    lean: f32,
+    sway: [(f32, f32); 3],
+}
+
+impl Style {
+    fn new(seed: u64) -> Self {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        Style {
+            phase: rng.random_range(0.0..TAU),
+            scale: rng.random_range(0.9..1.1),
+            lean: rng.random_range(-0.04..0.04),
+            sway: std::array::from_fn(|_| (rng.random_range(0.15..0.4), rng.random_range(0.0..TAU))),
+        }
+    }
+
+    /// Small smooth spine/neck motion, rad.
+    fn sway(&self, t: f32, k: usize) -> f32 {
+        let (f, p) = self.sway[k];
+        0.03 * (TAU * f * t + p).sin()
+    }
+}
+
+fn rx(a: f32) -> Quat {
+    Quat::from_rotation_x(a)
+}
+fn ry(a: f32) -> Quat {
+    Quat::from_rotation_y(a)
+}
+fn rz(a: f32) -> Quat {
+    Quat::from_rotation_z(a)
+}
+
+/// Builds a pose from per-joint quaternions (missing joints stay at rest).
+struct Pose {
+    q: [Quat; JOINTS],
+}
+
+impl Pose {
+    fn new(heading: f32, pelvis: Quat) -> Self {
+        let mut q = [Quat::IDENTITY; JOINTS];
+        q[0] = Quat::from_rotation_z(heading) * Quat::from_scaled_axis(UPRIGHT) * pelvis;
+        Pose { q }
+    }
+    fn set(&mut self, joint: usize, q: Quat) -> &mut Self {
+        self.q[joint] = q;
+        self
+    }
+    /// Hip flexion, knee flexion and ankle dorsiflexion of one leg.
+    fn leg(&mut self, left: bool, hip: f32, knee: f32, ankle: f32) -> &mut Self {
+        let (h, k, a) = if left { (1, 4, 7) } else { (2, 5, 8) };
+        self.set(h, rx(-hip)).set(k, rx(knee)).set(a, rx(-ankle))
+    }
+    /// An arm lowered by `down` from the T-pose, swung forward by `forward`,
+    /// with the elbow flexed by `elbow`.
+    fn arm(&mut self, left: bool, down: f32, forward: f32, elbow: f32) -> &mut Self {
+        let (s, e, sign) = if left { (16, 18, 1.0) } else { (17, 19, -1.0) };
+        self.set(s, rx(-forward) * rz(-sign * down)).set(e, ry(-sign * elbow))
+    }
+    fn spine(&mut self, bend: f32, twist: f32, style: &Style, t: f32) -> &mut Self {
+        self.set(3, rx(bend * 0.5 + style.lean) * ry(twist * 0.5 + style.sway(t, 0)));
+        self.set(6, rx(bend * 0.3) * ry(twist * 0.3));
+        self.set(9, rx(bend * 0.2) * rz(style.sway(t, 1)));
+        self.set(12, rx(-bend * 0.4 + style.sway(t, 2)))
+    }
+    fn theta(&self) -> Theta {
+        std::array::from_fn(|j| super::axis_angle(self.q[j]))
+    }
+}
+
+/// Horizontal facing direction in the world for a heading.
+fn facing(heading: f32) -> Vec3 {
+    Quat::from_rotation_z(heading) * Vec3::NEG_Y
+}
+
+/// How much lower the hip is, and how far back of the ankle, when the hip
+/// flexes by `hip` and the knee by `knee` with the shin leaning forward.
+fn leg_drop(hip: f32, knee: f32) -> (f32, f32) {
+    let shin = knee - hip; // shin angle from vertical, leaning forward
+    let height = THIGH * hip.cos() + SHIN * shin.cos();
+    let forward = THIGH * hip.sin() - SHIN * shin.sin();
+    (THIGH + SHIN - height, forward)
+}
+
+/// C¹ positive part squared: smooth switch-on of a swing phase.
+fn pos2(x: f32) -> f32 {
+    x.max(0.0).powi(2)
+}
+
+/// 0 → 1 → 0 over one period, with zero velocity at both ends.
+fn bell(phase: f32) -> f32 {
+    0.5 - 0.5 * (TAU * phase).cos()
+}
+
+struct Gait {
+    cadence: f32,
+    hip: f32,
+    knee: f32,
+    arm_swing: f32,
+    elbow: f32,
+    bob: f32,
+    lean: f32,
+}
+
+fn gait(t: f32, p: &Params, s: &Style, g: Gait) -> (Theta, Vec3) {
+    let f = g.cadence * p.speed;
+    let hip_amp = g.hip * p.amplitude.sqrt() * s.scale;
+    let phi = TAU * f * t + s.phase;
+    let speed = 4.0 * LEG * f * hip_amp.sin();
+    let mut pose = Pose::new(0.0, ry(0.08 * phi.sin()) * rz(0.03 * phi.cos()));
+    for (left, ph) in [(true, phi), (false, phi + PI)] {
+        let hip = hip_amp * ph.sin() + 0.05;
+        let knee = 0.08 + g.knee * p.amplitude * pos2(ph.cos());
+        let ankle = 0.1 * pos2(ph.cos()) - 0.15 * pos2(-(ph + 0.8).cos());
+        pose.leg(left, hip, knee, ankle);
+        // Each arm swings with the opposite leg.
+        pose.arm(left, 1.3, -g.arm_swing * p.amplitude * ph.sin(), g.elbow + 0.1 * ph.sin());
+    }
+    pose.spine(g.lean, -0.1 * phi.sin(), s, t);
+    let bob = -g.bob * (2.0 * phi).cos();
+    (pose.theta(), facing(0.0) * speed * t + Vec3::Z * bob)
+}
+
+fn walk(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
+    let g = Gait { cadence: 0.9, hip: 0.38, knee: 1.0, arm_swing: 0.35, elbow: 0.25, bob: 0.015, lean: 0.03 };
+    gait(t, p, s, g)
+}
+
+fn run(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
+    let g = Gait { cadence: 1.35, hip: 0.6, knee: 1.7, arm_swing: 0.6, elbow: 1.4, bob: 0.04, lean: 0.2 };
+    gait(t, p, s, g)
+}
+
+/// A squat of depth c ∈ [0, 1]: hips, knees and ankles bend, and the root
+/// drops and moves back to keep the feet flat and in place.
+fn crouch(pose: &mut Pose, c: f32) -> Vec3 {
+    let (hip, knee) = (1.3 * c, 2.0 * c);
+    let ankle = knee - hip; // keeps the foot flat
+    pose.leg(true, hip, knee, ankle).leg(false, hip, knee, ankle);
+    let (drop, back) = leg_drop(hip, knee);
+    Vec3::new(0.0, 0.0, -drop) - facing(0.0) * back
+}
+
+fn squat(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
+    let c = 0.85 * p.amplitude.min(1.2) * s.scale * bell(t * 0.4 * p.speed + s.phase / TAU);
+    let mut pose = Pose::new(0.0, Quat::IDENTITY);
+    let root = crouch(&mut pose, c);
+    pose.arm(true, 1.35 - 1.2 * c, 1.4 * c, 0.1).arm(false, 1.35 - 1.2 * c, 1.4 * c, 0.1);
+    pose.spine(0.5 * c, 0.0, s, t);
+    (pose.theta(), root)
+}
+
+fn jump(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
+    // One jump per period: crouch, push off, fly, land, recover. The height is
+    // a smooth bump (ballistic in shape), the crouch two smooth dips.
+    let period = 2.0 / p.speed;
+    let u = (t / period + s.phase / TAU).fract();
+    let dip = |centre: f32, width: f32| {
+        let x = (u - centre) / width;
+        if x.abs() < 1.0 {
+            0.5 + 0.5 * (PI * x).cos()
+        } else {
+            0.0
+        }
+    };
+    let c = 0.55 * p.amplitude.min(1.2) * (dip(0.25, 0.15) + dip(0.75, 0.15));
+    let air = {
+        let x = (u - 0.5) / 0.1;
+        if x.abs() < 1.0 {
+            0.25 * p.amplitude * (0.5 + 0.5 * (PI * x).cos())
+        } else {
+            0.0
+        }
+    };
+    let mut pose = Pose::new(0.0, Quat::IDENTITY);
+    let root = crouch(&mut pose, c);
+    let swing = 1.2 * (dip(0.4, 0.12) - 0.6 * c);
+    pose.arm(true, 1.3 - swing, swing + 0.6 * c, 0.2).arm(false, 1.3 - swing, swing + 0.6 * c, 0.2);
+    pose.spine(0.6 * c, 0.0, s, t);
+    (pose.theta(), root + Vec3::Z * air)
+}
+
+fn turn(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
+    let f = 0.9 * p.speed;
+    let phi = TAU * f * t + s.phase;
+    // Heading: 180° over 4 s, pause, and back, smoothly.
+    let period = 8.0 / p.speed;
+    let heading = PI * bell(t / period);
+    let mut pose = Pose::new(heading, Quat::IDENTITY);
+    for (left, ph) in [(true, phi), (false, phi + PI)] {
+        let lift = 0.35 * p.amplitude * s.scale * pos2(ph.sin());
+        pose.leg(left, lift, 2.0 * lift, lift);
+        pose.arm(left, 1.3, 0.1 * ph.sin(), 0.3);
+    }
+    pose.spine(0.02, 0.0, s, t);
+    (pose.theta(), Vec3::ZERO)
+}
+
+fn wave(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
+    let raise = (t / 0.8).min(1.0);
+    let raise = raise * raise * (3.0 - 2.0 * raise);
+    let mut pose = Pose::new(0.0, rz(0.02 * (TAU * 0.3 * t).sin()));
+    pose.arm(true, 1.3, 0.0, 0.2);
+    // Right arm up by -(down): abducted above the horizontal, forearm up, waving.
+    let w = 0.35 * p.amplitude * (TAU * 2.0 * p.speed * t + s.phase).sin() * raise;
+    pose.set(17, rz(1.3 - 1.9 * raise));
+    pose.set(19, rz(-(1.4 * raise + w)));
+    pose.leg(true, 0.0, 0.05, 0.0).leg(false, 0.0, 0.05, 0.0);
+    pose.spine(0.0, 0.0, s, t);
+    (pose.theta(), Vec3::ZERO)
+}
+
+fn arms_raise(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
+    let c = bell(t * 0.25 * p.speed);
+    let down = 1.35 - (1.35 + 1.2 * p.amplitude.min(1.2)) * c;
+    let mut pose = Pose::new(0.0, Quat::IDENTITY);
+    pose.arm(true, down, 0.15 * c, 0.15).arm(false, down, 0.15 * c, 0.15);
+    pose.leg(true, 0.0, 0.05, 0.0).leg(false, 0.0, 0.05, 0.0);
+    pose.spine(-0.05 * c, 0.0, s, t);
+    (pose.theta(), Vec3::ZERO)
+}
+
+fn dance(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
+    let spin = TAU * 0.35 * p.speed;
+    let heading = spin * t + s.phase;
+    let beat = TAU * 1.0 * p.speed * t;
+    let mut pose = Pose::new(heading, rz(0.12 * p.amplitude * beat.sin()));
+    let c = 0.18 * p.amplitude * bell(t * 2.0 * p.speed);
+    let root = crouch(&mut pose, c);
+    let arms = 0.3 + 0.25 * p.amplitude * beat.sin();
+    pose.arm(true, arms, 0.2, 0.5 + 0.3 * beat.cos()).arm(false, -arms * 0.5, 0.2, 0.5 - 0.3 * beat.cos());
+    pose.spine(0.05, 0.2 * beat.sin(), s, t);
+    // The crouch moves the root back along the current facing; keep it on the spot.
+    (pose.theta(), Vec3::new(0.0, 0.0, root.z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3Swizzles;
+
+    /// Largest |θ| per joint a person reaches (rad), generous.
+    fn limit(joint: usize) -> f32 {
+        match joint {
+            0 => 4.0, // root: heading and upright
+            1 | 2 => 2.3,
+            4 | 5 => 2.5,
+            7 | 8 => 1.2,
+            3 | 6 | 9 => 0.8,
+            12 | 15 => 0.8,
+            16..=19 => 3.0,
+            _ => 1.0,
+        }
+    }
+
+    #[test]
+    fn every_builtin_is_finite_and_within_joint_limits() {
+        for name in names() {
+            for seed in 0..3 {
+                let m = generate(name, &Params { seed, ..Default::default() }).unwrap();
+                assert_eq!(m.frames(), 301);
+                for (f, pose) in m.poses.iter().enumerate() {
+                    for (j, r) in pose.iter().enumerate() {
+                        assert!(r.is_finite() && r.length() <= limit(j), "{name} frame {f} joint {j}: {r}");
+                    }
+                    // Knees only flex (positive about X).
+                    for knee in [4, 5] {
+                        assert!(pose[knee].x >= -1e-4 && pose[knee].yz().length() < 1e-4, "{name} knee {}", pose[knee]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Velocities are continuous: halving the time step halves the largest
+    /// frame-to-frame change of velocity (a jump in velocity would not shrink).
+    #[test]
+    fn every_builtin_is_smooth() {
+        let max_dv = |m: &Motion| {
+            let dt = 1.0 / m.fps;
+            let mut worst = 0.0f32;
+            for f in 1..m.frames() - 1 {
+                for j in 1..JOINTS {
+                    let v0 = (m.poses[f][j] - m.poses[f - 1][j]) / dt;
+                    let v1 = (m.poses[f + 1][j] - m.poses[f][j]) / dt;
+                    worst = worst.max((v1 - v0).length());
+                }
+                let (v0, v1) = ((m.trans[f] - m.trans[f - 1]) / dt, (m.trans[f + 1] - m.trans[f]) / dt);
+                worst = worst.max((v1 - v0).length());
+            }
+            worst
+        };
+        for name in names() {
+            let p = Params { seconds: 4.0, ..Default::default() };
+            let (a, b) =
+                (max_dv(&generate_at(name, &p, 60.0).unwrap()), max_dv(&generate_at(name, &p, 120.0).unwrap()));
+            assert!(b < 0.7 * a, "{name}: velocity change per step {a} at 60 fps, {b} at 120 fps");
+        }
+    }
+
+    #[test]
+    fn bad_names_and_parameters_are_errors() {
+        let e = generate("moonwalk", &Params::default()).unwrap_err().to_string();
+        assert!(e.contains("unknown motion \"moonwalk\"") && e.contains("walk, run"), "{e}");
+        assert!(generate("walk", &Params { speed: 3.0, ..Default::default() }).is_err());
+        assert!(generate("walk", &Params { seconds: f32::NAN, ..Default::default() }).is_err());
+    }
+
+    #[test]
+    fn seeds_vary_and_repeat() {
+        let a = generate("walk", &Params { seed: 1, ..Default::default() }).unwrap();
+        let b = generate("walk", &Params { seed: 1, ..Default::default() }).unwrap();
+        let c = generate("walk", &Params { seed: 2, ..Default::default() }).unwrap();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        assert!(names().len() >= 8);
+    }
+}
