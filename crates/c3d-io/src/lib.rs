@@ -3,7 +3,9 @@
 //! **c3d-io knows nothing about the GPU.** Every error names its file; every
 //! whole-file write is atomic (a temporary file, then a rename).
 
+pub mod amass;
 pub mod atomic;
+pub mod bvh;
 pub mod error;
 pub mod npz;
 pub mod obj;
@@ -11,6 +13,8 @@ pub mod pointcache;
 pub mod smpl;
 pub mod stats;
 
+pub use amass::{read_amass, Amass};
+pub use bvh::{read_bvh, CMU_SCALE};
 pub use error::{Error, ErrorKind, Result};
 pub use obj::{read_obj, write_obj};
 pub use pointcache::{
