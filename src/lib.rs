@@ -16,3 +16,4 @@ pub use c3d_io as io;
 pub use c3d_sim as sim;
 
 pub mod demo;
+pub mod human;

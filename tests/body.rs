@@ -98,3 +98,32 @@ fn normals_point_outward() {
         assert!(n[far].dot(axis) > 0.5, "{axis}: {}", n[far]);
     }
 }
+
+/// Feet don't visibly slide: each foot stands still (horizontal speed under
+/// 15% of the body's) for a stance phase of every gait cycle, while the body
+/// keeps moving. A foot that slides never stands still.
+#[test]
+fn feet_stand_still_while_walking_and_running() {
+    use c3d::motion::procedural::{generate, Params};
+    let m = default_model(Gender::Female);
+    for (name, min_share) in [("walk", 0.4), ("run", 0.25)] {
+        let motion = generate(name, &Params { seconds: 4.0, ..Default::default() }).unwrap();
+        let posed = m.pose_motion(&[], &motion).unwrap();
+        let dt = 1.0 / motion.fps;
+        let flat = |v: Vec3| Vec3::new(v.x, v.y, 0.0);
+        let steps = posed.frames.len() - 1;
+        let body = posed.frames.windows(2).map(|w| flat(w[1].joints[0] - w[0].joints[0]).length() / dt).sum::<f32>()
+            / steps as f32;
+        for ankle in [7, 8] {
+            let still = posed
+                .frames
+                .windows(2)
+                .filter(|w| flat(w[1].joints[ankle] - w[0].joints[ankle]).length() / dt < 0.15 * body)
+                .count();
+            let share = still as f32 / steps as f32;
+            eprintln!("{name}: body {body:.2} m/s, ankle {ankle} still in {:.0}% of frames", share * 100.0);
+            assert!(share >= min_share, "{name}: ankle {ankle} stands still in only {:.0}% of frames", share * 100.0);
+        }
+        assert!(body > 0.8, "{name} moves forward ({body} m/s)");
+    }
+}

@@ -2,6 +2,7 @@
 //! library, and prints. Errors print once as `error: <path>: <reason>` and
 //! exit 1; usage errors exit 2 (clap); a closed pipe exits 0.
 
+mod human;
 mod pc16;
 
 use std::io::{self, Write};
@@ -22,6 +23,27 @@ enum Command {
     /// Inspect, convert, compare and demo PC2/PC16 point caches.
     #[command(subcommand)]
     Pc16(pc16::Pc16),
+    /// Write a posed body as OBJ: rest pose, or one frame of a motion.
+    #[command(after_help = "Examples:\n  c3d body --out body.obj\n  \
+        c3d body --gender male --shape 1.5,-0.5 --motion walk --frame 30 --out walk30.obj\n  \
+        c3d body --body-model SMPL_FEMALE.npz --motion 01_01.bvh --frame 10 --out smpl.obj")]
+    Body {
+        #[command(flatten)]
+        body: human::BodyArgs,
+        /// A built-in motion name, an AMASS .npz or a CMU .bvh.
+        #[arg(long)]
+        motion: Option<String>,
+        /// Frame of the motion (at 30 fps).
+        #[arg(long)]
+        frame: Option<usize>,
+        #[command(flatten)]
+        motion_args: human::MotionArgs,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// List, show and export motions.
+    #[command(subcommand)]
+    Motion(human::MotionCmd),
     /// Report the GPU adapter c3d would use.
     #[command(after_help = "Examples:\n  c3d device\n  C3D_ADAPTER=llvmpipe c3d device --json")]
     Device {
@@ -44,6 +66,10 @@ pub enum Outcome {
 fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Pc16(cmd) => pc16::run(cmd, out),
+        Command::Body { body, motion, frame, motion_args, out: path } => {
+            human::body(&body, motion.as_deref(), frame, &motion_args, &path, out)
+        }
+        Command::Motion(cmd) => human::motion(cmd, out),
         Command::Device { json } => {
             let gpu = c3d::sim::Gpu::new()?;
             let a = &gpu.adapter;

@@ -8,8 +8,7 @@
 //! (right). The root orientation is heading (about world Z) × [`UPRIGHT`].
 //!
 //! **Feet.** Gaits move the root at the speed the stance foot moves back
-//! relative to the pelvis (4·L·f·sin A for leg length L, cadence f and hip
-//! amplitude A), and squats and jumps lower the root by exactly what the
+//! relative to the pelvis, at every instant (see `stance_travel`), and squats and jumps lower the root by exactly what the
 //! bent legs lose in height, so feet don't slide or sink.
 
 use std::f32::consts::{PI, TAU};
@@ -23,8 +22,12 @@ use crate::body::{Theta, JOINTS, UPRIGHT};
 /// Nominal thigh and shin lengths, m (hip to knee, knee to ankle).
 const THIGH: f32 = 0.42;
 const SHIN: f32 = 0.42;
-/// Nominal leg length from hip to sole, m.
-const LEG: f32 = THIGH + SHIN + 0.07;
+/// Hip-to-ankle length of the default bodies, m.
+const HIP_TO_ANKLE: f32 = 0.78;
+/// Effective leg length for the gait speed, m: the hip-to-sole length of a
+/// 1.6–1.75 m body (about 0.8 m) less what stance knee flexion takes, tuned so
+/// the stance foot of the default bodies stays put (tests/body.rs).
+const LEG: f32 = 0.75;
 
 /// Parameters every built-in motion takes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -209,11 +212,13 @@ fn bell(phase: f32) -> f32 {
 
 struct Gait {
     cadence: f32,
+    /// Share of the leg length that carries the body forward: less when the
+    /// stance knee bends, as in running.
+    reach: f32,
     hip: f32,
     knee: f32,
     arm_swing: f32,
     elbow: f32,
-    bob: f32,
     lean: f32,
 }
 
@@ -221,10 +226,13 @@ fn gait(t: f32, p: &Params, s: &Style, g: Gait) -> (Theta, Vec3) {
     let f = g.cadence * p.speed;
     let hip_amp = g.hip * p.amplitude.sqrt() * s.scale;
     let phi = TAU * f * t + s.phase;
-    let speed = 4.0 * LEG * f * hip_amp.sin();
-    let mut pose = Pose::new(0.0, ry(0.08 * phi.sin()) * rz(0.03 * phi.cos()));
-    for (left, ph) in [(true, phi), (false, phi + PI)] {
-        let hip = hip_amp * ph.sin() + 0.05;
+    // The pelvis keeps its orientation: rolling or twisting it would swing the
+    // planted foot; the upper body twists instead (spine).
+    let mut pose = Pose::new(0.0, Quat::IDENTITY);
+    let mut hips = [0.0; 2];
+    for (k, (left, ph)) in [(true, phi), (false, phi + PI)].into_iter().enumerate() {
+        let hip = hip_amp * ph.sin();
+        hips[k] = hip;
         let knee = 0.08 + g.knee * p.amplitude * pos2(ph.cos());
         let ankle = 0.1 * pos2(ph.cos()) - 0.15 * pos2(-(ph + 0.8).cos());
         pose.leg(left, hip, knee, ankle);
@@ -232,17 +240,33 @@ fn gait(t: f32, p: &Params, s: &Style, g: Gait) -> (Theta, Vec3) {
         pose.arm(left, 1.3, -g.arm_swing * p.amplitude * ph.sin(), g.elbow + 0.1 * ph.sin());
     }
     pose.spine(g.lean, -0.1 * phi.sin(), s, t);
-    let bob = -g.bob * (2.0 * phi).cos();
-    (pose.theta(), facing(0.0) * speed * t + Vec3::Z * bob)
+    // The pelvis rides on the more upright (stance) leg, so the planted ankle
+    // keeps its height; a smooth maximum keeps the velocity continuous.
+    let (a, b) = (hips[0].cos(), hips[1].cos());
+    let (ea, eb) = ((40.0 * (a - b)).exp(), 1.0);
+    let upright = (a * ea + b * eb) / (ea + eb);
+    let bob = HIP_TO_ANKLE * (upright - 1.0);
+    let travel = g.reach * LEG * (stance_travel(phi, hip_amp) - stance_travel(s.phase, hip_amp));
+    (pose.theta(), facing(0.0) * travel + Vec3::Z * bob)
+}
+
+/// How far the pelvis has moved over the stance feet, per unit leg length,
+/// when the hips swing as ±A·sin φ: the total variation of sin(A·sin φ), so
+/// the root moves exactly as fast as the planted foot moves back.
+fn stance_travel(phi: f32, a: f32) -> f32 {
+    let shifted = phi + PI / 2.0;
+    let n = (shifted / PI).floor();
+    let r = shifted - n * PI;
+    2.0 * n * a.sin() + a.sin() - (a * r.cos()).sin()
 }
 
 fn walk(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
-    let g = Gait { cadence: 0.9, hip: 0.38, knee: 1.0, arm_swing: 0.35, elbow: 0.25, bob: 0.015, lean: 0.03 };
+    let g = Gait { cadence: 0.9, reach: 1.0, hip: 0.38, knee: 1.0, arm_swing: 0.35, elbow: 0.25, lean: 0.03 };
     gait(t, p, s, g)
 }
 
 fn run(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
-    let g = Gait { cadence: 1.35, hip: 0.6, knee: 1.7, arm_swing: 0.6, elbow: 1.4, bob: 0.04, lean: 0.2 };
+    let g = Gait { cadence: 1.35, reach: 1.0, hip: 0.6, knee: 1.7, arm_swing: 0.6, elbow: 1.4, lean: 0.2 };
     gait(t, p, s, g)
 }
 
@@ -260,7 +284,7 @@ fn squat(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let c = 0.85 * p.amplitude.min(1.2) * s.scale * bell(t * 0.4 * p.speed + s.phase / TAU);
     let mut pose = Pose::new(0.0, Quat::IDENTITY);
     let root = crouch(&mut pose, c);
-    pose.arm(true, 1.35 - 1.2 * c, 1.4 * c, 0.1).arm(false, 1.35 - 1.2 * c, 1.4 * c, 0.1);
+    pose.arm(true, 1.3, 1.5 * c, 0.1).arm(false, 1.3, 1.5 * c, 0.1);
     pose.spine(0.5 * c, 0.0, s, t);
     (pose.theta(), root)
 }
@@ -290,7 +314,7 @@ fn jump(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let mut pose = Pose::new(0.0, Quat::IDENTITY);
     let root = crouch(&mut pose, c);
     let swing = 1.2 * (dip(0.4, 0.12) - 0.6 * c);
-    pose.arm(true, 1.3 - swing, swing + 0.6 * c, 0.2).arm(false, 1.3 - swing, swing + 0.6 * c, 0.2);
+    pose.arm(true, 1.3, swing + 0.6 * c, 0.2).arm(false, 1.3, swing + 0.6 * c, 0.2);
     pose.spine(0.6 * c, 0.0, s, t);
     (pose.theta(), root + Vec3::Z * air)
 }
