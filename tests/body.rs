@@ -127,3 +127,63 @@ fn feet_stand_still_while_walking_and_running() {
         assert!(body > 0.8, "{name} moves forward ({body} m/s)");
     }
 }
+
+/// θ with both upper arms lowered by `down` from the T-pose (past 90°
+/// pushes them into the body) and elbows flexed by `elbow`.
+fn arms_down(down: f32, elbow: f32) -> Theta {
+    let mut t = upright();
+    t[16] = Vec3::new(0.0, 0.0, -down);
+    t[17] = Vec3::new(0.0, 0.0, down);
+    t[18] = Vec3::new(0.0, -elbow, 0.0);
+    t[19] = Vec3::new(0.0, elbow, 0.0);
+    t
+}
+
+#[test]
+fn arms_pressed_into_the_torso_are_separated() {
+    use c3d::selfcollision::{FrameClass, SelfCollision};
+    for g in [Gender::Female, Gender::Male] {
+        let m = default_model(g);
+        let sc = SelfCollision::new(m);
+        let mut v = m.pose(&[0.0, 1.0], &arms_down(1.65, 1.57), Vec3::ZERO).unwrap().vertices;
+        let before = sc.count_intersections(&v);
+        assert!(before > 0, "{g:?}: the crafted pose must intersect");
+        let class = sc.solve(&mut v);
+        assert!(matches!(class, FrameClass::Solved { .. }), "{g:?}: {class:?}");
+        assert_eq!(sc.count_intersections(&v), 0, "{g:?}: intersections left after solving ({before} before)");
+    }
+}
+
+#[test]
+fn hand_through_thigh_is_rejected() {
+    use c3d::selfcollision::{FrameClass, SelfCollision};
+    let m = default_model(Gender::Female);
+    let sc = SelfCollision::new(m);
+    let mut v = m.pose(&[], &arms_down(1.85, 0.0), Vec3::ZERO).unwrap().vertices;
+    match sc.solve(&mut v) {
+        FrameClass::Unsolvable { reason } => assert!(reason.contains("thigh"), "{reason}"),
+        other => panic!("expected a rejection, got {other:?}"),
+    }
+}
+
+#[test]
+fn rest_pose_is_clean() {
+    use c3d::selfcollision::{FrameClass, SelfCollision};
+    let m = default_model(Gender::Male);
+    let mut v = m.pose(&[], &c3d::motion::rest_pose(), Vec3::ZERO).unwrap().vertices;
+    assert_eq!(SelfCollision::new(m).solve(&mut v), FrameClass::Clean);
+}
+
+/// Walking with hanging arms squeezes the armpits; every frame is solvable.
+#[test]
+fn walking_frames_are_all_solvable() {
+    use c3d::motion::procedural::{generate, Params};
+    use c3d::selfcollision::SelfCollision;
+    let m = default_model(Gender::Female);
+    let motion = generate("walk", &Params { seconds: 2.0, ..Default::default() }).unwrap();
+    let mut posed = m.pose_motion(&[], &motion).unwrap();
+    let sc = SelfCollision::new(m);
+    let (_, report) = sc.solve_frames(&mut posed.frames);
+    assert_eq!(report.unsolvable, 0, "{report:?}");
+    assert!(posed.frames.iter().all(|f| sc.count_intersections(&f.vertices) == 0));
+}

@@ -10,6 +10,7 @@
 pub mod body;
 pub mod mesh;
 pub mod motion;
+pub mod selfcollision;
 
 pub use body::{BodyError, BodyModel, Gender, Posed, Shaped, Theta, JOINTS, JOINT_NAMES};
 pub use glam;

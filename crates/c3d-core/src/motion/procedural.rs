@@ -237,7 +237,7 @@ fn gait(t: f32, p: &Params, s: &Style, g: Gait) -> (Theta, Vec3) {
         let ankle = 0.1 * pos2(ph.cos()) - 0.15 * pos2(-(ph + 0.8).cos());
         pose.leg(left, hip, knee, ankle);
         // Each arm swings with the opposite leg.
-        pose.arm(left, 1.3, -g.arm_swing * p.amplitude * ph.sin(), g.elbow + 0.1 * ph.sin());
+        pose.arm(left, 1.2, -g.arm_swing * p.amplitude * ph.sin(), g.elbow + 0.1 * ph.sin());
     }
     pose.spine(g.lean, -0.1 * phi.sin(), s, t);
     // The pelvis rides on the more upright (stance) leg, so the planted ankle
@@ -284,7 +284,7 @@ fn squat(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let c = 0.85 * p.amplitude.min(1.2) * s.scale * bell(t * 0.4 * p.speed + s.phase / TAU);
     let mut pose = Pose::new(0.0, Quat::IDENTITY);
     let root = crouch(&mut pose, c);
-    pose.arm(true, 1.3, 1.5 * c, 0.1).arm(false, 1.3, 1.5 * c, 0.1);
+    pose.arm(true, 1.2, 1.5 * c, 0.1).arm(false, 1.2, 1.5 * c, 0.1);
     pose.spine(0.5 * c, 0.0, s, t);
     (pose.theta(), root)
 }
@@ -314,7 +314,7 @@ fn jump(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let mut pose = Pose::new(0.0, Quat::IDENTITY);
     let root = crouch(&mut pose, c);
     let swing = 1.2 * (dip(0.4, 0.12) - 0.6 * c);
-    pose.arm(true, 1.3, swing + 0.6 * c, 0.2).arm(false, 1.3, swing + 0.6 * c, 0.2);
+    pose.arm(true, 1.2, swing + 0.6 * c, 0.2).arm(false, 1.2, swing + 0.6 * c, 0.2);
     pose.spine(0.6 * c, 0.0, s, t);
     (pose.theta(), root + Vec3::Z * air)
 }
@@ -329,7 +329,7 @@ fn turn(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     for (left, ph) in [(true, phi), (false, phi + PI)] {
         let lift = 0.35 * p.amplitude * s.scale * pos2(ph.sin());
         pose.leg(left, lift, 2.0 * lift, lift);
-        pose.arm(left, 1.3, 0.1 * ph.sin(), 0.3);
+        pose.arm(left, 1.2, 0.1 * ph.sin(), 0.3);
     }
     pose.spine(0.02, 0.0, s, t);
     (pose.theta(), Vec3::ZERO)
@@ -339,7 +339,7 @@ fn wave(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let raise = (t / 0.8).min(1.0);
     let raise = raise * raise * (3.0 - 2.0 * raise);
     let mut pose = Pose::new(0.0, rz(0.02 * (TAU * 0.3 * t).sin()));
-    pose.arm(true, 1.3, 0.0, 0.2);
+    pose.arm(true, 1.2, 0.0, 0.2);
     // Right arm up by -(down): abducted above the horizontal, forearm up, waving.
     let w = 0.35 * p.amplitude * (TAU * 2.0 * p.speed * t + s.phase).sin() * raise;
     pose.set(17, rz(1.3 - 1.9 * raise));

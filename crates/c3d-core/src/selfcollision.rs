@@ -1,0 +1,534 @@
+//! Body self-collision solving (paper §3.1, supplementary §7.1).
+//!
+//! **Detection.** Vertices are grouped into segments by body-part label.
+//! For each designated pair of segments (armpits: upper arm vs torso;
+//! crotch: thigh vs thigh; elbows and knees: upper vs lower limb; forearm
+//! and hand vs torso), the edges of one segment are tested against the
+//! faces of the other and vice versa, through a uniform grid so only nearby
+//! pairs are tested. Faces within one ring of an edge are skipped: they touch
+//! it by construction, or fold with it in a joint crease.
+//!
+//! **Separation.** A plane is fitted to the intersection points (least
+//! squares). Every vertex of either segment near the intersection that lies
+//! on the wrong side of the plane is moved to its own side, leaving
+//! [`SEPARATION`] (4 mm) between the parts, as CLOTH3D does so folded cloth
+//! fits between them. Detection runs again afterwards.
+//!
+//! **Classification.** A frame is clean, solvable (fixed), or unsolvable:
+//! an arm part intersecting a leg part, a penetration deeper than
+//! [`MAX_DEPTH`], or intersections that remain after [`PASSES`] passes.
+
+use std::collections::HashMap;
+
+use glam::{Mat3, Vec3};
+use rayon::prelude::*;
+
+use crate::body::{BodyModel, Posed};
+
+/// Gap left between separated parts, m.
+pub const SEPARATION: f32 = 0.004;
+/// Deepest penetration still solved, m.
+pub const MAX_DEPTH: f32 = 0.04;
+/// Separation passes before a frame is declared unsolvable.
+pub const PASSES: usize = 6;
+/// Grid cell size for the edge-face search, m.
+const CELL: f32 = 0.03;
+/// How far around the intersection points vertices are examined, m.
+const REACH: f32 = 0.03;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+enum Segment {
+    Torso,
+    LeftUpperArm,
+    RightUpperArm,
+    LeftForearm,
+    RightForearm,
+    LeftHand,
+    RightHand,
+    LeftThigh,
+    RightThigh,
+    LeftShin,
+    RightShin,
+    LeftFoot,
+    RightFoot,
+    Head,
+}
+
+use Segment::*;
+
+impl Segment {
+    /// The segment of a vertex labelled with an SMPL joint index.
+    fn of_joint(j: u8) -> Segment {
+        match j {
+            0 | 3 | 6 | 9 | 13 | 14 => Torso,
+            12 | 15 => Head,
+            16 => LeftUpperArm,
+            17 => RightUpperArm,
+            18 => LeftForearm,
+            19 => RightForearm,
+            20 | 22 => LeftHand,
+            21 | 23 => RightHand,
+            1 => LeftThigh,
+            2 => RightThigh,
+            4 => LeftShin,
+            5 => RightShin,
+            7 | 10 => LeftFoot,
+            _ => RightFoot,
+        }
+    }
+
+    fn is_arm(self) -> bool {
+        matches!(self, LeftUpperArm | RightUpperArm | LeftForearm | RightForearm | LeftHand | RightHand)
+    }
+
+    fn is_leg(self) -> bool {
+        matches!(self, LeftThigh | RightThigh | LeftShin | RightShin | LeftFoot | RightFoot)
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Torso => "torso",
+            LeftUpperArm => "left upper arm",
+            RightUpperArm => "right upper arm",
+            LeftForearm => "left forearm",
+            RightForearm => "right forearm",
+            LeftHand => "left hand",
+            RightHand => "right hand",
+            LeftThigh => "left thigh",
+            RightThigh => "right thigh",
+            LeftShin => "left shin",
+            RightShin => "right shin",
+            LeftFoot => "left foot",
+            RightFoot => "right foot",
+            Head => "head",
+        }
+    }
+}
+
+/// Pairs that are solved when they intersect a little.
+const SOLVABLE: &[(Segment, Segment)] = &[
+    (LeftUpperArm, Torso),
+    (RightUpperArm, Torso),
+    (LeftForearm, Torso),
+    (RightForearm, Torso),
+    (LeftHand, Torso),
+    (RightHand, Torso),
+    (LeftThigh, RightThigh),
+    (LeftUpperArm, LeftForearm),
+    (RightUpperArm, RightForearm),
+    (LeftThigh, LeftShin),
+    (RightThigh, RightShin),
+];
+
+/// What happened to one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum FrameClass {
+    Clean,
+    /// Fixed: `moved` vertices were moved, the deepest by `depth` m.
+    Solved {
+        moved: usize,
+        depth: f32,
+    },
+    Unsolvable {
+        reason: String,
+    },
+}
+
+/// Frame counts per class over a motion.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Report {
+    pub clean: usize,
+    pub solved: usize,
+    pub unsolvable: usize,
+    /// The first unsolvable frame and why.
+    pub first_unsolvable: Option<(usize, String)>,
+}
+
+/// Precomputed segments of one body model.
+#[derive(Clone, Debug)]
+pub struct SelfCollision {
+    faces: Vec<[u32; 3]>,
+    /// One-ring neighbours of each vertex.
+    neighbours: Vec<Vec<u32>>,
+    /// Faces of each segment.
+    segment_faces: HashMap<Segment, Vec<u32>>,
+    /// Vertices of each segment.
+    segment_vertices: HashMap<Segment, Vec<u32>>,
+    pairs: Vec<(Segment, Segment)>,
+}
+
+fn segment_triangle(p: Vec3, q: Vec3, [a, b, c]: [Vec3; 3]) -> Option<Vec3> {
+    // Möller–Trumbore, restricted to the segment p..q.
+    let d = q - p;
+    let (e1, e2) = (b - a, c - a);
+    let h = d.cross(e2);
+    let det = e1.dot(h);
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = p - a;
+    let u = s.dot(h) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let qv = s.cross(e1);
+    let v = d.dot(qv) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(qv) * inv;
+    (0.0..=1.0).contains(&t).then(|| p + d * t)
+}
+
+fn cell(p: Vec3) -> [i32; 3] {
+    (p / CELL).floor().as_ivec3().to_array()
+}
+
+/// The point of triangle `t` closest to `p` (Ericson, Real-Time Collision
+/// Detection, 5.1.5).
+fn closest_on_triangle(p: Vec3, [a, b, c]: [Vec3; 3]) -> Vec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
+/// The eigenvector of a symmetric 3×3 matrix with the smallest eigenvalue,
+/// by power iteration on (tr·I − C).
+fn smallest_eigenvector(c: Mat3) -> Vec3 {
+    let m = Mat3::from_diagonal(Vec3::splat(c.x_axis.x + c.y_axis.y + c.z_axis.z)) - c;
+    let mut v = Vec3::new(0.577, 0.577, 0.577);
+    for _ in 0..64 {
+        let w = m * v;
+        if w.length_squared() < 1e-30 {
+            break;
+        }
+        v = w.normalize();
+    }
+    v
+}
+
+impl SelfCollision {
+    pub fn new(model: &BodyModel) -> Self {
+        let seg_of = |v: u32| Segment::of_joint(model.parts[v as usize]);
+        let mut segment_faces: HashMap<Segment, Vec<u32>> = HashMap::new();
+        for (i, f) in model.faces.iter().enumerate() {
+            let s = f.map(seg_of);
+            // A face belongs to the segment of at least two of its vertices.
+            let owner = if s[0] == s[1] || s[0] == s[2] {
+                Some(s[0])
+            } else if s[1] == s[2] {
+                Some(s[1])
+            } else {
+                None
+            };
+            if let Some(o) = owner {
+                segment_faces.entry(o).or_default().push(i as u32);
+            }
+        }
+        let mut segment_vertices: HashMap<Segment, Vec<u32>> = HashMap::new();
+        for v in 0..model.vertex_count() as u32 {
+            segment_vertices.entry(seg_of(v)).or_default().push(v);
+        }
+        // Incompatible pairs first: an arm in a leg rejects the frame whatever else.
+        let arms = [LeftUpperArm, RightUpperArm, LeftForearm, RightForearm, LeftHand, RightHand];
+        let legs = [LeftThigh, RightThigh, LeftShin, RightShin, LeftFoot, RightFoot];
+        let mut pairs: Vec<(Segment, Segment)> = arms.iter().flat_map(|&a| legs.map(|l| (a, l))).collect();
+        pairs.extend_from_slice(SOLVABLE);
+        let mut neighbours = vec![Vec::new(); model.vertex_count()];
+        for f in &model.faces {
+            for k in 0..3 {
+                let (i, j) = (f[k], f[(k + 1) % 3]);
+                neighbours[i as usize].push(j);
+                neighbours[j as usize].push(i);
+            }
+        }
+        neighbours.iter_mut().for_each(|n| {
+            n.sort_unstable();
+            n.dedup();
+        });
+        SelfCollision { faces: model.faces.clone(), neighbours, segment_faces, segment_vertices, pairs }
+    }
+
+    /// Intersection points between the edges of one segment and the faces
+    /// of the other, both ways.
+    fn intersections(&self, v: &[Vec3], a: Segment, b: Segment) -> Vec<Vec3> {
+        let empty = Vec::new();
+        let fa = self.segment_faces.get(&a).unwrap_or(&empty);
+        let fb = self.segment_faces.get(&b).unwrap_or(&empty);
+        let mut points = Vec::new();
+        for (edges_of, faces_of) in [(fa, fb), (fb, fa)] {
+            // Only faces inside the other segment's box can meet it.
+            let (lo, hi) = edges_of
+                .iter()
+                .flat_map(|&f| self.faces[f as usize])
+                .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), i| {
+                    (lo.min(v[i as usize]), hi.max(v[i as usize]))
+                });
+            let mut grid: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+            for &f in faces_of {
+                let t = self.faces[f as usize].map(|i| v[i as usize]);
+                let (flo, fhi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+                if fhi.cmplt(lo).any() || flo.cmpgt(hi).any() {
+                    continue;
+                }
+                let (c0, c1) = (cell(flo), cell(fhi));
+                for x in c0[0]..=c1[0] {
+                    for y in c0[1]..=c1[1] {
+                        for z in c0[2]..=c1[2] {
+                            grid.entry([x, y, z]).or_default().push(f);
+                        }
+                    }
+                }
+            }
+            if grid.is_empty() {
+                continue;
+            }
+            let mut tested = std::collections::HashSet::new();
+            for &f in edges_of {
+                let tri = self.faces[f as usize];
+                for k in 0..3 {
+                    let (i, j) = (tri[k], tri[(k + 1) % 3]);
+                    if i > j {
+                        continue; // each undirected edge once (the other face has it as j > i)
+                    }
+                    let (p, q) = (v[i as usize], v[j as usize]);
+                    let (c0, c1) = (cell(p.min(q)), cell(p.max(q)));
+                    tested.clear();
+                    for x in c0[0]..=c1[0] {
+                        for y in c0[1]..=c1[1] {
+                            for z in c0[2]..=c1[2] {
+                                for &g in grid.get(&[x, y, z]).into_iter().flatten() {
+                                    let other = self.faces[g as usize];
+                                    // Faces within one ring of the edge touch it
+                                    // by construction, or fold with it in a
+                                    // joint crease: not a collision of parts.
+                                    let close = |o: &u32| {
+                                        *o == i
+                                            || *o == j
+                                            || self.neighbours[i as usize].binary_search(o).is_ok()
+                                            || self.neighbours[j as usize].binary_search(o).is_ok()
+                                    };
+                                    if other.iter().any(close) || !tested.insert(g) {
+                                        continue;
+                                    }
+                                    if let Some(hit) = segment_triangle(p, q, other.map(|o| v[o as usize])) {
+                                        points.push(hit);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        points
+    }
+
+    /// Intersections per designated pair, for diagnostics: (pair name, count).
+    pub fn intersections_by_pair(&self, v: &[Vec3]) -> Vec<(String, usize)> {
+        self.pairs
+            .iter()
+            .map(|&(a, b)| (format!("{} / {}", a.name(), b.name()), self.intersections(v, a, b).len()))
+            .filter(|(_, n)| *n > 0)
+            .collect()
+    }
+
+    /// Number of edge-face intersections over all designated pairs.
+    pub fn count_intersections(&self, v: &[Vec3]) -> usize {
+        self.pairs.iter().map(|&(a, b)| self.intersections(v, a, b).len()).sum()
+    }
+
+    /// Vertices of `inner` near `centre` that lie behind the surface of
+    /// `outer` (inside it), with how deep.
+    fn inside(&self, v: &[Vec3], inner: Segment, outer: Segment, centre: Vec3, radius: f32) -> Vec<(u32, f32)> {
+        let empty = Vec::new();
+        let faces: Vec<[Vec3; 3]> = self
+            .segment_faces
+            .get(&outer)
+            .unwrap_or(&empty)
+            .iter()
+            .map(|&f| self.faces[f as usize].map(|i| v[i as usize]))
+            .filter(|t| t.iter().any(|p| p.distance(centre) < radius + REACH))
+            .collect();
+        let ids = self.segment_vertices.get(&inner).map(Vec::as_slice).unwrap_or(&[]);
+        ids.iter()
+            .filter(|&&i| v[i as usize].distance(centre) < radius)
+            .filter_map(|&i| {
+                let p = v[i as usize];
+                let (q, n) = faces
+                    .iter()
+                    .map(|t| (closest_on_triangle(p, *t), (t[1] - t[0]).cross(t[2] - t[0])))
+                    .min_by(|a, b| p.distance_squared(a.0).total_cmp(&p.distance_squared(b.0)))?;
+                let behind = -(p - q).dot(n.normalize_or_zero());
+                (p.distance(q) < REACH && behind > 0.0).then_some((i, behind))
+            })
+            .collect()
+    }
+
+    /// Separates one intersecting pair: the vertices of each segment that are
+    /// inside the other move to their own side of the plane fitted to the
+    /// intersection points. Returns the number moved and the deepest.
+    fn separate(&self, v: &mut [Vec3], a: Segment, b: Segment, points: &[Vec3]) -> (usize, f32) {
+        let centre = points.iter().copied().sum::<Vec3>() / points.len() as f32;
+        let radius = points.iter().map(|p| p.distance(centre)).fold(0.0, f32::max) + REACH;
+        let ins_a = self.inside(v, a, b, centre, radius);
+        let ins_b = self.inside(v, b, a, centre, radius);
+        let mean = |ids: &[(u32, f32)], s: Segment| {
+            let all = self.segment_vertices.get(&s).map(Vec::as_slice).unwrap_or(&[]);
+            let near: Vec<Vec3> = all.iter().map(|&i| v[i as usize]).filter(|p| p.distance(centre) < radius).collect();
+            let _ = ids;
+            near.iter().copied().sum::<Vec3>() / near.len().max(1) as f32
+        };
+        let towards_a = mean(&ins_a, a) - mean(&ins_b, b);
+        let t = towards_a.normalize_or_zero();
+        let fitted = if points.len() >= 6 {
+            let cov = points.iter().fold(Mat3::ZERO, |m, p| {
+                let d = *p - centre;
+                m + Mat3::from_cols(d * d.x, d * d.y, d * d.z)
+            });
+            smallest_eigenvector(cov)
+        } else {
+            t
+        };
+        // Too few points, or a plane that would slide the parts along each
+        // other rather than apart: separate along the line between them.
+        let mut n = if fitted.dot(t).abs() < 0.5 { t } else { fitted.normalize_or_zero() };
+        if n.dot(t) < 0.0 {
+            n = -n;
+        }
+        // Depth is how far the inside vertices are behind the other surface;
+        // every nearby vertex on the wrong side of the plane moves, so the
+        // two parts end up separated by the plane with the gap between them.
+        let depth = ins_a.iter().chain(&ins_b).map(|&(_, d)| d).fold(0.0, f32::max);
+        let half = SEPARATION / 2.0;
+        let mut moved = 0;
+        for (s, side) in [(a, 1.0f32), (b, -1.0)] {
+            for &i in self.segment_vertices.get(&s).map(Vec::as_slice).unwrap_or(&[]) {
+                let p = v[i as usize];
+                if p.distance(centre) >= radius {
+                    continue;
+                }
+                let d = side * n.dot(p - centre);
+                if d < half {
+                    v[i as usize] += n * side * (half - d);
+                    moved += 1;
+                }
+            }
+        }
+        (moved, depth)
+    }
+
+    /// Detects, classifies and (when solvable) fixes one frame in place.
+    pub fn solve(&self, v: &mut [Vec3]) -> FrameClass {
+        let (mut moved, mut depth, mut any) = (0, 0.0f32, false);
+        for pass in 0..=PASSES {
+            let mut hit = false;
+            for &(a, b) in &self.pairs {
+                let points = self.intersections(v, a, b);
+                if points.is_empty() {
+                    continue;
+                }
+                if a.is_arm() && b.is_leg() {
+                    return FrameClass::Unsolvable { reason: format!("{} intersects {}", a.name(), b.name()) };
+                }
+                if pass == PASSES {
+                    return FrameClass::Unsolvable {
+                        reason: format!("{} and {} still intersect after {PASSES} passes", a.name(), b.name()),
+                    };
+                }
+                hit = true;
+                let (m, d) = self.separate(v, a, b, &points);
+                if d > MAX_DEPTH {
+                    return FrameClass::Unsolvable {
+                        reason: format!("{} penetrates {} by {:.1} cm", a.name(), b.name(), d * 100.0),
+                    };
+                }
+                moved += m;
+                depth = depth.max(d);
+            }
+            any |= hit;
+            if !hit {
+                break;
+            }
+        }
+        if any {
+            FrameClass::Solved { moved, depth }
+        } else {
+            FrameClass::Clean
+        }
+    }
+
+    /// Solves every frame of a posed motion in parallel.
+    pub fn solve_frames(&self, frames: &mut [Posed]) -> (Vec<FrameClass>, Report) {
+        let classes: Vec<FrameClass> = frames.par_iter_mut().map(|f| self.solve(&mut f.vertices)).collect();
+        let mut r = Report::default();
+        for (k, c) in classes.iter().enumerate() {
+            match c {
+                FrameClass::Clean => r.clean += 1,
+                FrameClass::Solved { .. } => r.solved += 1,
+                FrameClass::Unsolvable { reason } => {
+                    r.unsolvable += 1;
+                    if r.first_unsolvable.is_none() {
+                        r.first_unsolvable = Some((k, reason.clone()));
+                    }
+                }
+            }
+        }
+        (classes, r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segment_triangle_hits_and_misses() {
+        let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let hit = segment_triangle(Vec3::new(0.2, 0.2, -1.0), Vec3::new(0.2, 0.2, 1.0), tri).unwrap();
+        assert!(hit.abs_diff_eq(Vec3::new(0.2, 0.2, 0.0), 1e-6));
+        assert!(segment_triangle(Vec3::new(0.2, 0.2, 0.5), Vec3::new(0.2, 0.2, 1.0), tri).is_none());
+        assert!(segment_triangle(Vec3::new(0.8, 0.8, -1.0), Vec3::new(0.8, 0.8, 1.0), tri).is_none());
+    }
+
+    #[test]
+    fn plane_normal_of_a_flat_cloud() {
+        let c = [
+            Vec3::new(1.0, 0.0, 0.01),
+            Vec3::new(-1.0, 0.0, -0.01),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(0.0, -1.0, 0.0),
+        ]
+        .iter()
+        .fold(Mat3::ZERO, |m, d| m + Mat3::from_cols(*d * d.x, *d * d.y, *d * d.z));
+        let n = smallest_eigenvector(c);
+        assert!(n.z.abs() > 0.99, "{n}");
+    }
+}
