@@ -8,6 +8,7 @@ use c3d::body::{JOINTS, JOINT_NAMES};
 use c3d::human::{body_model, load_motion, MotionRequest};
 use c3d::io::{PointCache, Precision, Range};
 use c3d::motion::{procedural, rest_pose};
+use c3d::selfcollision::{FrameClass, SelfCollision};
 use c3d::{Gender, TriMesh};
 use clap::{Args, Subcommand};
 
@@ -55,6 +56,23 @@ impl MotionArgs {
     }
 }
 
+impl BodyArgs {
+    /// Checks --shape against the model, naming the flag.
+    fn check(&self, model: &c3d::BodyModel) -> anyhow::Result<()> {
+        if self.shape.len() > model.num_betas {
+            bail!(
+                "--shape: {} values, but the body model has {} shape coefficients",
+                self.shape.len(),
+                model.num_betas
+            );
+        }
+        if let Some(b) = self.shape.iter().find(|b| !b.is_finite()) {
+            bail!("--shape: {b} is not a finite number");
+        }
+        Ok(())
+    }
+}
+
 fn parse_gender(s: &str) -> Result<Gender, String> {
     s.parse::<Gender>().map_err(|e| e.to_string())
 }
@@ -71,6 +89,9 @@ pub enum MotionCmd {
         motion: String,
         #[command(flatten)]
         motion_args: MotionArgs,
+        /// The body whose self-collisions are counted.
+        #[command(flatten)]
+        body: BodyArgs,
     },
     /// Write the posed body animation as a point cache (.pc16 or .pc2) plus its OBJ.
     #[command(after_help = "Writes OUT and, beside it, an OBJ of the first frame with the same name.\n\
@@ -96,7 +117,8 @@ pub fn body(
     w: &mut dyn Write,
 ) -> anyhow::Result<Outcome> {
     let model = body_model(body.gender, body.body_model.as_deref())?;
-    let (vertices, what) = match motion {
+    body.check(&model)?;
+    let (mut vertices, what) = match motion {
         None => {
             if frame.is_some() {
                 bail!("--frame needs --motion");
@@ -114,11 +136,19 @@ pub fn body(
             (posed.frames[f].vertices.clone(), format!("{} frame {f} of {}", m.name, m.frames()))
         }
     };
+    let class = SelfCollision::new(&model).solve(&mut vertices);
     let mesh = TriMesh { positions: vertices, faces: model.faces.clone(), ..Default::default() };
     c3d::io::write_obj(out, &mesh)?;
     let r = Range::of(&mesh.positions);
     writeln!(w, "wrote {} ({}, {}, {} vertices)", out.display(), body.gender.name(), what, mesh.positions.len())?;
     writeln!(w, "height {:.3} m, feet at z = {:.3}", r.max.z - r.min.z, r.min.z)?;
+    match class {
+        FrameClass::Clean => writeln!(w, "self-collision: none")?,
+        FrameClass::Solved { moved, depth } => {
+            writeln!(w, "self-collision: solved ({moved} vertices moved; deepest {:.1} mm)", depth * 1000.0)?
+        }
+        FrameClass::Unsolvable { reason } => writeln!(w, "warning: unsolvable self-collision: {reason}")?,
+    }
     Ok(Outcome::Success)
 }
 
@@ -129,8 +159,12 @@ pub fn motion(cmd: MotionCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                 writeln!(w, "{name:<12} {about}")?;
             }
         }
-        MotionCmd::Show { motion, motion_args } => {
+        MotionCmd::Show { motion, motion_args, body } => {
             let m = load_motion(&motion_args.request(&motion))?;
+            let model = body_model(body.gender, body.body_model.as_deref())?;
+            body.check(&model)?;
+            let mut posed = model.pose_motion(&body.shape, &m)?;
+            let (_, report) = SelfCollision::new(&model).solve_frames(&mut posed.frames);
             writeln!(w, "motion    {}", m.name)?;
             writeln!(w, "frames    {} at {} fps ({:.2} s)", m.frames(), m.fps, m.duration())?;
             let t = Range::of(&m.trans);
@@ -149,11 +183,23 @@ pub fn motion(cmd: MotionCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                     JOINT_NAMES[j], lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
                 )?;
             }
+            writeln!(
+                w,
+                "self-collision ({}): {} clean, {} solvable, {} unsolvable frames",
+                body.gender.name(),
+                report.clean,
+                report.solved,
+                report.unsolvable
+            )?;
+            if let Some((frame, reason)) = report.first_unsolvable {
+                writeln!(w, "first unsolvable frame {frame}: {reason}")?;
+            }
         }
         MotionCmd::Export { motion, out, motion_args, body } => {
             let precision = Precision::from_path(&out)?;
             let m = load_motion(&motion_args.request(&motion))?;
             let model = body_model(body.gender, body.body_model.as_deref())?;
+            body.check(&model)?;
             let posed = model.pose_motion(&body.shape, &m)?;
             let points = model.vertex_count();
             let data = posed.frames.iter().flat_map(|f| f.vertices.iter().copied()).collect();

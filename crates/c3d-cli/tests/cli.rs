@@ -171,7 +171,9 @@ fn usage_errors_exit_2_and_help_has_examples() {
     for sub in ["inspect", "convert", "diff", "demo"] {
         c3d().args(["pc16", sub, "--help"]).assert().success().stdout(predicate::str::contains("Example"));
     }
-    c3d().args(["device", "--help"]).assert().success().stdout(predicate::str::contains("Example"));
+    for args in [&["device"][..], &["body"], &["motion", "list"], &["motion", "show"], &["motion", "export"]] {
+        c3d().args(args).arg("--help").assert().success().stdout(predicate::str::contains("Example"));
+    }
 }
 
 #[test]
@@ -199,4 +201,76 @@ fn device_reports_the_adapter() {
     let out = c3d().args(["device", "--json"]).assert().success().get_output().stdout.clone();
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     assert!(v["name"].as_str().is_some_and(|n| !n.is_empty()));
+}
+
+#[test]
+fn body_writes_a_standing_obj_and_a_posed_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rest, walk) = (dir.path().join("rest.obj"), dir.path().join("walk.obj"));
+    c3d().args(["body", "--gender", "male", "--shape", "1,-0.5", "--out"]).arg(&rest).assert().success().stdout(
+        predicate::str::contains("male, rest pose, 13380 vertices").and(predicate::str::contains("feet at z = 0.000")),
+    );
+    let mesh = c3d::io::read_obj(&rest).unwrap();
+    assert_eq!((mesh.positions.len(), mesh.faces.len()), (13_380, 26_756));
+    c3d()
+        .args(["body", "--motion", "walk", "--frame", "30", "--out"])
+        .arg(&walk)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("walk frame 30 of 301").and(predicate::str::contains("self-collision:")));
+    let posed = c3d::io::read_obj(&walk).unwrap();
+    let moved =
+        posed.positions.iter().zip(&c3d::io::read_obj(&rest).unwrap().positions).any(|(a, b)| a.distance(*b) > 0.1);
+    assert!(moved);
+}
+
+#[test]
+fn body_and_motion_bad_input_is_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.obj");
+    let fails = |args: &[&str], reason: &str| {
+        let a = c3d().args(args).arg("--out").arg(&out).assert().code(1);
+        let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
+        assert!(err.lines().count() == 1 && err.starts_with("error: ") && err.contains(reason), "{err}");
+    };
+    fails(&["body", "--shape", "1,2,3,4,5,6,7,8,9,10,11"], "--shape: 11 values");
+    fails(&["body", "--motion", "moonwalk"], "unknown motion \"moonwalk\"; built-in motions: walk");
+    fails(&["body", "--motion", "walk", "--frame", "999"], "frame 999 out of range");
+    fails(&["body", "--motion", "walk", "--speed", "9"], "speed 9 is outside");
+    let npz = dir.path().join("bad.npz");
+    std::fs::write(&npz, b"not a zip").unwrap();
+    fails(&["body", "--body-model", npz.to_str().unwrap()], &format!("{}: not an npz", npz.display()));
+    fails(&["body", "--motion", npz.to_str().unwrap()], &format!("{}: not an npz", npz.display()));
+    let bvh = dir.path().join("bad.bvh");
+    std::fs::write(&bvh, "HIERARCHY\nROOT Hips\n{\n  CHANNELS 1 Wobble\n").unwrap();
+    fails(&["body", "--motion", bvh.to_str().unwrap()], &format!("{}: line 4: unknown channel", bvh.display()));
+    assert!(!out.exists(), "nothing written on error");
+    c3d().args(["body", "--gender", "robot", "--out"]).arg(&out).assert().code(2);
+}
+
+#[test]
+fn motion_list_show_and_export() {
+    let out = c3d().args(["motion", "list"]).assert().success().get_output().stdout.clone();
+    let text = String::from_utf8(out).unwrap();
+    for name in ["walk", "run", "jump", "turn", "wave", "squat", "arms_raise", "dance"] {
+        assert!(text.lines().any(|l| l.starts_with(name)), "{name} missing from\n{text}");
+    }
+    c3d().args(["motion", "show", "jump", "--seconds", "2"]).assert().success().stdout(
+        predicate::str::contains("frames    61 at 30 fps (2.00 s)")
+            .and(predicate::str::contains("left_knee"))
+            .and(predicate::str::contains("self-collision (female):")),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let pc2 = dir.path().join("walk.pc2");
+    c3d().args(["motion", "export", "walk", "--seconds", "1", "--out"]).arg(&pc2).assert().success();
+    let cache = PointCache::read(&pc2).unwrap();
+    let obj = c3d::io::read_obj(dir.path().join("walk.obj")).unwrap();
+    assert_eq!((cache.points(), cache.samples()), (obj.positions.len(), 31));
+    let pc16 = dir.path().join("walk.pc16");
+    c3d()
+        .args(["motion", "export", "walk", "--seconds", "3", "--out"])
+        .arg(&pc16)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("warning: world positions"));
 }
