@@ -6,13 +6,20 @@
 //! Rust host side in `kernels/X.rs` and a CPU twin in `cpu/X.rs` that takes
 //! its bindings in the WGSL `@binding` order, so the two read side by side.
 //!
-//! Built so far: the device and the predict (integrate) kernel. The cloth
-//! solver itself (springs, bending, collisions) is not built yet.
+//! The solver (`solver.rs`) runs small-step XPBD: predict, coloured
+//! Gauss–Seidel distance constraints, body collision, finalize.
 
+pub mod cloth;
 pub mod cpu;
 pub mod device;
+pub mod fabric;
 pub mod kernels;
+pub mod proximity;
 pub mod shaders;
+pub mod solver;
 
 pub use device::{AdapterSummary, DeviceError, Gpu};
+pub use cloth::{Cloth, ClothSpec};
+pub use fabric::Fabric;
 pub use kernels::integrate::{IntegrateParams, Integrator, Particles};
+pub use solver::{Backend, Config, SimError, Solver};

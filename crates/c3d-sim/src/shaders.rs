@@ -17,8 +17,17 @@ macro_rules! shader {
 /// The predict step: gravity and symplectic Euler.
 pub const INTEGRATE: Shader = shader!("integrate.wgsl");
 
+/// Solver substep stage 1: predict.
+pub const PREDICT: Shader = shader!("predict.wgsl");
+/// Solver substep stage 2: XPBD distance constraints, one colour.
+pub const DISTANCE: Shader = shader!("distance.wgsl");
+/// Solver substep stage 3: body collision.
+pub const COLLIDE: Shader = shader!("collide.wgsl");
+/// Solver substep stage 4: velocities and damping.
+pub const FINALIZE: Shader = shader!("finalize.wgsl");
+
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
-pub const ALL: &[Shader] = &[INTEGRATE];
+pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, COLLIDE, FINALIZE];
 
 #[cfg(test)]
 mod tests {

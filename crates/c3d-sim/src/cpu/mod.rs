@@ -2,3 +2,4 @@
 //! Each takes its bindings in the shader's `@binding` order.
 
 pub mod integrate;
+pub mod solver;

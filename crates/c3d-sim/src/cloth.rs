@@ -1,0 +1,243 @@
+//! A garment mesh turned into what the solver needs: per-vertex inverse
+//! masses and distance constraints with compliances, coloured so that no two
+//! constraints of a colour share a vertex.
+//!
+//! **Model.** Stretch (and shear: Blender's presets set them equal) are
+//! springs on mesh edges. Bending uses Blender's "linear" model: springs
+//! across each interior edge between the two opposite vertices. Elastic
+//! bands are edges between marked vertices, with a shorter rest length and a
+//! stiffer spring; sewing springs have rest length 0.
+//!
+//! **Units.** Vertex mass = density × a third of the adjacent triangle area.
+//! An edge spring's stiffness is k = 3·Y·A_e/L² (Y = stretch, N/m; A_e = a
+//! third of the adjacent area; on a regular triangle lattice this gives the
+//! membrane modulus Y), a bending spring's k = 3·B·A_e/d⁴ (B = bending
+//! rigidity, N·m; d = its rest length). Both follow the mesh's own areas and
+//! lengths, so a fabric behaves the same at any resolution.
+
+use c3d_core::glam::Vec3;
+use c3d_core::TriMesh;
+
+use crate::fabric::Fabric;
+
+/// One distance constraint. Keep in sync with `Constraint` in shaders/distance.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Constraint {
+    pub i: u32,
+    pub j: u32,
+    pub rest: f32,
+    /// Compliance, m/N.
+    pub compliance: f32,
+}
+
+/// What the garment stage marks on a mesh.
+#[derive(Clone, Debug, Default)]
+pub struct ClothSpec {
+    /// Pin weight per vertex (≥ 0.999 is fixed); empty = none.
+    pub pins: Vec<f32>,
+    /// Vertices on elastic bands (cuffs, waist); empty = none.
+    pub elastic: Vec<bool>,
+    /// Vertex pairs sewn together.
+    pub sewing: Vec<(u32, u32)>,
+}
+
+/// Elastic bands: rest-length factor and stiffness factor.
+pub const ELASTIC_REST: f32 = 0.85;
+pub const ELASTIC_STIFFNESS: f32 = 4.0;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ClothError {
+    #[error("the garment mesh is invalid: {0}")]
+    Mesh(#[from] c3d_core::MeshError),
+    #[error("the garment mesh has no triangles")]
+    Empty,
+    #[error("{what} has {got} entries for {vertices} vertices")]
+    Length { what: &'static str, got: usize, vertices: usize },
+    #[error("sewing pair ({0}, {1}) is out of range")]
+    Sewing(u32, u32),
+    #[error("more than 128 constraint colours are needed (a vertex has too many neighbours)")]
+    TooManyColors,
+}
+
+/// The solver's view of one cloth.
+#[derive(Clone, Debug)]
+pub struct Cloth {
+    pub rest: Vec<Vec3>,
+    pub inv_mass: Vec<f32>,
+    /// Constraints sorted by colour.
+    pub constraints: Vec<Constraint>,
+    /// (first, count) per colour.
+    pub colors: Vec<(u32, u32)>,
+    pub faces: Vec<[u32; 3]>,
+    /// Index of the first bending constraint's kind per constraint: 0 stretch, 1 bending, 2 elastic, 3 sewing.
+    pub kinds: Vec<u8>,
+    pub total_mass: f32,
+}
+
+fn tri_area(p: &[Vec3], f: [u32; 3]) -> f32 {
+    let [a, b, c] = f.map(|i| p[i as usize]);
+    0.5 * (b - a).cross(c - a).length()
+}
+
+impl Cloth {
+    pub fn new(mesh: &TriMesh, fabric: &Fabric, spec: &ClothSpec) -> Result<Cloth, ClothError> {
+        mesh.validate()?;
+        let n = mesh.positions.len();
+        if mesh.faces.is_empty() {
+            return Err(ClothError::Empty);
+        }
+        for (what, got) in [("pins", spec.pins.len()), ("elastic", spec.elastic.len())] {
+            if got != 0 && got != n {
+                return Err(ClothError::Length { what, got, vertices: n });
+            }
+        }
+        let p = &mesh.positions;
+        let mut vertex_area = vec![0.0f32; n];
+        // Edge → (area share, opposite vertices).
+        let mut edges: std::collections::BTreeMap<(u32, u32), (f32, Vec<u32>)> = Default::default();
+        for f in &mesh.faces {
+            let a = tri_area(p, *f);
+            for k in 0..3 {
+                vertex_area[f[k] as usize] += a / 3.0;
+                let (i, j, o) = (f[k], f[(k + 1) % 3], f[(k + 2) % 3]);
+                let e = edges.entry((i.min(j), i.max(j))).or_default();
+                e.0 += a / 3.0;
+                e.1.push(o);
+            }
+        }
+        let pinned = |v: usize| spec.pins.get(v).is_some_and(|&w| w >= 0.999);
+        let inv_mass: Vec<f32> = (0..n)
+            .map(|v| if pinned(v) || vertex_area[v] <= 0.0 { 0.0 } else { 1.0 / (fabric.density * vertex_area[v]) })
+            .collect();
+        let total_mass = vertex_area.iter().sum::<f32>() * fabric.density;
+        let elastic = |v: u32| spec.elastic.get(v as usize).copied().unwrap_or(false);
+        let mut list: Vec<(Constraint, u8)> = Vec::new();
+        for (&(i, j), (area, opposite)) in &edges {
+            let len = p[i as usize].distance(p[j as usize]);
+            if len <= 0.0 {
+                continue;
+            }
+            let band = elastic(i) && elastic(j);
+            let k = 3.0 * fabric.stretch * area / (len * len) * if band { ELASTIC_STIFFNESS } else { 1.0 };
+            let rest = if band { len * ELASTIC_REST } else { len };
+            list.push((Constraint { i, j, rest, compliance: 1.0 / k }, if band { 2 } else { 0 }));
+            if let [c, d] = opposite[..] {
+                let dist = p[c as usize].distance(p[d as usize]);
+                if dist > 0.0 && fabric.bending > 0.0 {
+                    let k = 3.0 * fabric.bending * area / dist.powi(4);
+                    list.push((Constraint { i: c, j: d, rest: dist, compliance: 1.0 / k }, 1));
+                }
+            }
+        }
+        for &(i, j) in &spec.sewing {
+            if i as usize >= n || j as usize >= n || i == j {
+                return Err(ClothError::Sewing(i, j));
+            }
+            let k = 3.0 * fabric.stretch;
+            list.push((Constraint { i, j, rest: 0.0, compliance: 1.0 / k }, 3));
+        }
+        // Greedy colouring: the lowest colour neither endpoint uses yet.
+        let mut used = vec![0u128; n];
+        let mut colored: Vec<(u32, Constraint, u8)> = Vec::with_capacity(list.len());
+        for (c, kind) in list {
+            let free = !(used[c.i as usize] | used[c.j as usize]);
+            if free == 0 {
+                return Err(ClothError::TooManyColors);
+            }
+            let color = free.trailing_zeros();
+            used[c.i as usize] |= 1 << color;
+            used[c.j as usize] |= 1 << color;
+            colored.push((color, c, kind));
+        }
+        colored.sort_by_key(|(color, _, _)| *color);
+        let mut colors: Vec<(u32, u32)> = Vec::new();
+        for (k, (color, _, _)) in colored.iter().enumerate() {
+            if colors.len() <= *color as usize {
+                colors.push((k as u32, 0));
+            }
+            colors[*color as usize].1 += 1;
+        }
+        Ok(Cloth {
+            rest: p.clone(),
+            inv_mass,
+            kinds: colored.iter().map(|c| c.2).collect(),
+            constraints: colored.into_iter().map(|c| c.1).collect(),
+            colors,
+            faces: mesh.faces.clone(),
+            total_mass,
+        })
+    }
+
+    pub fn vertex_count(&self) -> usize {
+        self.rest.len()
+    }
+}
+
+/// A flat rectangular grid in the XZ plane (vertical, Z up), `w` × `h`
+/// metres, `spacing` apart, top edge at z = `top`: the test sheet.
+pub fn grid(w: f32, h: f32, spacing: f32, top: f32) -> TriMesh {
+    let (nx, nz) = ((w / spacing).round() as usize + 1, (h / spacing).round() as usize + 1);
+    let mut m = TriMesh::default();
+    for r in 0..nz {
+        for c in 0..nx {
+            m.positions.push(Vec3::new(c as f32 * w / (nx - 1) as f32 - w / 2.0, 0.0, top - r as f32 * h / (nz - 1) as f32));
+        }
+    }
+    for r in 0..nz - 1 {
+        for c in 0..nx - 1 {
+            let a = (r * nx + c) as u32;
+            let (b, d, e) = (a + 1, a + nx as u32, a + nx as u32 + 1);
+            // Alternate the diagonal so the sheet has no preferred shear direction.
+            if (r + c) % 2 == 0 {
+                m.faces.extend([[a, d, b], [b, d, e]]);
+            } else {
+                m.faces.extend([[a, d, e], [a, e, b]]);
+            }
+        }
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colours_are_independent_and_masses_sum_to_density_times_area() {
+        let mesh = grid(1.0, 0.5, 0.05, 1.0);
+        let f = Fabric::preset("cotton").unwrap();
+        let c = Cloth::new(&mesh, &f, &ClothSpec::default()).unwrap();
+        assert!((c.total_mass - 0.2 * 0.5).abs() < 1e-5);
+        for &(first, count) in &c.colors {
+            let mut seen = std::collections::HashSet::new();
+            for k in &c.constraints[first as usize..(first + count) as usize] {
+                assert!(seen.insert(k.i) && seen.insert(k.j), "colour shares a vertex");
+            }
+        }
+        assert!(c.colors.len() <= 24, "{} colours", c.colors.len());
+        let stretch = c.kinds.iter().filter(|&&k| k == 0).count();
+        assert_eq!(stretch, 21 * 10 + 20 * 11 + 20 * 10, "grid edges");
+    }
+
+    #[test]
+    fn stiffness_is_resolution_independent() {
+        // The summed stiffness of the horizontal edges across a 1 m wide strip,
+        // in series over its height, is the same at 2 cm and 5 cm.
+        let f = Fabric::preset("denim").unwrap();
+        for spacing in [0.02, 0.05] {
+            let c = Cloth::new(&grid(1.0, 1.0, spacing, 1.0), &f, &ClothSpec::default()).unwrap();
+            let k_sum: f32 =
+                c.constraints.iter().zip(&c.kinds).filter(|(_, &k)| k == 0).map(|(c, _)| 1.0 / c.compliance).sum();
+            // Total edge stiffness x rest length² ≈ 3·Y·area (each edge: 3·Y·A_e).
+            let e: f32 = c
+                .constraints
+                .iter()
+                .zip(&c.kinds)
+                .filter(|(_, &k)| k == 0)
+                .map(|(c, _)| c.rest * c.rest / c.compliance)
+                .sum();
+            assert!((e - 3.0 * f.stretch * 1.0).abs() / (3.0 * f.stretch) < 0.01, "{spacing}: {e} ({k_sum})");
+        }
+    }
+}

@@ -1,0 +1,146 @@
+//! CPU twins of the solver kernels, each read beside its shader:
+//! `predict` ↔ shaders/predict.wgsl, `distance` ↔ shaders/distance.wgsl,
+//! `collide` ↔ shaders/collide.wgsl, `finalize` ↔ shaders/finalize.wgsl.
+//! Bindings come in the shaders' `@binding` order. Per-vertex stages run in
+//! parallel with rayon; a colour's constraints touch disjoint vertices, so
+//! they are applied in order with the same result as the GPU's.
+#![allow(clippy::needless_range_loop)] // index loops mirror the shaders
+
+use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
+use rayon::prelude::*;
+
+use crate::cloth::Constraint;
+use crate::solver::StepParams;
+
+pub fn predict(p: &StepParams, pos: &mut [Vec4], prev: &mut [Vec4], vel: &mut [Vec4]) {
+    let g = Vec3::from_array(p.gravity);
+    pos.par_iter_mut().zip(prev.par_iter_mut()).zip(vel.par_iter_mut()).take(p.count as usize).for_each(
+        |((x, pr), v)| {
+            *pr = *x;
+            if x.w == 0.0 {
+                return;
+            }
+            let nv = (v.xyz() + g * p.dt) / (1.0 + p.drag * p.dt);
+            *v = nv.extend(0.0);
+            *x = (x.xyz() + nv * p.dt).extend(x.w);
+        },
+    );
+}
+
+/// One colour of constraints.
+pub fn distance(p: &StepParams, first: u32, count: u32, pos: &mut [Vec4], cons: &[Constraint]) {
+    for c in &cons[first as usize..(first + count) as usize] {
+        let (a, b) = (pos[c.i as usize], pos[c.j as usize]);
+        let w = a.w + b.w;
+        let d = a.xyz() - b.xyz();
+        let len = d.length();
+        if w == 0.0 || len < 1e-9 {
+            continue;
+        }
+        let n = d / len;
+        let dl = -(len - c.rest) / (w + c.compliance / (p.dt * p.dt));
+        pos[c.i as usize] = (a.xyz() + n * (a.w * dl)).extend(a.w);
+        pos[c.j as usize] = (b.xyz() - n * (b.w * dl)).extend(b.w);
+    }
+}
+
+/// The point of triangle `t` closest to `q` (Ericson 5.1.5), as the shader's `closest`.
+pub fn closest_on_triangle(q: Vec3, [a, b, c]: [Vec3; 3]) -> Vec3 {
+    let (ab, ac, ap) = (b - a, c - a, q - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = q - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = q - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn collide(
+    p: &StepParams,
+    pos: &mut [Vec4],
+    prev: &[Vec4],
+    body_from: &[Vec4],
+    body_to: &[Vec4],
+    tris: &[[u32; 4]],
+    candidates: &[[u32; 4]],
+) {
+    let body_at = |v: u32| body_from[v as usize].xyz().lerp(body_to[v as usize].xyz(), p.alpha);
+    pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
+        let x = *xi;
+        if x.w == 0.0 {
+            return;
+        }
+        let (mut best, mut hit, mut normal, mut motion) = (1e30f32, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
+        for &t in &candidates[i] {
+            if t >= p.body_tris {
+                continue;
+            }
+            let f = tris[t as usize];
+            let (a, b, c) = (body_at(f[0]), body_at(f[1]), body_at(f[2]));
+            let q = closest_on_triangle(x.xyz(), [a, b, c]);
+            let d2 = (x.xyz() - q).dot(x.xyz() - q);
+            if d2 < best {
+                best = d2;
+                hit = q;
+                normal = (b - a).cross(c - a).normalize();
+                motion = (body_to[f[0] as usize].xyz() + body_to[f[1] as usize].xyz() + body_to[f[2] as usize].xyz()
+                    - body_from[f[0] as usize].xyz()
+                    - body_from[f[1] as usize].xyz()
+                    - body_from[f[2] as usize].xyz())
+                    / 3.0;
+            }
+        }
+        if best >= 1e30 {
+            return;
+        }
+        let depth = (x.xyz() - hit).dot(normal);
+        if depth >= p.margin {
+            return;
+        }
+        let mut y = x.xyz() + normal * (p.margin - depth);
+        let body_step = motion / p.substeps.max(1) as f32;
+        let rel = (y - prev[i].xyz()) - body_step;
+        let tangential = rel - normal * rel.dot(normal);
+        let tl = tangential.length();
+        if tl > 0.0 {
+            let cut = tl.min(p.friction * (p.margin - depth));
+            y -= tangential * (cut / tl);
+        }
+        *xi = y.extend(x.w);
+    });
+}
+
+pub fn finalize(p: &StepParams, pos: &[Vec4], prev: &[Vec4], vel: &mut [Vec4]) {
+    vel.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, v)| {
+        let x = pos[i];
+        if x.w == 0.0 {
+            *v = Vec4::ZERO;
+            return;
+        }
+        let nv = (x.xyz() - prev[i].xyz()) / p.dt;
+        *v = (nv / (1.0 + p.damping * p.dt)).extend(0.0);
+    });
+}

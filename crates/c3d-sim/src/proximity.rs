@@ -1,0 +1,79 @@
+//! Body proximity, once per frame on the CPU: for each cloth vertex, the few
+//! body triangles nearest to it, which the collision kernel then checks every
+//! substep as the body moves.
+//!
+//! obvhs has no nearest-triangle query (toolchain.md), so this culls with its
+//! box query: a box of half-size `reach` around the vertex, then exact
+//! point–triangle distances on what the box touches. The BVH is rebuilt per
+//! frame from the body at the frame's end (a fast build, milliseconds).
+
+use c3d_core::glam::{Vec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::bvh2::Bvh2;
+use obvhs::triangle::Triangle;
+use obvhs::BvhBuildParams;
+use rayon::prelude::*;
+
+use crate::cpu::solver::closest_on_triangle;
+
+/// Candidate triangles per cloth vertex.
+pub const CANDIDATES: usize = 4;
+/// Marks an empty candidate slot (also in shaders/collide.wgsl).
+pub const NONE: u32 = u32::MAX;
+
+/// The body's triangles, with a BVH over their positions at one instant.
+pub struct BodyBvh {
+    bvh: Bvh2,
+    tris: Vec<[Vec3; 3]>,
+}
+
+impl BodyBvh {
+    pub fn new(vertices: &[Vec3], faces: &[[u32; 3]]) -> BodyBvh {
+        let tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| vertices[i as usize])).collect();
+        let prims: Vec<Triangle> =
+            tris.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
+        let bvh = build_bvh2_from_tris(&prims, BvhBuildParams::fastest_build(), &mut Default::default());
+        BodyBvh { bvh, tris }
+    }
+
+    /// The nearest triangles within `reach` of each point, nearest first.
+    pub fn candidates(&self, points: &[Vec3], reach: f32) -> Vec<[u32; CANDIDATES]> {
+        points
+            .par_iter()
+            .map(|&p| {
+                let mut best = [(f32::INFINITY, NONE); CANDIDATES];
+                let r = Vec3A::splat(reach);
+                let pa = Vec3A::from(p);
+                self.bvh.aabb_traverse(Aabb::new(pa - r, pa + r), |bvh, node| {
+                    let n = &bvh.nodes[node as usize];
+                    for k in n.first_index..n.first_index + n.prim_count {
+                        let t = bvh.primitive_indices[k as usize];
+                        let d = p.distance_squared(closest_on_triangle(p, self.tris[t as usize]));
+                        if d < best[CANDIDATES - 1].0 {
+                            best[CANDIDATES - 1] = (d, t);
+                            best.sort_by(|a, b| a.0.total_cmp(&b.0));
+                        }
+                    }
+                    true
+                });
+                best.map(|(_, t)| t)
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_the_nearest_triangles() {
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(5.0, 0.0, 0.0), Vec3::new(6.0, 0.0, 0.0), Vec3::new(5.0, 1.0, 0.0)];
+        let bvh = BodyBvh::new(&v, &[[0, 1, 2], [3, 4, 5]]);
+        let c = bvh.candidates(&[Vec3::new(0.2, 0.2, 0.05), Vec3::new(5.2, 0.2, -0.05), Vec3::new(2.5, 0.0, 3.0)], 0.1);
+        assert_eq!(c[0], [0, NONE, NONE, NONE]);
+        assert_eq!(c[1], [1, NONE, NONE, NONE]);
+        assert_eq!(c[2], [NONE; 4], "nothing within reach");
+    }
+}

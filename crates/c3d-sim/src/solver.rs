@@ -1,0 +1,470 @@
+//! The cloth solver: small-step XPBD.
+//!
+//! **One substep** is declared once, here, and run by both executors (GPU
+//! and CPU twin): predict → distance constraints (Gauss–Seidel by colour,
+//! `iterations` sweeps) → body collision → finalize. The CPU prepares data
+//! once per frame only (body positions at the frame's start and end, and
+//! each cloth vertex's candidate body triangles); every substep of a frame
+//! is encoded into one GPU submission.
+//!
+//! Why XPBD with small steps: CLOTH3D's stiffness at 1 cm resolution makes
+//! explicit mass-spring integration need thousands of steps per second; XPBD
+//! is unconditionally stable, its compliance gives physical stiffness (N/m)
+//! rather than an iteration-dependent one, and many small steps with few
+//! iterations converge better than few steps with many (Macklin et al. 2019).
+//! Colouring makes Gauss–Seidel parallel without atomics, so a rerun on the
+//! same device is bit-identical.
+
+use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
+use wgpu::util::DeviceExt;
+
+use crate::cloth::{Cloth, Constraint};
+use crate::cpu;
+use crate::device::{DeviceError, Gpu};
+use crate::fabric::Fabric;
+use crate::proximity::{BodyBvh, NONE};
+use crate::shaders;
+
+/// Uniforms of one substep. Keep in sync with `StepParams` in shaders/predict.wgsl
+/// (and the copies in distance.wgsl, collide.wgsl, finalize.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct StepParams {
+    pub gravity: [f32; 3],
+    pub dt: f32,
+    pub drag: f32,
+    pub damping: f32,
+    pub margin: f32,
+    pub friction: f32,
+    pub alpha: f32,
+    pub count: u32,
+    pub body_tris: u32,
+    pub substeps: u32,
+}
+
+/// A colour's constraint range. Keep in sync with `ColorRange` in shaders/distance.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ColorRange {
+    pub first: u32,
+    pub count: u32,
+}
+
+/// Solver settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Config {
+    /// m/s², Z up.
+    pub gravity: Vec3,
+    /// Frame length, s (1/30 for CLOTH3D).
+    pub frame_dt: f32,
+    /// Substeps per frame; 15 at 30 fps is 450 per second, inside CLOTH3D's 420–600.
+    pub substeps: u32,
+    /// Gauss–Seidel sweeps over the constraints per substep.
+    pub iterations: u32,
+    /// Cloth–body distance kept, m (2 mm, as the paper).
+    pub margin: f32,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config { gravity: Vec3::new(0.0, 0.0, -9.81), frame_dt: 1.0 / 30.0, substeps: 15, iterations: 2, margin: 0.002 }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("frame {frame}: the simulation became unstable ({what})")]
+    Unstable { frame: usize, what: String },
+    #[error("the body has {got} vertices, expected {expected}")]
+    BodyMismatch { got: usize, expected: usize },
+    #[error(transparent)]
+    Device(#[from] DeviceError),
+}
+
+/// Which executor runs the substeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    Gpu,
+    Cpu,
+}
+
+/// Per-frame quality figures (paper's checks and ours).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FrameQuality {
+    /// Cloth vertices more than the margin behind the body surface.
+    pub inside_body: usize,
+    /// Deepest such vertex, m.
+    pub deepest_inside: f32,
+    pub max_strain: f32,
+    pub mean_strain: f32,
+    /// Kinetic energy, J.
+    pub kinetic_energy: f32,
+}
+
+struct GpuState {
+    pos: wgpu::Buffer,
+    vel: wgpu::Buffer,
+    body_from: wgpu::Buffer,
+    body_to: wgpu::Buffer,
+    candidates: wgpu::Buffer,
+    params: wgpu::Buffer,
+    ranges: wgpu::Buffer,
+    predict: (wgpu::ComputePipeline, wgpu::BindGroup),
+    distance: (wgpu::ComputePipeline, wgpu::BindGroup),
+    collide: Option<(wgpu::ComputePipeline, wgpu::BindGroup)>,
+    finalize: (wgpu::ComputePipeline, wgpu::BindGroup),
+    stride: u64,
+}
+
+struct CpuState {
+    prev: Vec<Vec4>,
+    body_from: Vec<Vec4>,
+    body_to: Vec<Vec4>,
+    candidates: Vec<[u32; 4]>,
+}
+
+enum Exec<'g> {
+    Gpu(&'g Gpu, Box<GpuState>),
+    Cpu(CpuState),
+}
+
+/// A cloth being simulated, on either backend.
+pub struct Solver<'g> {
+    pub cloth: Cloth,
+    pub fabric: Fabric,
+    pub config: Config,
+    body_faces: Vec<[u32; 3]>,
+    body_vertices: usize,
+    tris: Vec<[u32; 4]>,
+    /// Positions (w = inverse mass) and velocities after the last frame.
+    pos: Vec<Vec4>,
+    vel: Vec<Vec4>,
+    exec: Exec<'g>,
+    frame: usize,
+}
+
+const WG: u32 = 64;
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn uniform_entry(binding: u32, size: u64) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: true,
+            min_binding_size: wgpu::BufferSize::new(size),
+        },
+        count: None,
+    }
+}
+
+/// A pipeline and its bind group; `uniforms` are (buffer, size) bound with
+/// dynamic offsets at bindings 0.., then `storage` buffers follow.
+fn pipeline(
+    gpu: &Gpu,
+    shader: shaders::Shader,
+    uniforms: &[(&wgpu::Buffer, u64)],
+    storage: &[(&wgpu::Buffer, bool)],
+) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
+    let d = &gpu.device;
+    let mut entries: Vec<wgpu::BindGroupLayoutEntry> =
+        uniforms.iter().enumerate().map(|(k, (_, size))| uniform_entry(k as u32, *size)).collect();
+    entries.extend(storage.iter().enumerate().map(|(k, (_, ro))| storage_entry((uniforms.len() + k) as u32, *ro)));
+    let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(shader.name), entries: &entries });
+    let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(shader.name),
+        source: wgpu::ShaderSource::Wgsl(shader.source.into()),
+    });
+    let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some(shader.name),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let pipe = d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(shader.name),
+        layout: Some(&pl),
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let mut bind: Vec<wgpu::BindGroupEntry> = uniforms
+        .iter()
+        .enumerate()
+        .map(|(k, (b, size))| wgpu::BindGroupEntry {
+            binding: k as u32,
+            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: b,
+                offset: 0,
+                size: wgpu::BufferSize::new(*size),
+            }),
+        })
+        .collect();
+    bind.extend(storage.iter().enumerate().map(|(k, (b, _))| wgpu::BindGroupEntry {
+        binding: (uniforms.len() + k) as u32,
+        resource: b.as_entire_binding(),
+    }));
+    let group = d.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(shader.name), layout: &layout, entries: &bind });
+    (pipe, group)
+}
+
+impl<'g> Solver<'g> {
+    /// A solver for `cloth`, colliding with a body mesh of `body_vertices`
+    /// vertices and `body_faces` (none: no body). `gpu` selects the GPU
+    /// backend; `None` runs the CPU twin.
+    pub fn new(
+        gpu: Option<&'g Gpu>,
+        cloth: Cloth,
+        fabric: Fabric,
+        config: Config,
+        body_faces: &[[u32; 3]],
+        body_vertices: usize,
+    ) -> Solver<'g> {
+        let n = cloth.vertex_count();
+        let pos: Vec<Vec4> = cloth.rest.iter().zip(&cloth.inv_mass).map(|(p, &w)| p.extend(w)).collect();
+        let vel = vec![Vec4::ZERO; n];
+        let tris: Vec<[u32; 4]> = body_faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
+        let exec = match gpu {
+            None => Exec::Cpu(CpuState {
+                prev: pos.clone(),
+                body_from: vec![Vec4::ZERO; body_vertices],
+                body_to: vec![Vec4::ZERO; body_vertices],
+                candidates: vec![[NONE; 4]; n],
+            }),
+            Some(gpu) => Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, config.substeps))),
+        };
+        Solver { cloth, fabric, config, body_faces: body_faces.to_vec(), body_vertices, tris, pos, vel, exec, frame: 0 }
+    }
+
+    fn gpu_state(gpu: &Gpu, cloth: &Cloth, pos: &[Vec4], tris: &[[u32; 4]], body_vertices: usize, substeps: u32) -> GpuState {
+        let d = &gpu.device;
+        let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC;
+        let init = |label, bytes: &[u8]| {
+            // Bindings can't be empty: pad to one element.
+            let pad = [0u8; 16];
+            let contents = if bytes.is_empty() { &pad[..] } else { bytes };
+            d.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+        };
+        let n = pos.len();
+        let pos_b = init("pos", bytemuck::cast_slice(pos));
+        let prev_b = init("prev", bytemuck::cast_slice(pos));
+        let vel_b = init("vel", bytemuck::cast_slice(&vec![Vec4::ZERO; n]));
+        let cons_b = init("constraints", bytemuck::cast_slice::<Constraint, u8>(&cloth.constraints));
+        let zeros = vec![Vec4::ZERO; body_vertices.max(1)];
+        let body_from = init("body_from", bytemuck::cast_slice(&zeros));
+        let body_to = init("body_to", bytemuck::cast_slice(&zeros));
+        let tris_b = init("tris", bytemuck::cast_slice(tris));
+        let candidates = init("candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
+        let stride = u64::from(d.limits().min_uniform_buffer_offset_alignment).max(256);
+        let uni = |label, entries: u64| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: stride * entries.max(1),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            })
+        };
+        let params = uni("step params", u64::from(substeps));
+        let ranges = uni("colour ranges", cloth.colors.len() as u64);
+        let ps = std::mem::size_of::<StepParams>() as u64;
+        let rs = std::mem::size_of::<ColorRange>() as u64;
+        let predict = pipeline(gpu, shaders::PREDICT, &[(&params, ps)], &[(&pos_b, false), (&prev_b, false), (&vel_b, false)]);
+        let distance = pipeline(gpu, shaders::DISTANCE, &[(&params, ps), (&ranges, rs)], &[(&pos_b, false), (&cons_b, true)]);
+        let collide = (!tris.is_empty()).then(|| {
+            pipeline(
+                gpu,
+                shaders::COLLIDE,
+                &[(&params, ps)],
+                &[(&pos_b, false), (&prev_b, true), (&body_from, true), (&body_to, true), (&tris_b, true), (&candidates, true)],
+            )
+        });
+        let finalize = pipeline(gpu, shaders::FINALIZE, &[(&params, ps)], &[(&pos_b, true), (&prev_b, true), (&vel_b, false)]);
+        let mut range_bytes = vec![0u8; (stride as usize) * cloth.colors.len().max(1)];
+        for (k, &(first, count)) in cloth.colors.iter().enumerate() {
+            let at = k * stride as usize;
+            range_bytes[at..at + 8].copy_from_slice(bytemuck::bytes_of(&ColorRange { first, count }));
+        }
+        gpu.queue.write_buffer(&ranges, 0, &range_bytes);
+        GpuState { pos: pos_b, vel: vel_b, body_from, body_to, candidates, params, ranges, predict, distance, collide, finalize, stride }
+    }
+
+    pub fn backend(&self) -> Backend {
+        match self.exec {
+            Exec::Gpu(..) => Backend::Gpu,
+            Exec::Cpu(_) => Backend::Cpu,
+        }
+    }
+
+    /// Current cloth positions.
+    pub fn positions(&self) -> Vec<Vec3> {
+        self.pos.iter().map(|p| p.xyz()).collect()
+    }
+
+    /// Replaces the cloth positions and zeroes velocities (used to start from a drape).
+    pub fn set_positions(&mut self, p: &[Vec3]) {
+        for (x, q) in self.pos.iter_mut().zip(p) {
+            *x = q.extend(x.w);
+        }
+        self.vel.iter_mut().for_each(|v| *v = Vec4::ZERO);
+        self.upload_state();
+    }
+
+    fn upload_state(&mut self) {
+        match &mut self.exec {
+            Exec::Gpu(gpu, s) => {
+                gpu.queue.write_buffer(&s.pos, 0, bytemuck::cast_slice(&self.pos));
+                gpu.queue.write_buffer(&s.vel, 0, bytemuck::cast_slice(&self.vel));
+            }
+            Exec::Cpu(s) => s.prev.clone_from(&self.pos),
+        }
+    }
+
+    fn params(&self, alpha: f32) -> StepParams {
+        let c = &self.config;
+        StepParams {
+            gravity: c.gravity.to_array(),
+            dt: c.frame_dt / c.substeps as f32,
+            drag: self.fabric.drag,
+            damping: self.fabric.damping,
+            margin: c.margin,
+            friction: self.fabric.friction,
+            alpha,
+            count: self.pos.len() as u32,
+            body_tris: self.tris.len() as u32,
+            substeps: c.substeps,
+        }
+    }
+
+    /// Advances one frame while the body moves from `body_from` to `body_to`
+    /// (both empty when there is no body).
+    pub fn step_frame(&mut self, body_from: &[Vec3], body_to: &[Vec3]) -> Result<(), SimError> {
+        let has_body = !self.tris.is_empty();
+        if has_body && (body_from.len() != self.body_vertices || body_to.len() != self.body_vertices) {
+            return Err(SimError::BodyMismatch { got: body_from.len().min(body_to.len()), expected: self.body_vertices });
+        }
+        let candidates = if has_body {
+            let moved = body_from.iter().zip(body_to).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+            let reach = 0.03 + 2.0 * moved + self.config.margin;
+            BodyBvh::new(body_to, &self.body_faces).candidates(&self.positions(), reach)
+        } else {
+            Vec::new()
+        };
+        let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
+        let substeps = self.config.substeps;
+        let all_params: Vec<StepParams> = (0..substeps).map(|s| self.params((s + 1) as f32 / substeps as f32)).collect();
+        let iterations = self.config.iterations;
+        match &mut self.exec {
+            Exec::Cpu(s) => {
+                if has_body {
+                    s.body_from = to4(body_from);
+                    s.body_to = to4(body_to);
+                    s.candidates = candidates;
+                }
+                for p in &all_params {
+                    cpu::solver::predict(p, &mut self.pos, &mut s.prev, &mut self.vel);
+                    for _ in 0..iterations {
+                        for &(first, count) in &self.cloth.colors {
+                            cpu::solver::distance(p, first, count, &mut self.pos, &self.cloth.constraints);
+                        }
+                    }
+                    if has_body {
+                        cpu::solver::collide(p, &mut self.pos, &s.prev, &s.body_from, &s.body_to, &self.tris, &s.candidates);
+                    }
+                    cpu::solver::finalize(p, &self.pos, &s.prev, &mut self.vel);
+                }
+            }
+            Exec::Gpu(gpu, s) => {
+                if has_body {
+                    gpu.queue.write_buffer(&s.body_from, 0, bytemuck::cast_slice(&to4(body_from)));
+                    gpu.queue.write_buffer(&s.body_to, 0, bytemuck::cast_slice(&to4(body_to)));
+                    gpu.queue.write_buffer(&s.candidates, 0, bytemuck::cast_slice(&candidates));
+                }
+                let mut bytes = vec![0u8; s.stride as usize * substeps as usize];
+                for (k, p) in all_params.iter().enumerate() {
+                    let at = k * s.stride as usize;
+                    bytes[at..at + std::mem::size_of::<StepParams>()].copy_from_slice(bytemuck::bytes_of(p));
+                }
+                gpu.queue.write_buffer(&s.params, 0, &bytes);
+                let groups = (self.pos.len() as u32).div_ceil(WG);
+                let mut enc = gpu.device.create_command_encoder(&Default::default());
+                {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    for k in 0..substeps {
+                        let off = (k as u64 * s.stride) as u32;
+                        pass.set_pipeline(&s.predict.0);
+                        pass.set_bind_group(0, &s.predict.1, &[off]);
+                        pass.dispatch_workgroups(groups, 1, 1);
+                        pass.set_pipeline(&s.distance.0);
+                        for _ in 0..iterations {
+                            for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
+                                pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
+                                pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
+                            }
+                        }
+                        if let Some((pipe, group)) = &s.collide {
+                            pass.set_pipeline(pipe);
+                            pass.set_bind_group(0, group, &[off]);
+                            pass.dispatch_workgroups(groups, 1, 1);
+                        }
+                        pass.set_pipeline(&s.finalize.0);
+                        pass.set_bind_group(0, &s.finalize.1, &[off]);
+                        pass.dispatch_workgroups(groups, 1, 1);
+                    }
+                }
+                gpu.queue.submit([enc.finish()]);
+                let size = self.pos.len() as u64 * 16;
+                self.pos = bytemuck::pod_collect_to_vec(&gpu.read_buffer(&s.pos, size)?);
+                self.vel = bytemuck::pod_collect_to_vec(&gpu.read_buffer(&s.vel, size)?);
+                let _ = &s.ranges;
+            }
+        }
+        let frame = self.frame;
+        self.frame += 1;
+        if let Some(i) = self.pos.iter().position(|p| !p.is_finite()) {
+            return Err(SimError::Unstable { frame, what: format!("vertex {i} is not finite") });
+        }
+        let vmax = self.vel.iter().map(|v| v.xyz().length()).fold(0.0, f32::max);
+        if vmax > 100.0 {
+            return Err(SimError::Unstable { frame, what: format!("a vertex moves at {vmax:.0} m/s") });
+        }
+        Ok(())
+    }
+
+    /// Strain and kinetic energy of the current state (body checks are in `quality`).
+    pub fn quality(&self) -> FrameQuality {
+        let mut q = FrameQuality::default();
+        let (mut sum, mut n) = (0.0f64, 0usize);
+        for (c, &k) in self.cloth.constraints.iter().zip(&self.cloth.kinds) {
+            if k != 0 {
+                continue;
+            }
+            let len = self.pos[c.i as usize].xyz().distance(self.pos[c.j as usize].xyz());
+            let strain = (len - c.rest).abs() / c.rest;
+            q.max_strain = q.max_strain.max(strain);
+            sum += f64::from(strain);
+            n += 1;
+        }
+        q.mean_strain = (sum / n.max(1) as f64) as f32;
+        q.kinetic_energy = self
+            .vel
+            .iter()
+            .zip(&self.cloth.inv_mass)
+            .filter(|(_, &w)| w > 0.0)
+            .map(|(v, &w)| 0.5 * v.xyz().length_squared() / w)
+            .sum();
+        q
+    }
+}

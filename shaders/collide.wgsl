@@ -1,0 +1,117 @@
+// Substep stage 3 of 4: body collision. The body moves within the frame:
+// its vertices are interpolated between the frame's start and end. Each
+// cloth vertex checks the candidate triangles found for it on the CPU once
+// per frame, takes the nearest, and if it is closer than the margin, or
+// behind the surface, it is pushed out along the surface normal to the
+// margin; friction removes part of its motion relative to the body.
+// CPU twin: crates/c3d-sim/src/cpu/solver.rs `collide`.
+
+struct StepParams {
+    gravity: vec3<f32>,
+    dt: f32,
+    drag: f32,
+    damping: f32,
+    margin: f32,
+    friction: f32,
+    alpha: f32,
+    count: u32,
+    body_tris: u32,
+    // Substeps in this frame.
+    substeps: u32,
+}
+
+@group(0) @binding(0) var<uniform> p: StepParams;
+@group(0) @binding(1) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> body_from: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> body_to: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> tris: array<vec4<u32>>;
+// Up to 4 candidate triangles per cloth vertex; 0xffffffff = none.
+@group(0) @binding(6) var<storage, read> candidates: array<vec4<u32>>;
+
+fn body_at(v: u32) -> vec3<f32> {
+    return mix(body_from[v].xyz, body_to[v].xyz, p.alpha);
+}
+
+// Closest point on triangle abc to q (Ericson 5.1.5).
+fn closest(q: vec3<f32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>) -> vec3<f32> {
+    let ab = b - a;
+    let ac = c - a;
+    let ap = q - a;
+    let d1 = dot(ab, ap);
+    let d2 = dot(ac, ap);
+    if d1 <= 0.0 && d2 <= 0.0 { return a; }
+    let bp = q - b;
+    let d3 = dot(ab, bp);
+    let d4 = dot(ac, bp);
+    if d3 >= 0.0 && d4 <= d3 { return b; }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 { return a + ab * (d1 / (d1 - d3)); }
+    let cp = q - c;
+    let d5 = dot(ab, cp);
+    let d6 = dot(ac, cp);
+    if d6 >= 0.0 && d5 <= d6 { return c; }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 { return a + ac * (d2 / (d2 - d6)); }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= p.count {
+        return;
+    }
+    let x = pos[i];
+    if x.w == 0.0 {
+        return;
+    }
+    let cand = candidates[i];
+    var best = 1e30;
+    var hit = vec3<f32>(0.0);
+    var normal = vec3<f32>(0.0);
+    var tri_motion = vec3<f32>(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        let t = cand[k];
+        if t >= p.body_tris {
+            continue;
+        }
+        let f = tris[t];
+        let a = body_at(f.x);
+        let b = body_at(f.y);
+        let c = body_at(f.z);
+        let q = closest(x.xyz, a, b, c);
+        let dist2 = dot(x.xyz - q, x.xyz - q);
+        if dist2 < best {
+            best = dist2;
+            hit = q;
+            normal = normalize(cross(b - a, c - a));
+            tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
+                - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
+        }
+    }
+    if best >= 1e30 {
+        return;
+    }
+    let depth = dot(x.xyz - hit, normal);
+    if depth >= p.margin {
+        return;
+    }
+    // Push out to the margin along the normal.
+    var y = x.xyz + normal * (p.margin - depth);
+    // Friction: remove up to mu x push of the tangential motion relative to the body.
+    let body_step = tri_motion / f32(max(p.substeps, 1u));
+    let rel = (y - prev[i].xyz) - body_step;
+    let tangential = rel - normal * dot(rel, normal);
+    let tl = length(tangential);
+    if tl > 0.0 {
+        let cut = min(tl, p.friction * (p.margin - depth));
+        y = y - tangential * (cut / tl);
+    }
+    pos[i] = vec4<f32>(y, x.w);
+}

@@ -1,0 +1,45 @@
+// Substep stage 1 of 4 (predict → constraints → collide → finalize).
+// Saves the position, applies gravity and air drag to the velocity, and
+// moves each free vertex by it. Pinned vertices (w = 0) stay.
+// CPU twin: crates/c3d-sim/src/cpu/solver.rs `predict`.
+
+// Keep in sync with `StepParams` in crates/c3d-sim/src/solver.rs.
+struct StepParams {
+    gravity: vec3<f32>,
+    dt: f32,
+    // Air drag rate, 1/s.
+    drag: f32,
+    // Velocity damping rate, 1/s.
+    damping: f32,
+    // Collision margin, m.
+    margin: f32,
+    // Coulomb friction coefficient.
+    friction: f32,
+    // Body interpolation within the frame, 0..1, at the end of this substep.
+    alpha: f32,
+    count: u32,
+    body_tris: u32,
+    // Substeps in this frame.
+    substeps: u32,
+}
+
+@group(0) @binding(0) var<uniform> p: StepParams;
+@group(0) @binding(1) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> prev: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> vel: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= p.count {
+        return;
+    }
+    let x = pos[i];
+    prev[i] = x;
+    if x.w == 0.0 {
+        return;
+    }
+    let v = (vel[i].xyz + p.gravity * p.dt) / (1.0 + p.drag * p.dt);
+    vel[i] = vec4<f32>(v, 0.0);
+    pos[i] = vec4<f32>(x.xyz + v * p.dt, x.w);
+}
