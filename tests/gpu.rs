@@ -9,7 +9,7 @@ use rand::{Rng, SeedableRng};
 
 const G: Vec3 = Vec3::new(0.0, 0.0, -9.81);
 
-fn gpu() -> &'static Gpu {
+pub fn gpu() -> &'static Gpu {
     static GPU: OnceLock<Gpu> = OnceLock::new();
     GPU.get_or_init(|| {
         let gpu = Gpu::new().unwrap_or_else(|e| panic!("GPU tests need an adapter: {e}"));

@@ -1,5 +1,6 @@
 //! c3d's integration tests: one binary, one module per area.
 
 mod body;
+mod cloth;
 mod codec;
 mod gpu;

@@ -1,8 +1,8 @@
 //! The cloth solver: small-step XPBD.
 //!
 //! **One substep** is declared once, here, and run by both executors (GPU
-//! and CPU twin): predict → distance constraints (Gauss–Seidel by colour,
-//! `iterations` sweeps) → body collision → finalize. The CPU prepares data
+//! and CPU twin): predict → distance constraints (one Gauss–Seidel sweep,
+//! colour by colour) → body collision → finalize. The CPU prepares data
 //! once per frame only (body positions at the frame's start and end, and
 //! each cloth vertex's candidate body triangles); every substep of a frame
 //! is encoded into one GPU submission.
@@ -10,8 +10,11 @@
 //! Why XPBD with small steps: CLOTH3D's stiffness at 1 cm resolution makes
 //! explicit mass-spring integration need thousands of steps per second; XPBD
 //! is unconditionally stable, its compliance gives physical stiffness (N/m)
-//! rather than an iteration-dependent one, and many small steps with few
-//! iterations converge better than few steps with many (Macklin et al. 2019).
+//! rather than an iteration-dependent one, and many small steps of one
+//! iteration converge better than few steps with many (Macklin et al. 2019):
+//! the stretch left by an unconverged solve falls with the square of the
+//! substep. With one iteration the multiplier λ starts at zero each substep
+//! and needs no storage.
 //! Colouring makes Gauss–Seidel parallel without atomics, so a rerun on the
 //! same device is bit-identical.
 
@@ -57,17 +60,18 @@ pub struct Config {
     pub gravity: Vec3,
     /// Frame length, s (1/30 for CLOTH3D).
     pub frame_dt: f32,
-    /// Substeps per frame; 15 at 30 fps is 450 per second, inside CLOTH3D's 420–600.
+    /// Substeps per frame (one constraint sweep each). 40 at 30 fps is 1200
+    /// per second: CLOTH3D ran Blender's implicit solver at 420–600, but XPBD
+    /// with one sweep needs smaller steps to keep a 1 m drop of 1 cm cloth
+    /// within a few percent of strain (tests/cloth.rs).
     pub substeps: u32,
-    /// Gauss–Seidel sweeps over the constraints per substep.
-    pub iterations: u32,
     /// Cloth–body distance kept, m (2 mm, as the paper).
     pub margin: f32,
 }
 
 impl Default for Config {
     fn default() -> Self {
-        Config { gravity: Vec3::new(0.0, 0.0, -9.81), frame_dt: 1.0 / 30.0, substeps: 15, iterations: 2, margin: 0.002 }
+        Config { gravity: Vec3::new(0.0, 0.0, -9.81), frame_dt: 1.0 / 30.0, substeps: 40, margin: 0.002 }
     }
 }
 
@@ -365,7 +369,6 @@ impl<'g> Solver<'g> {
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
         let all_params: Vec<StepParams> = (0..substeps).map(|s| self.params((s + 1) as f32 / substeps as f32)).collect();
-        let iterations = self.config.iterations;
         match &mut self.exec {
             Exec::Cpu(s) => {
                 if has_body {
@@ -375,10 +378,8 @@ impl<'g> Solver<'g> {
                 }
                 for p in &all_params {
                     cpu::solver::predict(p, &mut self.pos, &mut s.prev, &mut self.vel);
-                    for _ in 0..iterations {
-                        for &(first, count) in &self.cloth.colors {
-                            cpu::solver::distance(p, first, count, &mut self.pos, &self.cloth.constraints);
-                        }
+                    for &(first, count) in &self.cloth.colors {
+                        cpu::solver::distance(p, first, count, &mut self.pos, &self.cloth.constraints);
                     }
                     if has_body {
                         cpu::solver::collide(p, &mut self.pos, &s.prev, &s.body_from, &s.body_to, &self.tris, &s.candidates);
@@ -408,11 +409,9 @@ impl<'g> Solver<'g> {
                         pass.set_bind_group(0, &s.predict.1, &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);
                         pass.set_pipeline(&s.distance.0);
-                        for _ in 0..iterations {
-                            for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
-                                pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
-                                pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
-                            }
+                        for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
+                            pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
+                            pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
                         }
                         if let Some((pipe, group)) = &s.collide {
                             pass.set_pipeline(pipe);

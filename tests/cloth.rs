@@ -1,0 +1,322 @@
+//! The cloth solver against physics, on the GPU (lavapipe in CI) and its CPU twin.
+
+use c3d::glam::Vec3;
+use c3d::sim::cloth::grid;
+use c3d::sim::{Cloth, ClothSpec, Config, Fabric, Gpu, Solver};
+use c3d::TriMesh;
+
+use crate::gpu::gpu;
+
+/// An equilateral triangle lattice `w` × `h` m in the XZ plane, top row at
+/// z = `top` (its membrane modulus is exactly the fabric's stretch).
+fn lattice(w: f32, h: f32, spacing: f32, top: f32) -> TriMesh {
+    let row = spacing * 3f32.sqrt() / 2.0;
+    let (nx, nz) = ((w / spacing).round() as usize + 1, (h / row).round() as usize + 1);
+    let mut m = TriMesh::default();
+    for r in 0..nz {
+        let shift = if r % 2 == 1 { spacing / 2.0 } else { 0.0 };
+        for c in 0..nx {
+            m.positions.push(Vec3::new(c as f32 * spacing + shift - w / 2.0, 0.0, top - r as f32 * row));
+        }
+    }
+    for r in 0..nz - 1 {
+        for c in 0..nx - 1 {
+            let (a, b) = ((r * nx + c) as u32, (r * nx + c + 1) as u32);
+            let (d, e) = (a + nx as u32, b + nx as u32);
+            if r % 2 == 0 {
+                m.faces.extend([[a, d, b], [b, d, e]]);
+            } else {
+                m.faces.extend([[a, d, e], [a, e, b]]);
+            }
+        }
+    }
+    m
+}
+
+/// Pins the vertices at the top (max z).
+fn pin_top(m: &TriMesh) -> ClothSpec {
+    let top = m.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
+    ClothSpec { pins: m.positions.iter().map(|p| if p.z > top - 1e-4 { 1.0 } else { 0.0 }).collect(), ..Default::default() }
+}
+
+fn soft(stretch: f32, damping: f32) -> Fabric {
+    Fabric { name: "test".into(), density: 0.2, stretch, bending: 0.0, damping, drag: 0.0, friction: 0.0 }
+}
+
+fn run(gpu: Option<&Gpu>, mesh: &TriMesh, fabric: Fabric, spec: &ClothSpec, config: Config, frames: usize) -> Vec<Vec3> {
+    let cloth = Cloth::new(mesh, &fabric, spec).unwrap();
+    let mut s = Solver::new(gpu, cloth, fabric, config, &[], 0);
+    for _ in 0..frames {
+        s.step_frame(&[], &[]).unwrap();
+    }
+    s.positions()
+}
+
+/// 1. A hanging strip stretches by ρ·g·H²/(2·Y) under its own weight.
+#[test]
+fn hanging_strip_static_stretch_matches_theory() {
+    let (h, fabric) = (1.0, soft(40.0, 5.0));
+    let mesh = lattice(0.2, h, 0.02, 1.0);
+    let rest_bottom = mesh.positions.iter().map(|p| p.z).fold(f32::MAX, f32::min);
+    let height = 1.0 - rest_bottom;
+    let predicted = fabric.density * 9.81 * height * height / (2.0 * fabric.stretch);
+    // XPBD with one sweep per substep adds stretch of order (rows)²·g·dt²
+    // (about 30% here at the default 40 substeps): 160 substeps make that
+    // small, so the test checks the constitutive model, not convergence.
+    let config = Config { substeps: 160, ..Default::default() };
+    let p = run(Some(gpu()), &mesh, fabric, &pin_top(&mesh), config, 150);
+    let bottom: Vec<f32> = p.iter().zip(&mesh.positions).filter(|(_, r)| r.z < rest_bottom + 1e-4).map(|(q, _)| q.z).collect();
+    let stretch = rest_bottom - bottom.iter().sum::<f32>() / bottom.len() as f32;
+    eprintln!("static stretch {stretch:.4} m, predicted {predicted:.4} m");
+    assert!((stretch - predicted).abs() < 0.1 * predicted, "stretch {stretch} vs {predicted}");
+}
+
+/// 2. A stiff pendulum (a triangle hinged on its top edge) swings with
+/// T = 2π·sqrt(I / (m·g·d)) for the point mass at distance d: 2π·sqrt(d/g).
+#[test]
+fn pendulum_period_matches_theory() {
+    let d = 0.5f32;
+    let angle = 0.1f32;
+    let mesh = TriMesh {
+        positions: vec![Vec3::new(-0.5, 0.0, 1.0), Vec3::new(0.5, 0.0, 1.0), Vec3::new(0.0, d * angle.sin(), 1.0 - d * angle.cos())],
+        faces: vec![[0, 1, 2]],
+        ..Default::default()
+    };
+    let spec = ClothSpec { pins: vec![1.0, 1.0, 0.0], ..Default::default() };
+    let fabric = soft(1.0e5, 0.0);
+    let cloth = Cloth::new(&mesh, &fabric, &spec).unwrap();
+    let config = Config::default();
+    let mut s = Solver::new(Some(gpu()), cloth, fabric, config.clone(), &[], 0);
+    let (mut last_y, mut crossings) = (s.positions()[2].y, Vec::new());
+    for f in 0..300 {
+        s.step_frame(&[], &[]).unwrap();
+        let y = s.positions()[2].y;
+        if (last_y > 0.0) != (y > 0.0) {
+            // Linear interpolation of the crossing time.
+            let t = (f as f32 + last_y / (last_y - y)) * config.frame_dt;
+            crossings.push(t);
+        }
+        last_y = y;
+    }
+    assert!(crossings.len() >= 8, "{crossings:?}");
+    let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f32;
+    let theory = 2.0 * std::f32::consts::PI * (d / 9.81).sqrt();
+    eprintln!("pendulum period {period:.4} s, theory {theory:.4} s");
+    assert!((period - theory).abs() < 0.02 * theory, "{period} vs {theory}");
+}
+
+fn energy(p: &[Vec3], prev: &[Vec3], inv_mass: &[f32], dt: f32) -> f32 {
+    p.iter()
+        .zip(prev)
+        .zip(inv_mass)
+        .filter(|(_, &w)| w > 0.0)
+        .map(|((x, x0), &w)| {
+            let m = 1.0 / w;
+            0.5 * m * ((*x - *x0) / dt).length_squared() + m * 9.81 * x.z
+        })
+        .sum()
+}
+
+/// 3. With no damping the energy of a swinging sheet stays bounded.
+#[test]
+fn undamped_energy_stays_bounded() {
+    let mut mesh = lattice(0.4, 0.4, 0.04, 1.0);
+    // Start tilted so it swings.
+    for p in &mut mesh.positions {
+        let dz = 1.0 - p.z;
+        *p = Vec3::new(p.x, dz * 0.7, 1.0 - dz * 0.7);
+    }
+    let spec = pin_top(&mesh);
+    let fabric = soft(500.0, 0.0);
+    let cloth = Cloth::new(&mesh, &fabric, &spec).unwrap();
+    let inv = cloth.inv_mass.clone();
+    let config = Config::default();
+    let dt = config.frame_dt;
+    let mut s = Solver::new(Some(gpu()), cloth, fabric, config, &[], 0);
+    let mut prev = s.positions();
+    s.step_frame(&[], &[]).unwrap();
+    let e0 = energy(&s.positions(), &prev, &inv, dt);
+    let mut worst = e0;
+    for _ in 0..300 {
+        prev = s.positions();
+        s.step_frame(&[], &[]).unwrap();
+        worst = worst.max(energy(&s.positions(), &prev, &inv, dt));
+    }
+    let span = 9.81 * s.cloth.total_mass * 0.4;
+    eprintln!("energy start {e0:.4} J, max {worst:.4} J (scale {span:.4} J)");
+    assert!(worst <= e0 + 0.05 * span, "energy grew from {e0} to {worst}");
+}
+
+/// A UV sphere of radius `r` centred at `c`, outward-facing.
+pub fn sphere(c: Vec3, r: f32, rings: usize, segments: usize) -> TriMesh {
+    let mut m = TriMesh::default();
+    m.positions.push(c + Vec3::Z * r);
+    for i in 1..rings {
+        let th = std::f32::consts::PI * i as f32 / rings as f32;
+        for j in 0..segments {
+            let ph = std::f32::consts::TAU * j as f32 / segments as f32;
+            m.positions.push(c + Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()) * r);
+        }
+    }
+    m.positions.push(c - Vec3::Z * r);
+    let s = segments as u32;
+    let bottom = m.positions.len() as u32 - 1;
+    for j in 0..s {
+        m.faces.push([0, 1 + j, 1 + (j + 1) % s]);
+    }
+    for i in 0..rings as u32 - 2 {
+        for j in 0..s {
+            let (a, b) = (1 + i * s + j, 1 + i * s + (j + 1) % s);
+            let (c2, d) = (a + s, b + s);
+            m.faces.extend([[a, c2, d], [a, d, b]]);
+        }
+    }
+    let last = 1 + (rings as u32 - 2) * s;
+    for j in 0..s {
+        m.faces.push([last + j, bottom, last + (j + 1) % s]);
+    }
+    m
+}
+
+/// The smallest distance from the centre to the sphere mesh's faces.
+fn inscribed(m: &TriMesh, c: Vec3) -> f32 {
+    m.faces
+        .iter()
+        .map(|f| {
+            let [a, b, d] = f.map(|i| m.positions[i as usize]);
+            c3d::sim::cpu::solver::closest_on_triangle(c, [a, b, d]).distance(c)
+        })
+        .fold(f32::MAX, f32::min)
+}
+
+/// 4. Cloth dropped on a sphere comes to rest with no vertex inside it.
+#[test]
+fn cloth_rests_on_a_sphere_without_penetrating() {
+    let ball = sphere(Vec3::ZERO, 0.25, 16, 32);
+    let r_in = inscribed(&ball, Vec3::ZERO);
+    let mut mesh = grid(0.8, 0.8, 0.02, 0.0);
+    for p in &mut mesh.positions {
+        *p = Vec3::new(p.x, p.z + 0.4, 0.3); // horizontal, 5 cm above the top
+    }
+    let fabric = Fabric::preset("cotton").unwrap();
+    let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
+    let mut s = Solver::new(Some(gpu()), cloth, fabric, Config::default(), &ball.faces, ball.positions.len());
+    for _ in 0..60 {
+        s.step_frame(&ball.positions, &ball.positions).unwrap();
+    }
+    let p = s.positions();
+    let deepest = p.iter().map(|x| x.length()).fold(f32::MAX, f32::min);
+    let q = s.quality();
+    eprintln!("closest vertex {deepest:.4} m from the centre (inscribed radius {r_in:.4}), KE {:.2e}, max strain {:.3}", q.kinetic_energy, q.max_strain);
+    assert!(deepest >= r_in - 1e-3, "a vertex is {:.4} m inside the sphere", r_in - deepest);
+    assert!(p.iter().any(|x| x.z < 0.0), "the cloth drapes over the sphere");
+}
+
+/// 5. A sphere moving at 3 m/s through hanging cloth does not tunnel.
+#[test]
+fn fast_sphere_does_not_tunnel_through_cloth() {
+    let r = 0.12;
+    let ball = sphere(Vec3::ZERO, r, 12, 24);
+    let r_in = inscribed(&ball, Vec3::ZERO);
+    let mesh = grid(0.8, 0.8, 0.02, 1.0);
+    let fabric = Fabric::preset("cotton").unwrap();
+    let cloth = Cloth::new(&mesh, &fabric, &pin_top(&mesh)).unwrap();
+    let config = Config::default();
+    let mut s = Solver::new(Some(gpu()), cloth, fabric, config.clone(), &ball.faces, ball.positions.len());
+    let at = |t: f32| Vec3::new(0.0, -0.4 + 3.0 * t, 0.55);
+    let moved = |c: Vec3| ball.positions.iter().map(|p| *p + c).collect::<Vec<_>>();
+    let mut worst = f32::MAX;
+    for f in 0..12 {
+        let (c0, c1) = (at(f as f32 * config.frame_dt), at((f + 1) as f32 * config.frame_dt));
+        s.step_frame(&moved(c0), &moved(c1)).unwrap();
+        worst = worst.min(s.positions().iter().map(|x| x.distance(c1)).fold(f32::MAX, f32::min));
+    }
+    let pushed = s.positions().iter().map(|p| p.y).fold(f32::MIN, f32::max);
+    eprintln!("closest approach {worst:.4} m (inscribed {r_in:.4}); cloth pushed to y = {pushed:.3}");
+    assert!(worst >= r_in - 2e-3, "the sphere tunnelled: a vertex {:.4} m inside", r_in - worst);
+    assert!(pushed > 0.2, "the sphere carries the cloth along");
+}
+
+/// 6. Every preset on a 1 m hanging sheet stays stable with bounded strain.
+#[test]
+fn every_preset_hangs_stably() {
+    let mesh = grid(1.0, 1.0, 0.025, 1.0);
+    for name in Fabric::names() {
+        let fabric = Fabric::preset(name).unwrap();
+        let cloth = Cloth::new(&mesh, &fabric, &pin_top(&mesh)).unwrap();
+        let mut s = Solver::new(Some(gpu()), cloth, fabric, Config::default(), &[], 0);
+        for _ in 0..45 {
+            s.step_frame(&[], &[]).unwrap();
+        }
+        let q = s.quality();
+        let limit = if matches!(name, "denim" | "leather") { 0.05 } else { 0.10 };
+        eprintln!("{name}: max strain {:.4}, mean {:.5}, KE {:.2e}", q.max_strain, q.mean_strain, q.kinetic_energy);
+        assert!(q.max_strain <= limit, "{name}: max strain {}", q.max_strain);
+    }
+}
+
+fn bbox(p: &[Vec3]) -> (Vec3, Vec3) {
+    p.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), x| (lo.min(*x), hi.max(*x)))
+}
+
+/// 7. The same fabric drapes the same at 1 cm and 2 cm: a sheet pinned at
+/// two corners, bounding boxes within 5%.
+#[test]
+fn drape_is_resolution_independent() {
+    let mut boxes = Vec::new();
+    for spacing in [0.01, 0.02] {
+        let mesh = grid(0.5, 0.5, spacing, 1.0);
+        let top = mesh.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
+        let pins = mesh.positions.iter().map(|p| if p.z > top - 1e-4 && p.x.abs() > 0.249 { 1.0 } else { 0.0 }).collect();
+        let fabric = Fabric::preset("denim").unwrap();
+        let p = run(Some(gpu()), &mesh, fabric, &ClothSpec { pins, ..Default::default() }, Config::default(), 60);
+        boxes.push(bbox(&p));
+    }
+    let size = |b: &(Vec3, Vec3)| b.1 - b.0;
+    let (a, b) = (size(&boxes[0]), size(&boxes[1]));
+    eprintln!("bbox 1 cm {a:?}, 2 cm {b:?}");
+    for k in [0, 2] {
+        assert!((a[k] - b[k]).abs() <= 0.05 * a[k].max(b[k]), "axis {k}: {} vs {}", a[k], b[k]);
+    }
+}
+
+/// 8. The GPU and the CPU twin agree after 10 frames (150 substeps) on a
+/// sheet falling onto a sphere, within 1 mm.
+#[test]
+fn gpu_and_cpu_solvers_agree() {
+    let ball = sphere(Vec3::ZERO, 0.2, 10, 20);
+    let mut mesh = grid(0.5, 0.5, 0.025, 0.0);
+    for p in &mut mesh.positions {
+        *p = Vec3::new(p.x, p.z + 0.25, 0.22);
+    }
+    let fabric = Fabric::preset("silk").unwrap();
+    let mut out = Vec::new();
+    for g in [Some(gpu()), None] {
+        let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
+        let mut s = Solver::new(g, cloth, fabric.clone(), Config::default(), &ball.faces, ball.positions.len());
+        for _ in 0..3 {
+            s.step_frame(&ball.positions, &ball.positions).unwrap();
+        }
+        out.push(s.positions());
+    }
+    let worst = out[0].iter().zip(&out[1]).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+    eprintln!("GPU vs CPU after 120 substeps with contact: {worst:.2e} m");
+    assert!(worst < 1e-4, "{worst}");
+    // Without contact, over 10 frames (400 substeps).
+    let sheet = grid(0.5, 0.5, 0.025, 1.0);
+    let cpu_run = run(None, &sheet, fabric.clone(), &pin_top(&sheet), Config::default(), 10);
+    let gpu_run = run(Some(gpu()), &sheet, fabric, &pin_top(&sheet), Config::default(), 10);
+    let worst = cpu_run.iter().zip(&gpu_run).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+    eprintln!("GPU vs CPU after 400 substeps hanging: {worst:.2e} m");
+    assert!(worst < 1e-4, "{worst}");
+}
+
+/// Bit-identical reruns on one device.
+#[test]
+fn gpu_solver_is_deterministic() {
+    let mesh = grid(0.3, 0.3, 0.02, 1.0);
+    let fabric = Fabric::preset("cotton").unwrap();
+    let a = run(Some(gpu()), &mesh, fabric.clone(), &pin_top(&mesh), Config::default(), 5);
+    let b = run(Some(gpu()), &mesh, fabric, &pin_top(&mesh), Config::default(), 5);
+    assert!(a.iter().zip(&b).all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits)));
+}
