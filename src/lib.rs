@@ -17,3 +17,5 @@ pub use c3d_sim as sim;
 
 pub mod demo;
 pub mod human;
+pub mod simulate;
+pub mod standin;

@@ -36,14 +36,24 @@ fn lattice(w: f32, h: f32, spacing: f32, top: f32) -> TriMesh {
 /// Pins the vertices at the top (max z).
 fn pin_top(m: &TriMesh) -> ClothSpec {
     let top = m.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
-    ClothSpec { pins: m.positions.iter().map(|p| if p.z > top - 1e-4 { 1.0 } else { 0.0 }).collect(), ..Default::default() }
+    ClothSpec {
+        pins: m.positions.iter().map(|p| if p.z > top - 1e-4 { 1.0 } else { 0.0 }).collect(),
+        ..Default::default()
+    }
 }
 
 fn soft(stretch: f32, damping: f32) -> Fabric {
     Fabric { name: "test".into(), density: 0.2, stretch, bending: 0.0, damping, drag: 0.0, friction: 0.0 }
 }
 
-fn run(gpu: Option<&Gpu>, mesh: &TriMesh, fabric: Fabric, spec: &ClothSpec, config: Config, frames: usize) -> Vec<Vec3> {
+fn run(
+    gpu: Option<&Gpu>,
+    mesh: &TriMesh,
+    fabric: Fabric,
+    spec: &ClothSpec,
+    config: Config,
+    frames: usize,
+) -> Vec<Vec3> {
     let cloth = Cloth::new(mesh, &fabric, spec).unwrap();
     let mut s = Solver::new(gpu, cloth, fabric, config, &[], 0);
     for _ in 0..frames {
@@ -52,7 +62,7 @@ fn run(gpu: Option<&Gpu>, mesh: &TriMesh, fabric: Fabric, spec: &ClothSpec, conf
     s.positions()
 }
 
-/// 1. A hanging strip stretches by ρ·g·H²/(2·Y) under its own weight.
+/// Check 1: A hanging strip stretches by ρ·g·H²/(2·Y) under its own weight.
 #[test]
 fn hanging_strip_static_stretch_matches_theory() {
     let (h, fabric) = (1.0, soft(40.0, 5.0));
@@ -65,20 +75,25 @@ fn hanging_strip_static_stretch_matches_theory() {
     // small, so the test checks the constitutive model, not convergence.
     let config = Config { substeps: 160, ..Default::default() };
     let p = run(Some(gpu()), &mesh, fabric, &pin_top(&mesh), config, 150);
-    let bottom: Vec<f32> = p.iter().zip(&mesh.positions).filter(|(_, r)| r.z < rest_bottom + 1e-4).map(|(q, _)| q.z).collect();
+    let bottom: Vec<f32> =
+        p.iter().zip(&mesh.positions).filter(|(_, r)| r.z < rest_bottom + 1e-4).map(|(q, _)| q.z).collect();
     let stretch = rest_bottom - bottom.iter().sum::<f32>() / bottom.len() as f32;
     eprintln!("static stretch {stretch:.4} m, predicted {predicted:.4} m");
     assert!((stretch - predicted).abs() < 0.1 * predicted, "stretch {stretch} vs {predicted}");
 }
 
-/// 2. A stiff pendulum (a triangle hinged on its top edge) swings with
-/// T = 2π·sqrt(I / (m·g·d)) for the point mass at distance d: 2π·sqrt(d/g).
+/// Check 2: A stiff pendulum (a triangle hinged on its top edge) swings with the
+/// period of a point mass at distance d, 2π·sqrt(d/g).
 #[test]
 fn pendulum_period_matches_theory() {
     let d = 0.5f32;
     let angle = 0.1f32;
     let mesh = TriMesh {
-        positions: vec![Vec3::new(-0.5, 0.0, 1.0), Vec3::new(0.5, 0.0, 1.0), Vec3::new(0.0, d * angle.sin(), 1.0 - d * angle.cos())],
+        positions: vec![
+            Vec3::new(-0.5, 0.0, 1.0),
+            Vec3::new(0.5, 0.0, 1.0),
+            Vec3::new(0.0, d * angle.sin(), 1.0 - d * angle.cos()),
+        ],
         faces: vec![[0, 1, 2]],
         ..Default::default()
     };
@@ -117,7 +132,7 @@ fn energy(p: &[Vec3], prev: &[Vec3], inv_mass: &[f32], dt: f32) -> f32 {
         .sum()
 }
 
-/// 3. With no damping the energy of a swinging sheet stays bounded.
+/// Check 3: With no damping the energy of a swinging sheet stays bounded.
 #[test]
 fn undamped_energy_stays_bounded() {
     let mut mesh = lattice(0.4, 0.4, 0.04, 1.0);
@@ -189,7 +204,7 @@ fn inscribed(m: &TriMesh, c: Vec3) -> f32 {
         .fold(f32::MAX, f32::min)
 }
 
-/// 4. Cloth dropped on a sphere comes to rest with no vertex inside it.
+/// Check 4: Cloth dropped on a sphere comes to rest with no vertex inside it.
 #[test]
 fn cloth_rests_on_a_sphere_without_penetrating() {
     let ball = sphere(Vec3::ZERO, 0.25, 16, 32);
@@ -207,12 +222,15 @@ fn cloth_rests_on_a_sphere_without_penetrating() {
     let p = s.positions();
     let deepest = p.iter().map(|x| x.length()).fold(f32::MAX, f32::min);
     let q = s.quality();
-    eprintln!("closest vertex {deepest:.4} m from the centre (inscribed radius {r_in:.4}), KE {:.2e}, max strain {:.3}", q.kinetic_energy, q.max_strain);
+    eprintln!(
+        "closest vertex {deepest:.4} m from the centre (inscribed radius {r_in:.4}), KE {:.2e}, max strain {:.3}",
+        q.kinetic_energy, q.max_strain
+    );
     assert!(deepest >= r_in - 1e-3, "a vertex is {:.4} m inside the sphere", r_in - deepest);
     assert!(p.iter().any(|x| x.z < 0.0), "the cloth drapes over the sphere");
 }
 
-/// 5. A sphere moving at 3 m/s through hanging cloth does not tunnel.
+/// Check 5: A sphere moving at 3 m/s through hanging cloth does not tunnel.
 #[test]
 fn fast_sphere_does_not_tunnel_through_cloth() {
     let r = 0.12;
@@ -237,7 +255,7 @@ fn fast_sphere_does_not_tunnel_through_cloth() {
     assert!(pushed > 0.2, "the sphere carries the cloth along");
 }
 
-/// 6. Every preset on a 1 m hanging sheet stays stable with bounded strain.
+/// Check 6: Every preset on a 1 m hanging sheet stays stable with bounded strain.
 #[test]
 fn every_preset_hangs_stably() {
     let mesh = grid(1.0, 1.0, 0.025, 1.0);
@@ -259,17 +277,21 @@ fn bbox(p: &[Vec3]) -> (Vec3, Vec3) {
     p.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), x| (lo.min(*x), hi.max(*x)))
 }
 
-/// 7. The same fabric drapes the same at 1 cm and 2 cm: a sheet pinned at
-/// two corners, bounding boxes within 5%.
+/// Check 7: The same fabric drapes the same at 1 cm and 2 cm: a sheet pinned at
+/// its two top corners keeps its bounding box within 5%.
 #[test]
 fn drape_is_resolution_independent() {
     let mut boxes = Vec::new();
     for spacing in [0.01, 0.02] {
         let mesh = grid(0.5, 0.5, spacing, 1.0);
         let top = mesh.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
-        let pins = mesh.positions.iter().map(|p| if p.z > top - 1e-4 && p.x.abs() > 0.249 { 1.0 } else { 0.0 }).collect();
+        let pins =
+            mesh.positions.iter().map(|p| if p.z > top - 1e-4 && p.x.abs() > 0.249 { 1.0 } else { 0.0 }).collect();
         let fabric = Fabric::preset("denim").unwrap();
-        let p = run(Some(gpu()), &mesh, fabric, &ClothSpec { pins, ..Default::default() }, Config::default(), 60);
+        // At the default 40 substeps the unconverged stretch of the finer mesh
+        // adds about 6% of sag; 100 substeps leave the material model to decide.
+        let config = Config { substeps: 100, ..Default::default() };
+        let p = run(Some(gpu()), &mesh, fabric, &ClothSpec { pins, ..Default::default() }, config, 60);
         boxes.push(bbox(&p));
     }
     let size = |b: &(Vec3, Vec3)| b.1 - b.0;
@@ -280,8 +302,8 @@ fn drape_is_resolution_independent() {
     }
 }
 
-/// 8. The GPU and the CPU twin agree after 10 frames (150 substeps) on a
-/// sheet falling onto a sphere, within 1 mm.
+/// Check 8: The GPU and the CPU twin agree on a sheet falling onto a sphere and
+/// on a hanging sheet, within 0.1 mm.
 #[test]
 fn gpu_and_cpu_solvers_agree() {
     let ball = sphere(Vec3::ZERO, 0.2, 10, 20);
@@ -319,4 +341,45 @@ fn gpu_solver_is_deterministic() {
     let a = run(Some(gpu()), &mesh, fabric.clone(), &pin_top(&mesh), Config::default(), 5);
     let b = run(Some(gpu()), &mesh, fabric, &pin_top(&mesh), Config::default(), 5);
     assert!(a.iter().zip(&b).all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits)));
+}
+/// The built-in skirt on a walking body: it stays on (its top follows the
+/// waist) and its hem stays outside the legs for nearly every vertex.
+#[test]
+fn standin_skirt_stays_on_a_walking_body() {
+    use c3d::io::default_model;
+    use c3d::motion::procedural::{generate, Params};
+    let m = default_model(c3d::Gender::Female);
+    let motion = generate("walk", &Params { seconds: 1.0, ..Default::default() }).unwrap();
+    let posed = m.pose_motion(&[], &motion).unwrap();
+    let first = &posed.frames[0];
+    let s = c3d::standin::skirt(m, &first.vertices, first.joints[0], 0.42, 0.02, 0.02);
+    let fabric = Fabric::preset("cotton").unwrap();
+    let spec = ClothSpec { attach: s.attach.clone(), ..Default::default() };
+    let cloth = Cloth::new(&s.mesh, &fabric, &spec).unwrap();
+    let mut sol = Solver::new(Some(gpu()), cloth, fabric, Config::default(), &m.faces, m.vertex_count());
+    for f in 0..posed.frames.len() {
+        let from = &posed.frames[f.saturating_sub(1)].vertices;
+        sol.step_frame(from, &posed.frames[f].vertices).unwrap();
+    }
+    let last = posed.frames.last().unwrap();
+    let p = sol.positions();
+    let top = p[0].z - last.joints[0].z;
+    assert!((0.05..0.15).contains(&top), "the waistband follows the waist ({top} m above the pelvis)");
+    let mean_z = p.iter().map(|x| x.z).sum::<f32>() / p.len() as f32;
+    assert!(mean_z > last.joints[0].z - 0.35, "the skirt hangs from the waist, not the floor");
+    let bvh = c3d::sim::proximity::BodyBvh::new(&last.vertices, &m.faces);
+    let near = bvh.candidates(&p, 0.05);
+    let inside = p
+        .iter()
+        .zip(&near)
+        .filter(|(x, c)| {
+            c[0] != u32::MAX && {
+                let [a, b, d] = m.faces[c[0] as usize].map(|i| last.vertices[i as usize]);
+                let q = c3d::sim::cpu::solver::closest_on_triangle(**x, [a, b, d]);
+                (**x - q).dot((b - a).cross(d - a).normalize()) < -0.005
+            }
+        })
+        .count();
+    eprintln!("skirt: {inside} of {} vertices more than 5 mm inside the body", p.len());
+    assert!(inside * 100 <= p.len(), "{inside} vertices inside the body");
 }

@@ -49,7 +49,7 @@ pub struct MotionArgs {
 }
 
 impl MotionArgs {
-    fn request<'a>(&self, source: &'a str) -> MotionRequest<'a> {
+    pub fn request<'a>(&self, source: &'a str) -> MotionRequest<'a> {
         let params =
             procedural::Params { speed: self.speed, amplitude: self.amplitude, seed: self.seed, seconds: self.seconds };
         MotionRequest { source, params, bvh_scale: self.bvh_scale }
@@ -57,6 +57,16 @@ impl MotionArgs {
 }
 
 impl BodyArgs {
+    pub fn gender(&self) -> Gender {
+        self.gender
+    }
+    pub fn shape(&self) -> &[f32] {
+        &self.shape
+    }
+    pub fn model_path(&self) -> Option<&Path> {
+        self.body_model.as_deref()
+    }
+
     /// Checks --shape against the model, naming the flag.
     fn check(&self, model: &c3d::BodyModel) -> anyhow::Result<()> {
         if self.shape.len() > model.num_betas {

@@ -4,6 +4,7 @@
 
 mod human;
 mod pc16;
+mod simulate;
 
 use std::io::{self, Write};
 use std::path::PathBuf;
@@ -41,6 +42,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Simulate a garment on a moving body and write a CLOTH3D-style sample.
+    #[command(after_help = "Writes <Garment>.obj (rest), <Garment>.pc16 and Body.pc16 (relative to the root joint), \
+        Body.obj and quality.json.\nFor Blender: c3d pc16 convert Skirt.pc16 Skirt.pc2, import Skirt.obj, add a Mesh Cache modifier.\n\n\
+        Examples:\n  c3d simulate --fabric denim\n  c3d simulate --fabric silk --motion dance --frames 90 --out out/silk\n  \
+        c3d simulate --garment-obj shirt.obj --collider-obj char.obj --collider-cache char.pc2 --out out/mine")]
+    Simulate(simulate::SimulateArgs),
     /// List, show and export motions.
     #[command(subcommand)]
     Motion(human::MotionCmd),
@@ -70,6 +77,7 @@ fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {
             human::body(&body, motion.as_deref(), frame, &motion_args, &path, out)
         }
         Command::Motion(cmd) => human::motion(cmd, out),
+        Command::Simulate(args) => simulate::run(args, out),
         Command::Device { json } => {
             let gpu = c3d::sim::Gpu::new()?;
             let a = &gpu.adapter;

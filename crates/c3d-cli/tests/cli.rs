@@ -274,3 +274,80 @@ fn motion_list_show_and_export() {
         .success()
         .stdout(predicate::str::contains("warning: world positions"));
 }
+
+#[test]
+fn simulate_writes_a_sample_blender_can_load() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sample");
+    c3d()
+        .args(["simulate", "--fabric", "denim", "--frames", "3", "--steps-per-frame", "10", "--out"])
+        .arg(&out)
+        .assert()
+        .success()
+        .stdout(
+            predicate::str::contains("adapter: ").and(predicate::str::contains("simulated 33 frames (3 recorded)")),
+        );
+    let garment = c3d::io::read_obj(out.join("Skirt.obj")).unwrap();
+    let cache = PointCache::read(out.join("Skirt.pc16")).unwrap();
+    assert_eq!((cache.points(), cache.samples()), (garment.positions.len(), 3));
+    let body = PointCache::read(out.join("Body.pc16")).unwrap();
+    assert_eq!(body.points(), c3d::io::read_obj(out.join("Body.obj")).unwrap().positions.len());
+    let q: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("quality.json")).unwrap()).unwrap();
+    assert_eq!(q["quality"].as_array().unwrap().len(), 3);
+    assert!(q["quality"][0]["max_strain"].as_f64().is_some() && q["quality"][0]["inside_body"].as_u64().is_some());
+    // Relative to the root joint: inside f16's safe range.
+    assert!(c3d::io::Range::of(cache.positions()).max_abs < 2.0);
+    // Blender's route: PC16 -> PC2.
+    c3d().args(["pc16", "convert"]).arg(out.join("Skirt.pc16")).arg(out.join("Skirt.pc2")).assert().success();
+    // An existing, non-empty output is refused.
+    c3d()
+        .args(["simulate", "--frames", "1", "--out"])
+        .arg(&out)
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains("not empty"));
+}
+
+#[test]
+fn simulate_bad_input_is_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let e =
+        c3d().args(["simulate", "--fabric", "tweed", "--out"]).arg(&out).assert().code(1).get_output().stderr.clone();
+    let e = String::from_utf8(e).unwrap();
+    assert!(e.lines().count() == 1 && e.contains("unknown fabric \"tweed\"; fabrics: cotton, denim"), "{e}");
+    let toml = dir.path().join("bad.toml");
+    std::fs::write(
+        &toml,
+        "name = \"x\"\ndensity = -1\nstretch = 10\nbending = 0\ndamping = 0\ndrag = 0\nfriction = 0\n",
+    )
+    .unwrap();
+    c3d()
+        .args(["simulate", "--fabric-file"])
+        .arg(&toml)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .code(1)
+        .stderr(one_line_error(&toml, "density must be positive"));
+    let obj = dir.path().join("c.obj");
+    std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let pc2 = dir.path().join("c.pc2");
+    PointCache::from_frames(4, vec![Vec3::ZERO; 8]).unwrap().write(&pc2).unwrap();
+    let e = c3d()
+        .args(["simulate", "--garment-obj"])
+        .arg(&obj)
+        .arg("--collider-obj")
+        .arg(&obj)
+        .arg("--collider-cache")
+        .arg(&pc2)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .code(1)
+        .get_output()
+        .stderr
+        .clone();
+    assert!(String::from_utf8(e).unwrap().contains("vertex count mismatch: 4 points"));
+    assert!(!out.exists());
+}

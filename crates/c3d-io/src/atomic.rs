@@ -21,8 +21,15 @@ pub fn temp_beside(path: &Path) -> Result<NamedTempFile> {
     tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").tempfile_in(dir).at(path)
 }
 
-/// Syncs a finished temporary file and renames it to `path`.
+/// Syncs a finished temporary file and renames it to `path`. The file gets
+/// ordinary permissions (rw-r--r-- before the umask), not the temporary
+/// file's owner-only ones.
 pub fn persist(temp: NamedTempFile, path: &Path) -> Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        temp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).at(path)?;
+    }
     temp.as_file().sync_all().at(path)?;
     temp.persist(path).map_err(|e| Error::new(path, e.error))?;
     Ok(())

@@ -40,6 +40,9 @@ pub struct ClothSpec {
     pub elastic: Vec<bool>,
     /// Vertex pairs sewn together.
     pub sewing: Vec<(u32, u32)>,
+    /// Cloth vertices attached to body vertices: (cloth vertex, body vertex,
+    /// offset). They follow the body instead of being simulated.
+    pub attach: Vec<(u32, u32, Vec3)>,
 }
 
 /// Elastic bands: rest-length factor and stiffness factor.
@@ -56,6 +59,8 @@ pub enum ClothError {
     Length { what: &'static str, got: usize, vertices: usize },
     #[error("sewing pair ({0}, {1}) is out of range")]
     Sewing(u32, u32),
+    #[error("attachment ({0}, {1}) is out of range")]
+    Attach(u32, u32),
     #[error("more than 128 constraint colours are needed (a vertex has too many neighbours)")]
     TooManyColors,
 }
@@ -73,6 +78,8 @@ pub struct Cloth {
     /// Index of the first bending constraint's kind per constraint: 0 stretch, 1 bending, 2 elastic, 3 sewing.
     pub kinds: Vec<u8>,
     pub total_mass: f32,
+    /// Per vertex: xyz offset, w body vertex index or -1.
+    pub attach: Vec<c3d_core::glam::Vec4>,
 }
 
 fn tri_area(p: &[Vec3], f: [u32; 3]) -> f32 {
@@ -106,7 +113,14 @@ impl Cloth {
                 e.1.push(o);
             }
         }
-        let pinned = |v: usize| spec.pins.get(v).is_some_and(|&w| w >= 0.999);
+        let mut attach = vec![c3d_core::glam::Vec4::new(0.0, 0.0, 0.0, -1.0); n];
+        for &(c, b, offset) in &spec.attach {
+            if c as usize >= n || b >= 1 << 24 {
+                return Err(ClothError::Attach(c, b));
+            }
+            attach[c as usize] = offset.extend(b as f32);
+        }
+        let pinned = |v: usize| spec.pins.get(v).is_some_and(|&w| w >= 0.999) || attach[v].w >= 0.0;
         let inv_mass: Vec<f32> = (0..n)
             .map(|v| if pinned(v) || vertex_area[v] <= 0.0 { 0.0 } else { 1.0 / (fabric.density * vertex_area[v]) })
             .collect();
@@ -166,6 +180,7 @@ impl Cloth {
             colors,
             faces: mesh.faces.clone(),
             total_mass,
+            attach,
         })
     }
 
@@ -181,7 +196,11 @@ pub fn grid(w: f32, h: f32, spacing: f32, top: f32) -> TriMesh {
     let mut m = TriMesh::default();
     for r in 0..nz {
         for c in 0..nx {
-            m.positions.push(Vec3::new(c as f32 * w / (nx - 1) as f32 - w / 2.0, 0.0, top - r as f32 * h / (nz - 1) as f32));
+            m.positions.push(Vec3::new(
+                c as f32 * w / (nx - 1) as f32 - w / 2.0,
+                0.0,
+                top - r as f32 * h / (nz - 1) as f32,
+            ));
         }
     }
     for r in 0..nz - 1 {

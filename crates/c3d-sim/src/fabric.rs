@@ -61,7 +61,10 @@ pub enum FabricError {
 impl Fabric {
     /// The preset of this name.
     pub fn preset(name: &str) -> Result<Fabric, FabricError> {
-        let p = PRESETS.iter().find(|p| p.0 == name.to_ascii_lowercase()).ok_or_else(|| FabricError::Unknown(name.into()))?;
+        let p = PRESETS
+            .iter()
+            .find(|p| p.0 == name.to_ascii_lowercase())
+            .ok_or_else(|| FabricError::Unknown(name.into()))?;
         let (name, tension, bending, damping, air, density) = *p;
         Ok(Fabric {
             name: name.to_string(),

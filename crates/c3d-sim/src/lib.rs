@@ -18,8 +18,8 @@ pub mod proximity;
 pub mod shaders;
 pub mod solver;
 
-pub use device::{AdapterSummary, DeviceError, Gpu};
 pub use cloth::{Cloth, ClothSpec};
+pub use device::{AdapterSummary, DeviceError, Gpu};
 pub use fabric::Fabric;
 pub use kernels::integrate::{IntegrateParams, Integrator, Particles};
 pub use solver::{Backend, Config, SimError, Solver};

@@ -39,11 +39,17 @@ impl BodyBvh {
 
     /// The nearest triangles within `reach` of each point, nearest first.
     pub fn candidates(&self, points: &[Vec3], reach: f32) -> Vec<[u32; CANDIDATES]> {
+        self.candidates_within(points, |_| reach)
+    }
+
+    /// As [`BodyBvh::candidates`], with a reach per point.
+    pub fn candidates_within(&self, points: &[Vec3], reach: impl Fn(usize) -> f32 + Sync) -> Vec<[u32; CANDIDATES]> {
         points
             .par_iter()
-            .map(|&p| {
+            .enumerate()
+            .map(|(i, &p)| {
                 let mut best = [(f32::INFINITY, NONE); CANDIDATES];
-                let r = Vec3A::splat(reach);
+                let r = Vec3A::splat(reach(i));
                 let pa = Vec3A::from(p);
                 self.bvh.aabb_traverse(Aabb::new(pa - r, pa + r), |bvh, node| {
                     let n = &bvh.nodes[node as usize];
@@ -69,7 +75,14 @@ mod tests {
 
     #[test]
     fn finds_the_nearest_triangles() {
-        let v = [Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(5.0, 0.0, 0.0), Vec3::new(6.0, 0.0, 0.0), Vec3::new(5.0, 1.0, 0.0)];
+        let v = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::Y,
+            Vec3::new(5.0, 0.0, 0.0),
+            Vec3::new(6.0, 0.0, 0.0),
+            Vec3::new(5.0, 1.0, 0.0),
+        ];
         let bvh = BodyBvh::new(&v, &[[0, 1, 2], [3, 4, 5]]);
         let c = bvh.candidates(&[Vec3::new(0.2, 0.2, 0.05), Vec3::new(5.2, 0.2, -0.05), Vec3::new(2.5, 0.0, 3.0)], 0.1);
         assert_eq!(c[0], [0, NONE, NONE, NONE]);

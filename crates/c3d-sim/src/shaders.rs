@@ -77,6 +77,46 @@ mod tests {
 
     /// The Rust mirrors of WGSL structs have the sizes and offsets naga
     /// computes for the WGSL side.
+    /// Member offsets and size of a struct as naga lays it out.
+    fn wgsl_layout(shader: Shader, name: &str) -> (Vec<(String, u32)>, u32) {
+        let module = validate(shader.name, shader.source).unwrap();
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).unwrap();
+        let (handle, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).unwrap();
+        let naga::TypeInner::Struct { members, .. } = &ty.inner else { panic!("not a struct") };
+        (members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect(), layouter[handle].size)
+    }
+
+    #[test]
+    fn solver_structs_match_wgsl_layout() {
+        use crate::solver::{ColorRange, StepParams};
+        use std::mem::{offset_of, size_of};
+        for shader in [PREDICT, DISTANCE, COLLIDE, FINALIZE] {
+            let (members, size) = wgsl_layout(shader, "StepParams");
+            let want = [
+                ("gravity", offset_of!(StepParams, gravity)),
+                ("dt", offset_of!(StepParams, dt)),
+                ("drag", offset_of!(StepParams, drag)),
+                ("damping", offset_of!(StepParams, damping)),
+                ("margin", offset_of!(StepParams, margin)),
+                ("friction", offset_of!(StepParams, friction)),
+                ("alpha", offset_of!(StepParams, alpha)),
+                ("count", offset_of!(StepParams, count)),
+                ("body_tris", offset_of!(StepParams, body_tris)),
+                ("substeps", offset_of!(StepParams, substeps)),
+            ];
+            let want: Vec<(String, u32)> = want.iter().map(|(n, o)| (n.to_string(), *o as u32)).collect();
+            assert_eq!(members, want, "{}", shader.name);
+            assert_eq!(size as usize, size_of::<StepParams>(), "{}", shader.name);
+        }
+        let (members, size) = wgsl_layout(DISTANCE, "ColorRange");
+        assert_eq!(members.len(), 2);
+        assert_eq!(size as usize, size_of::<ColorRange>());
+        let (members, size) = wgsl_layout(DISTANCE, "Constraint");
+        assert_eq!(members.iter().map(|m| m.1).collect::<Vec<_>>(), [0, 4, 8, 12]);
+        assert_eq!(size as usize, size_of::<crate::cloth::Constraint>());
+    }
+
     #[test]
     fn uniform_structs_match_wgsl_layout() {
         use crate::kernels::integrate::IntegrateParams;

@@ -187,7 +187,8 @@ fn pipeline(
     let mut entries: Vec<wgpu::BindGroupLayoutEntry> =
         uniforms.iter().enumerate().map(|(k, (_, size))| uniform_entry(k as u32, *size)).collect();
     entries.extend(storage.iter().enumerate().map(|(k, (_, ro))| storage_entry((uniforms.len() + k) as u32, *ro)));
-    let layout = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(shader.name), entries: &entries });
+    let layout =
+        d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(shader.name), entries: &entries });
     let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(shader.name),
         source: wgpu::ShaderSource::Wgsl(shader.source.into()),
@@ -221,7 +222,8 @@ fn pipeline(
         binding: (uniforms.len() + k) as u32,
         resource: b.as_entire_binding(),
     }));
-    let group = d.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(shader.name), layout: &layout, entries: &bind });
+    let group =
+        d.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(shader.name), layout: &layout, entries: &bind });
     (pipe, group)
 }
 
@@ -248,12 +250,21 @@ impl<'g> Solver<'g> {
                 body_to: vec![Vec4::ZERO; body_vertices],
                 candidates: vec![[NONE; 4]; n],
             }),
-            Some(gpu) => Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, config.substeps))),
+            Some(gpu) => {
+                Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, config.substeps)))
+            }
         };
         Solver { cloth, fabric, config, body_faces: body_faces.to_vec(), body_vertices, tris, pos, vel, exec, frame: 0 }
     }
 
-    fn gpu_state(gpu: &Gpu, cloth: &Cloth, pos: &[Vec4], tris: &[[u32; 4]], body_vertices: usize, substeps: u32) -> GpuState {
+    fn gpu_state(
+        gpu: &Gpu,
+        cloth: &Cloth,
+        pos: &[Vec4],
+        tris: &[[u32; 4]],
+        body_vertices: usize,
+        substeps: u32,
+    ) -> GpuState {
         let d = &gpu.device;
         let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC;
         let init = |label, bytes: &[u8]| {
@@ -272,6 +283,7 @@ impl<'g> Solver<'g> {
         let body_to = init("body_to", bytemuck::cast_slice(&zeros));
         let tris_b = init("tris", bytemuck::cast_slice(tris));
         let candidates = init("candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
+        let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
         let stride = u64::from(d.limits().min_uniform_buffer_offset_alignment).max(256);
         let uni = |label, entries: u64| {
             d.create_buffer(&wgpu::BufferDescriptor {
@@ -285,24 +297,58 @@ impl<'g> Solver<'g> {
         let ranges = uni("colour ranges", cloth.colors.len() as u64);
         let ps = std::mem::size_of::<StepParams>() as u64;
         let rs = std::mem::size_of::<ColorRange>() as u64;
-        let predict = pipeline(gpu, shaders::PREDICT, &[(&params, ps)], &[(&pos_b, false), (&prev_b, false), (&vel_b, false)]);
-        let distance = pipeline(gpu, shaders::DISTANCE, &[(&params, ps), (&ranges, rs)], &[(&pos_b, false), (&cons_b, true)]);
+        let predict = pipeline(
+            gpu,
+            shaders::PREDICT,
+            &[(&params, ps)],
+            &[
+                (&pos_b, false),
+                (&prev_b, false),
+                (&vel_b, false),
+                (&body_from, true),
+                (&body_to, true),
+                (&attach, true),
+            ],
+        );
+        let distance =
+            pipeline(gpu, shaders::DISTANCE, &[(&params, ps), (&ranges, rs)], &[(&pos_b, false), (&cons_b, true)]);
         let collide = (!tris.is_empty()).then(|| {
             pipeline(
                 gpu,
                 shaders::COLLIDE,
                 &[(&params, ps)],
-                &[(&pos_b, false), (&prev_b, true), (&body_from, true), (&body_to, true), (&tris_b, true), (&candidates, true)],
+                &[
+                    (&pos_b, false),
+                    (&prev_b, true),
+                    (&body_from, true),
+                    (&body_to, true),
+                    (&tris_b, true),
+                    (&candidates, true),
+                ],
             )
         });
-        let finalize = pipeline(gpu, shaders::FINALIZE, &[(&params, ps)], &[(&pos_b, true), (&prev_b, true), (&vel_b, false)]);
+        let finalize =
+            pipeline(gpu, shaders::FINALIZE, &[(&params, ps)], &[(&pos_b, true), (&prev_b, true), (&vel_b, false)]);
         let mut range_bytes = vec![0u8; (stride as usize) * cloth.colors.len().max(1)];
         for (k, &(first, count)) in cloth.colors.iter().enumerate() {
             let at = k * stride as usize;
             range_bytes[at..at + 8].copy_from_slice(bytemuck::bytes_of(&ColorRange { first, count }));
         }
         gpu.queue.write_buffer(&ranges, 0, &range_bytes);
-        GpuState { pos: pos_b, vel: vel_b, body_from, body_to, candidates, params, ranges, predict, distance, collide, finalize, stride }
+        GpuState {
+            pos: pos_b,
+            vel: vel_b,
+            body_from,
+            body_to,
+            candidates,
+            params,
+            ranges,
+            predict,
+            distance,
+            collide,
+            finalize,
+            stride,
+        }
     }
 
     pub fn backend(&self) -> Backend {
@@ -357,18 +403,26 @@ impl<'g> Solver<'g> {
     pub fn step_frame(&mut self, body_from: &[Vec3], body_to: &[Vec3]) -> Result<(), SimError> {
         let has_body = !self.tris.is_empty();
         if has_body && (body_from.len() != self.body_vertices || body_to.len() != self.body_vertices) {
-            return Err(SimError::BodyMismatch { got: body_from.len().min(body_to.len()), expected: self.body_vertices });
+            return Err(SimError::BodyMismatch {
+                got: body_from.len().min(body_to.len()),
+                expected: self.body_vertices,
+            });
         }
         let candidates = if has_body {
+            // Far enough for whatever can happen in one frame: the body's
+            // largest move and this vertex's at its current speed, doubled.
             let moved = body_from.iter().zip(body_to).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
-            let reach = 0.03 + 2.0 * moved + self.config.margin;
-            BodyBvh::new(body_to, &self.body_faces).candidates(&self.positions(), reach)
+            let (dt, margin) = (self.config.frame_dt, self.config.margin);
+            let vel = &self.vel;
+            let reach = |i: usize| 0.03 + margin + 2.0 * (moved + (vel[i].xyz().length() * dt).min(0.5));
+            BodyBvh::new(body_to, &self.body_faces).candidates_within(&self.positions(), reach)
         } else {
             Vec::new()
         };
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
-        let all_params: Vec<StepParams> = (0..substeps).map(|s| self.params((s + 1) as f32 / substeps as f32)).collect();
+        let all_params: Vec<StepParams> =
+            (0..substeps).map(|s| self.params((s + 1) as f32 / substeps as f32)).collect();
         match &mut self.exec {
             Exec::Cpu(s) => {
                 if has_body {
@@ -377,12 +431,28 @@ impl<'g> Solver<'g> {
                     s.candidates = candidates;
                 }
                 for p in &all_params {
-                    cpu::solver::predict(p, &mut self.pos, &mut s.prev, &mut self.vel);
+                    cpu::solver::predict(
+                        p,
+                        &mut self.pos,
+                        &mut s.prev,
+                        &mut self.vel,
+                        &s.body_from,
+                        &s.body_to,
+                        &self.cloth.attach,
+                    );
                     for &(first, count) in &self.cloth.colors {
                         cpu::solver::distance(p, first, count, &mut self.pos, &self.cloth.constraints);
                     }
                     if has_body {
-                        cpu::solver::collide(p, &mut self.pos, &s.prev, &s.body_from, &s.body_to, &self.tris, &s.candidates);
+                        cpu::solver::collide(
+                            p,
+                            &mut self.pos,
+                            &s.prev,
+                            &s.body_from,
+                            &s.body_to,
+                            &self.tris,
+                            &s.candidates,
+                        );
                     }
                     cpu::solver::finalize(p, &self.pos, &s.prev, &mut self.vel);
                 }

@@ -12,12 +12,24 @@ use rayon::prelude::*;
 use crate::cloth::Constraint;
 use crate::solver::StepParams;
 
-pub fn predict(p: &StepParams, pos: &mut [Vec4], prev: &mut [Vec4], vel: &mut [Vec4]) {
+pub fn predict(
+    p: &StepParams,
+    pos: &mut [Vec4],
+    prev: &mut [Vec4],
+    vel: &mut [Vec4],
+    body_from: &[Vec4],
+    body_to: &[Vec4],
+    attach: &[Vec4],
+) {
     let g = Vec3::from_array(p.gravity);
-    pos.par_iter_mut().zip(prev.par_iter_mut()).zip(vel.par_iter_mut()).take(p.count as usize).for_each(
-        |((x, pr), v)| {
+    pos.par_iter_mut().zip(prev.par_iter_mut()).zip(vel.par_iter_mut()).zip(attach).take(p.count as usize).for_each(
+        |(((x, pr), v), a)| {
             *pr = *x;
             if x.w == 0.0 {
+                if a.w >= 0.0 {
+                    let b = a.w as usize;
+                    *x = (body_from[b].xyz().lerp(body_to[b].xyz(), p.alpha) + a.xyz()).extend(0.0);
+                }
                 return;
             }
             let nv = (v.xyz() + g * p.dt) / (1.0 + p.drag * p.dt);

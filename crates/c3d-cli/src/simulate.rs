@@ -1,0 +1,131 @@
+//! `c3d simulate`.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use c3d::sim::{Config, Fabric, Gpu};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::human::{BodyArgs, MotionArgs};
+use crate::Outcome;
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum BackendArg {
+    /// The GPU if an adapter exists (lavapipe counts), else the CPU twin.
+    Auto,
+    Gpu,
+    Cpu,
+}
+
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// Fabric preset: cotton, denim, leather, rubber or silk.
+    #[arg(long, default_value = "cotton")]
+    fabric: String,
+    /// A custom fabric (TOML with the fields of c3d::sim::Fabric); overrides --fabric.
+    #[arg(long, value_name = "FILE.toml")]
+    fabric_file: Option<PathBuf>,
+    /// A garment OBJ in the body's rest pose (default: a built-in skirt).
+    #[arg(long, value_name = "FILE")]
+    garment_obj: Option<PathBuf>,
+    /// A built-in motion name, an AMASS .npz or a CMU .bvh.
+    #[arg(long, default_value = "walk")]
+    motion: String,
+    #[command(flatten)]
+    motion_args: MotionArgs,
+    #[command(flatten)]
+    body: BodyArgs,
+    /// Replace the body by this mesh (topology) ...
+    #[arg(long, value_name = "FILE.obj", requires = "collider_cache")]
+    collider_obj: Option<PathBuf>,
+    /// ... animated by this point cache (same vertex count and order).
+    #[arg(long, value_name = "FILE.pc2", requires = "collider_obj")]
+    collider_cache: Option<PathBuf>,
+    /// Frames to record (default: the whole motion).
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Solver substeps per frame.
+    #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    steps_per_frame: u32,
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
+    /// Output folder (must not exist or be empty).
+    #[arg(long, default_value = "out/sim")]
+    out: PathBuf,
+}
+
+pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
+    let fabric = match &a.fabric_file {
+        Some(f) => Fabric::from_toml_file(f)?,
+        None => Fabric::preset(&a.fabric)?,
+    };
+    let gpu = match a.backend {
+        BackendArg::Gpu => Some(Gpu::new()?),
+        BackendArg::Cpu => None,
+        BackendArg::Auto => match Gpu::new() {
+            Ok(g) => Some(g),
+            Err(e) => {
+                writeln!(w, "warning: {e}; using the CPU twin")?;
+                None
+            }
+        },
+    };
+    match &gpu {
+        Some(g) => writeln!(w, "adapter: {}", g.adapter)?,
+        None => writeln!(w, "backend: cpu (the solver's CPU twin)")?,
+    }
+    let req = c3d::simulate::Request {
+        fabric,
+        garment_obj: a.garment_obj.as_deref(),
+        motion: a.motion_args.request(&a.motion),
+        gender: a.body.gender(),
+        shape: a.body.shape(),
+        body_model: a.body.model_path(),
+        collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
+        frames: a.frames,
+        config: Config { substeps: a.steps_per_frame, ..Default::default() },
+        out: &a.out,
+    };
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
+            .context("progress bar template")?,
+    );
+    let report = c3d::simulate::simulate(&req, gpu.as_ref(), &mut |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    });
+    bar.finish_and_clear();
+    let report = report?;
+    let worst_inside = report.quality.iter().map(|q| q.q.inside_body).max().unwrap_or(0);
+    let deepest = report.quality.iter().map(|q| q.q.deepest_inside).fold(0.0, f32::max);
+    let strain = report.quality.iter().map(|q| q.q.max_strain).fold(0.0, f32::max);
+    writeln!(
+        w,
+        "simulated {} frames ({} recorded) of a {}-vertex {} in {} at {} substeps/frame: {:.1} s ({:.1} frames/s)",
+        report.frames_simulated,
+        report.frames_recorded,
+        report.garment_vertices,
+        report.garment,
+        report.fabric.name,
+        report.substeps_per_frame,
+        report.seconds,
+        report.frames_simulated as f64 / report.seconds
+    )?;
+    writeln!(
+        w,
+        "quality: at most {worst_inside} vertices inside the body (deepest {:.1} mm), max strain {:.1}%",
+        deepest * 1000.0,
+        strain * 100.0
+    )?;
+    writeln!(
+        w,
+        "wrote {}/{{{}.obj, {}.pc16, Body.obj, Body.pc16, quality.json}}",
+        a.out.display(),
+        report.garment,
+        report.garment
+    )?;
+    Ok(Outcome::Success)
+}

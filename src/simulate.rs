@@ -1,0 +1,258 @@
+//! Stage 3 (paper §3.3) joined to stage 1: a garment simulated on a moving
+//! body, written as a CLOTH3D-style sample.
+//!
+//! Frames run are the pose transition (rest pose → the motion's first pose,
+//! [`POSE_TRANSITION_FRAMES`]) and then the motion; only the motion's frames
+//! are recorded. Garment and body caches hold positions relative to the root
+//! joint (world = value + root path), so they stay inside f16's safe range.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use c3d_core::body::{BodyModel, Gender};
+use c3d_core::glam::Vec3;
+use c3d_core::motion::{Schedule, POSE_TRANSITION_FRAMES};
+use c3d_core::{Motion, TriMesh};
+use c3d_sim::cloth::{Cloth, ClothSpec};
+use c3d_sim::proximity::{BodyBvh, NONE};
+use c3d_sim::solver::{Backend, Config, FrameQuality, SimError, Solver};
+use c3d_sim::{Fabric, Gpu};
+
+use crate::human::{self, HumanError, MotionRequest};
+
+/// What to simulate.
+pub struct Request<'a> {
+    pub fabric: Fabric,
+    /// A garment OBJ in the rest pose; `None` uses the built-in skirt.
+    pub garment_obj: Option<&'a Path>,
+    pub motion: MotionRequest<'a>,
+    pub gender: Gender,
+    pub shape: &'a [f32],
+    pub body_model: Option<&'a Path>,
+    /// Replaces the body: an OBJ for topology and a PC2/PC16 for positions.
+    pub collider: Option<(&'a Path, &'a Path)>,
+    /// Recorded frames (at most the motion's).
+    pub frames: Option<usize>,
+    pub config: Config,
+    pub out: &'a Path,
+}
+
+/// What was done.
+#[derive(Debug, serde::Serialize)]
+pub struct Report {
+    pub backend: String,
+    pub adapter: Option<String>,
+    pub garment: String,
+    pub garment_vertices: usize,
+    pub body_vertices: usize,
+    pub frames_simulated: usize,
+    pub frames_recorded: usize,
+    pub substeps_per_frame: u32,
+    pub seconds: f64,
+    pub fabric: Fabric,
+    pub quality: Vec<FrameQualityRecord>,
+}
+
+/// Per recorded frame: the solver's figures plus body penetration.
+#[derive(Debug, serde::Serialize)]
+pub struct FrameQualityRecord {
+    pub frame: usize,
+    #[serde(flatten)]
+    pub q: FrameQuality,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    #[error(transparent)]
+    Human(#[from] HumanError),
+    #[error(transparent)]
+    File(#[from] c3d_io::Error),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("{0}")]
+    Input(String),
+}
+
+/// The body's frames: vertex positions per frame, faces, root path, and the
+/// index of the first recorded frame.
+struct BodyFrames {
+    faces: Vec<[u32; 3]>,
+    frames: Vec<Vec<Vec3>>,
+    roots: Vec<Vec3>,
+    recorded_from: usize,
+    model: Option<BodyModel>,
+}
+
+fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, SimulateError> {
+    if let Some((obj, cache)) = req.collider {
+        let mesh = c3d_io::read_obj(obj)?;
+        let pc = c3d_io::PointCache::read(cache)?;
+        if pc.points() != mesh.positions.len() {
+            return Err(SimulateError::Input(format!(
+                "{}: vertex count mismatch: {} points, but {} has {} vertices",
+                cache.display(),
+                pc.points(),
+                obj.display(),
+                mesh.positions.len()
+            )));
+        }
+        if pc.samples() == 0 {
+            return Err(SimulateError::Input(format!("{}: the cache has no frames", cache.display())));
+        }
+        let frames: Vec<Vec<Vec3>> = pc.frames().map(<[Vec3]>::to_vec).collect();
+        let roots = vec![Vec3::ZERO; frames.len()];
+        return Ok(BodyFrames { faces: mesh.faces, frames, roots, recorded_from: 0, model: None });
+    }
+    let model = human::body_model(req.gender, req.body_model)?.into_owned();
+    if req.shape.len() > model.num_betas {
+        return Err(SimulateError::Input(format!(
+            "--shape: {} values, but the body model has {} shape coefficients",
+            req.shape.len(),
+            model.num_betas
+        )));
+    }
+    let motion = motion.expect("a motion without a collider");
+    let sched = Schedule::new(motion, req.shape, req.shape, 0, POSE_TRANSITION_FRAMES);
+    let all = Motion::new(motion.name.clone(), motion.fps, sched.poses.clone(), sched.trans.clone())
+        .map_err(HumanError::from)?;
+    let posed = model.pose_motion(req.shape, &all).map_err(|e| SimulateError::Input(e.to_string()))?;
+    let roots = posed.frames.iter().map(|f| f.joints[0]).collect();
+    let frames = posed.frames.into_iter().map(|f| f.vertices).collect();
+    Ok(BodyFrames { faces: model.faces.clone(), frames, roots, recorded_from: sched.recorded_from, model: Some(model) })
+}
+
+/// Cloth vertices behind the body surface by more than the margin, and the deepest.
+fn penetration(body: &[Vec3], faces: &[[u32; 3]], cloth: &[Vec3], margin: f32) -> (usize, f32) {
+    let bvh = BodyBvh::new(body, faces);
+    let near = bvh.candidates(cloth, 0.05);
+    let mut count = 0;
+    let mut deepest = 0.0f32;
+    for (p, cand) in cloth.iter().zip(&near) {
+        let Some(&t) = cand.iter().find(|&&t| t != NONE) else { continue };
+        let [a, b, c] = faces[t as usize].map(|i| body[i as usize]);
+        let q = c3d_sim::cpu::solver::closest_on_triangle(*p, [a, b, c]);
+        let d = (*p - q).dot((b - a).cross(c - a).normalize_or_zero());
+        if d < -margin {
+            count += 1;
+            deepest = deepest.max(-d);
+        }
+    }
+    (count, deepest)
+}
+
+/// Runs the simulation and writes `<out>/{<Garment>.obj, <Garment>.pc16,
+/// Body.obj, Body.pc16, quality.json}` atomically (a temporary folder renamed
+/// into place). `progress(done, total)` is called after each frame.
+pub fn simulate(
+    req: &Request,
+    gpu: Option<&Gpu>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Report, SimulateError> {
+    let start = Instant::now();
+    let motion = if req.collider.is_none() { Some(human::load_motion(&req.motion)?) } else { None };
+    let body = body_frames(req, motion.as_ref())?;
+    let (name, garment, spec) = match req.garment_obj {
+        Some(path) => {
+            let mesh = c3d_io::read_obj(path)?;
+            let name = path.file_stem().map_or("Garment".into(), |s| s.to_string_lossy().into_owned());
+            (name, mesh, ClothSpec::default())
+        }
+        None => {
+            let Some(model) = &body.model else {
+                return Err(SimulateError::Input(
+                    "--collider-obj needs --garment-obj (the built-in skirt fits the body model)".into(),
+                ));
+            };
+            let s = crate::standin::skirt(model, &body.frames[0], body.roots[0], 0.42, 0.01, 0.02);
+            ("Skirt".to_string(), s.mesh, ClothSpec { elastic: s.elastic, attach: s.attach, ..Default::default() })
+        }
+    };
+    let cloth = Cloth::new(&garment, &req.fabric, &spec).map_err(|e| SimulateError::Input(e.to_string()))?;
+    let body_vertices = body.frames[0].len();
+    let mut solver = Solver::new(gpu, cloth, req.fabric.clone(), req.config.clone(), &body.faces, body_vertices);
+    let available = body.frames.len() - body.recorded_from;
+    let recorded = req.frames.map_or(available, |n| n.min(available));
+    if recorded == 0 {
+        return Err(SimulateError::Input("no frames to record".into()));
+    }
+    let total = body.recorded_from + recorded;
+    let points = garment.positions.len();
+    let mut garment_cache = c3d_io::PointCache::new(points);
+    let mut body_cache = c3d_io::PointCache::new(body_vertices);
+    let mut quality = Vec::with_capacity(recorded);
+    let rel = |v: &[Vec3], root: Vec3| v.iter().map(|p| *p - root).collect::<Vec<Vec3>>();
+    for f in 0..total {
+        // Frame f moves the body from frame f-1 to f (the first frame starts at rest).
+        let from = &body.frames[f.saturating_sub(1)];
+        let to = &body.frames[f];
+        solver.step_frame(from, to).map_err(|e| match e {
+            SimError::Unstable { what, .. } => SimError::Unstable { frame: f, what },
+            other => other,
+        })?;
+        if f >= body.recorded_from {
+            let p = solver.positions();
+            let mut q = solver.quality();
+            let (inside, deepest) = penetration(to, &body.faces, &p, req.config.margin);
+            q.inside_body = inside;
+            q.deepest_inside = deepest;
+            quality.push(FrameQualityRecord { frame: f - body.recorded_from, q });
+            let root = body.roots[f];
+            garment_cache.push_frames(&rel(&p, root)).map_err(|e| c3d_io::Error::new(req.out, e))?;
+            body_cache.push_frames(&rel(to, root)).map_err(|e| c3d_io::Error::new(req.out, e))?;
+        }
+        progress(f + 1, total);
+    }
+    let report = Report {
+        backend: match solver.backend() {
+            Backend::Gpu => "gpu".into(),
+            Backend::Cpu => "cpu".into(),
+        },
+        adapter: gpu.map(|g| g.adapter.to_string()),
+        garment: name.clone(),
+        garment_vertices: points,
+        body_vertices,
+        frames_simulated: total,
+        frames_recorded: recorded,
+        substeps_per_frame: req.config.substeps,
+        seconds: start.elapsed().as_secs_f64(),
+        fabric: req.fabric.clone(),
+        quality,
+    };
+    write_sample(req.out, &name, &garment, &garment_cache, &body, &body_cache, &report)?;
+    Ok(report)
+}
+
+fn write_sample(
+    out: &Path,
+    name: &str,
+    garment: &TriMesh,
+    garment_cache: &c3d_io::PointCache,
+    body: &BodyFrames,
+    body_cache: &c3d_io::PointCache,
+    report: &Report,
+) -> Result<(), SimulateError> {
+    let io = |e: std::io::Error| SimulateError::File(c3d_io::Error::new(out, e));
+    if out.exists() && std::fs::read_dir(out).map_err(io)?.next().is_some() {
+        return Err(SimulateError::Input(format!("{}: the output folder exists and is not empty", out.display())));
+    }
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(io)?;
+    let tmp = tempfile::Builder::new().prefix(".c3d-sample.").tempdir_in(&parent).map_err(io)?;
+    let dir = tmp.path();
+    c3d_io::write_obj(dir.join(format!("{name}.obj")), garment)?;
+    garment_cache.write(dir.join(format!("{name}.pc16")))?;
+    let body_mesh = TriMesh { positions: body.frames[0].clone(), faces: body.faces.clone(), ..Default::default() };
+    c3d_io::write_obj(dir.join("Body.obj"), &body_mesh)?;
+    body_cache.write(dir.join("Body.pc16"))?;
+    let json = serde_json::to_string_pretty(report).map_err(|e| SimulateError::Input(e.to_string()))?;
+    std::fs::write(dir.join("quality.json"), json).map_err(io)?;
+    if out.exists() {
+        std::fs::remove_dir(out).map_err(io)?;
+    }
+    let kept = tmp.keep();
+    std::fs::rename(&kept, out).map_err(io)?;
+    Ok(())
+}
