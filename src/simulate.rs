@@ -33,6 +33,8 @@ pub struct Request<'a> {
     pub collider: Option<(&'a Path, &'a Path)>,
     /// Recorded frames (at most the motion's).
     pub frames: Option<usize>,
+    /// Vertex spacing of the built-in skirt, m.
+    pub skirt_spacing: f32,
     pub config: Config,
     pub out: &'a Path,
 }
@@ -163,7 +165,7 @@ pub fn simulate(
                     "--collider-obj needs --garment-obj (the built-in skirt fits the body model)".into(),
                 ));
             };
-            let s = crate::standin::skirt(model, &body.frames[0], body.roots[0], 0.42, 0.01, 0.02);
+            let s = crate::standin::skirt(model, &body.frames[0], body.roots[0], 0.42, req.skirt_spacing, 0.02);
             ("Skirt".to_string(), s.mesh, ClothSpec { elastic: s.elastic, attach: s.attach, ..Default::default() })
         }
     };
@@ -181,7 +183,10 @@ pub fn simulate(
     let mut body_cache = c3d_io::PointCache::new(body_vertices);
     let mut quality = Vec::with_capacity(recorded);
     let rel = |v: &[Vec3], root: Vec3| v.iter().map(|p| *p - root).collect::<Vec<Vec3>>();
+    let timing = std::env::var_os("C3D_TIMING").is_some();
+    let (mut t_step, mut t_quality) = (0.0f64, 0.0f64);
     for f in 0..total {
+        let t0 = Instant::now();
         // Frame f moves the body from frame f-1 to f (the first frame starts at rest).
         let from = &body.frames[f.saturating_sub(1)];
         let to = &body.frames[f];
@@ -189,6 +194,8 @@ pub fn simulate(
             SimError::Unstable { what, .. } => SimError::Unstable { frame: f, what },
             other => other,
         })?;
+        t_step += t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
         if f >= body.recorded_from {
             let p = solver.positions();
             let mut q = solver.quality();
@@ -200,7 +207,12 @@ pub fn simulate(
             garment_cache.push_frames(&rel(&p, root)).map_err(|e| c3d_io::Error::new(req.out, e))?;
             body_cache.push_frames(&rel(to, root)).map_err(|e| c3d_io::Error::new(req.out, e))?;
         }
+        t_quality += t1.elapsed().as_secs_f64();
         progress(f + 1, total);
+    }
+    if timing {
+        eprintln!("timing: solver {t_step:.2} s (proximity {:.2} s), quality", solver.prox_seconds);
+        eprintln!("timing: and recording {t_quality:.2} s, total {:.2} s", start.elapsed().as_secs_f64());
     }
     let report = Report {
         backend: match solver.backend() {

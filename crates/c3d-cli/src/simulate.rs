@@ -46,6 +46,9 @@ pub struct SimulateArgs {
     /// Frames to record (default: the whole motion).
     #[arg(long)]
     frames: Option<usize>,
+    /// Vertex spacing of the built-in skirt, m (0.01 gives about 5k vertices, 0.005 about 20k).
+    #[arg(long, default_value_t = 0.01, value_parser = spacing)]
+    skirt_spacing: f32,
     /// Solver substeps per frame.
     #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
     steps_per_frame: u32,
@@ -54,6 +57,13 @@ pub struct SimulateArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long, default_value = "out/sim")]
     out: PathBuf,
+}
+
+fn spacing(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if (0.002..=0.1).contains(&v) => Ok(v),
+        _ => Err(format!("{s:?} is not a spacing in 0.002..=0.1 m")),
+    }
 }
 
 pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
@@ -85,6 +95,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         body_model: a.body.model_path(),
         collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
         frames: a.frames,
+        skirt_spacing: a.skirt_spacing,
         config: Config { substeps: a.steps_per_frame, ..Default::default() },
         out: &a.out,
     };

@@ -5,11 +5,13 @@
 //! obvhs has no nearest-triangle query (toolchain.md), so this culls with its
 //! box query: a box of half-size `reach` around the vertex, then exact
 //! point–triangle distances on what the box touches. The BVH is rebuilt per
-//! frame from the body at the frame's end (a fast build, milliseconds).
+//! frame (a fast build, milliseconds) over each triangle's swept box from
+//! the frame's start to its end, so a fast limb is found along its path
+//! while the query boxes stay small.
 
 use c3d_core::glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb;
-use obvhs::bvh2::builder::build_bvh2_from_tris;
+use obvhs::bvh2::builder::{build_bvh2, build_bvh2_from_tris};
 use obvhs::bvh2::Bvh2;
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
@@ -29,6 +31,22 @@ pub struct BodyBvh {
 }
 
 impl BodyBvh {
+    /// Over the triangles' swept boxes from `from` to `to`; distances are
+    /// measured to the triangles at `to`.
+    pub fn swept(from: &[Vec3], to: &[Vec3], faces: &[[u32; 3]]) -> BodyBvh {
+        let tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| to[i as usize])).collect();
+        let boxes: Vec<Aabb> = faces
+            .iter()
+            .map(|f| {
+                let pts: Vec<Vec3A> =
+                    f.iter().flat_map(|&i| [from[i as usize].into(), to[i as usize].into()]).collect();
+                Aabb::from_points(&pts)
+            })
+            .collect();
+        let bvh = build_bvh2(&boxes, BvhBuildParams::fastest_build(), &mut Default::default());
+        BodyBvh { bvh, tris }
+    }
+
     pub fn new(vertices: &[Vec3], faces: &[[u32; 3]]) -> BodyBvh {
         let tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| vertices[i as usize])).collect();
         let prims: Vec<Triangle> =

@@ -145,6 +145,8 @@ pub struct Solver<'g> {
     vel: Vec<Vec4>,
     exec: Exec<'g>,
     frame: usize,
+    /// Wall time spent in per-frame proximity queries, s.
+    pub prox_seconds: f64,
 }
 
 const WG: u32 = 64;
@@ -254,7 +256,19 @@ impl<'g> Solver<'g> {
                 Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, config.substeps)))
             }
         };
-        Solver { cloth, fabric, config, body_faces: body_faces.to_vec(), body_vertices, tris, pos, vel, exec, frame: 0 }
+        Solver {
+            cloth,
+            fabric,
+            config,
+            body_faces: body_faces.to_vec(),
+            body_vertices,
+            tris,
+            pos,
+            vel,
+            exec,
+            frame: 0,
+            prox_seconds: 0.0,
+        }
     }
 
     fn gpu_state(
@@ -408,17 +422,18 @@ impl<'g> Solver<'g> {
                 expected: self.body_vertices,
             });
         }
+        let t_prox = std::time::Instant::now();
         let candidates = if has_body {
-            // Far enough for whatever can happen in one frame: the body's
-            // largest move and this vertex's at its current speed, doubled.
-            let moved = body_from.iter().zip(body_to).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+            // The body's motion is in the swept boxes; the query box covers
+            // this vertex's own motion over the frame at its current speed.
             let (dt, margin) = (self.config.frame_dt, self.config.margin);
             let vel = &self.vel;
-            let reach = |i: usize| 0.03 + margin + 2.0 * (moved + (vel[i].xyz().length() * dt).min(0.5));
-            BodyBvh::new(body_to, &self.body_faces).candidates_within(&self.positions(), reach)
+            let reach = |i: usize| 0.02 + margin + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
+            BodyBvh::swept(body_from, body_to, &self.body_faces).candidates_within(&self.positions(), reach)
         } else {
             Vec::new()
         };
+        self.prox_seconds += t_prox.elapsed().as_secs_f64();
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
         let all_params: Vec<StepParams> =
