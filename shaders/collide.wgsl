@@ -1,4 +1,5 @@
-// Substep stage 3 of 4: body collision. The body moves within the frame:
+// Substep stage 3 of 4: first adds the bending pass's corrections, then body
+// collision. The body moves within the frame:
 // its vertices are interpolated between the frame's start and end. Each
 // cloth vertex checks the candidate triangles found for it on the CPU once
 // per frame, takes the nearest, and if it is closer than the margin, or
@@ -28,6 +29,7 @@ struct StepParams {
 @group(0) @binding(5) var<storage, read> tris: array<vec4<u32>>;
 // Up to 4 candidate triangles per cloth vertex; 0xffffffff = none.
 @group(0) @binding(6) var<storage, read> candidates: array<vec4<u32>>;
+@group(0) @binding(7) var<storage, read> delta: array<vec4<f32>>;
 
 fn body_at(v: u32) -> vec3<f32> {
     return mix(body_from[v].xyz, body_to[v].xyz, p.alpha);
@@ -67,10 +69,12 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= p.count {
         return;
     }
-    let x = pos[i];
-    if x.w == 0.0 {
+    let x0 = pos[i];
+    if x0.w == 0.0 {
         return;
     }
+    let x = vec4<f32>(x0.xyz + delta[i].xyz, x0.w);
+    pos[i] = x;
     let cand = candidates[i];
     var best = 1e30;
     var hit = vec3<f32>(0.0);

@@ -3,8 +3,9 @@
 //! constraints of a colour share a vertex.
 //!
 //! **Model.** Stretch (and shear: Blender's presets set them equal) are
-//! springs on mesh edges. Bending uses Blender's "linear" model: springs
-//! across each interior edge between the two opposite vertices. Elastic
+//! springs on mesh edges, solved by colour. Bending uses Blender's "linear"
+//! model: springs across each interior edge between the two opposite
+//! vertices, solved as one Jacobi pass (`bending.wgsl`). Elastic
 //! bands are edges between marked vertices, with a shorter rest length and a
 //! stiffer spring; sewing springs have rest length 0.
 //!
@@ -70,12 +71,16 @@ pub enum ClothError {
 pub struct Cloth {
     pub rest: Vec<Vec3>,
     pub inv_mass: Vec<f32>,
-    /// Constraints sorted by colour.
+    /// Stretch, elastic and sewing constraints, sorted by colour.
     pub constraints: Vec<Constraint>,
+    /// Bending springs by vertex (CSR): vertex i's are
+    /// `bend[bend_offsets[i]..bend_offsets[i + 1]]`, each listed from both ends.
+    pub bend_offsets: Vec<u32>,
+    pub bend: Vec<Constraint>,
     /// (first, count) per colour.
     pub colors: Vec<(u32, u32)>,
     pub faces: Vec<[u32; 3]>,
-    /// Index of the first bending constraint's kind per constraint: 0 stretch, 1 bending, 2 elastic, 3 sewing.
+    /// Kind of each colored constraint: 0 stretch, 2 elastic, 3 sewing.
     pub kinds: Vec<u8>,
     pub total_mass: f32,
     /// Per vertex: xyz offset, w body vertex index or -1.
@@ -127,6 +132,7 @@ impl Cloth {
         let total_mass = vertex_area.iter().sum::<f32>() * fabric.density;
         let elastic = |v: u32| spec.elastic.get(v as usize).copied().unwrap_or(false);
         let mut list: Vec<(Constraint, u8)> = Vec::new();
+        let mut by_vertex: Vec<Vec<Constraint>> = vec![Vec::new(); n];
         for (&(i, j), (area, opposite)) in &edges {
             let len = p[i as usize].distance(p[j as usize]);
             if len <= 0.0 {
@@ -139,8 +145,9 @@ impl Cloth {
             if let [c, d] = opposite[..] {
                 let dist = p[c as usize].distance(p[d as usize]);
                 if dist > 0.0 && fabric.bending > 0.0 {
-                    let k = 3.0 * fabric.bending * area / dist.powi(4);
-                    list.push((Constraint { i: c, j: d, rest: dist, compliance: 1.0 / k }, 1));
+                    let compliance = dist.powi(4) / (3.0 * fabric.bending * area);
+                    by_vertex[c as usize].push(Constraint { i: c, j: d, rest: dist, compliance });
+                    by_vertex[d as usize].push(Constraint { i: d, j: c, rest: dist, compliance });
                 }
             }
         }
@@ -172,7 +179,14 @@ impl Cloth {
             }
             colors[*color as usize].1 += 1;
         }
+        let mut bend_offsets = Vec::with_capacity(n + 1);
+        bend_offsets.push(0u32);
+        for b in &by_vertex {
+            bend_offsets.push(bend_offsets.last().unwrap() + b.len() as u32);
+        }
         Ok(Cloth {
+            bend_offsets,
+            bend: by_vertex.into_iter().flatten().collect(),
             rest: p.clone(),
             inv_mass,
             kinds: colored.iter().map(|c| c.2).collect(),

@@ -21,13 +21,15 @@ pub const INTEGRATE: Shader = shader!("integrate.wgsl");
 pub const PREDICT: Shader = shader!("predict.wgsl");
 /// Solver substep stage 2: XPBD distance constraints, one colour.
 pub const DISTANCE: Shader = shader!("distance.wgsl");
+/// Solver substep stage 2b: bending, one Jacobi pass.
+pub const BENDING: Shader = shader!("bending.wgsl");
 /// Solver substep stage 3: body collision.
 pub const COLLIDE: Shader = shader!("collide.wgsl");
 /// Solver substep stage 4: velocities and damping.
 pub const FINALIZE: Shader = shader!("finalize.wgsl");
 
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
-pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, COLLIDE, FINALIZE];
+pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, BENDING, COLLIDE, FINALIZE];
 
 #[cfg(test)]
 mod tests {
@@ -91,7 +93,7 @@ mod tests {
     fn solver_structs_match_wgsl_layout() {
         use crate::solver::{ColorRange, StepParams};
         use std::mem::{offset_of, size_of};
-        for shader in [PREDICT, DISTANCE, COLLIDE, FINALIZE] {
+        for shader in [PREDICT, DISTANCE, BENDING, COLLIDE, FINALIZE] {
             let (members, size) = wgsl_layout(shader, "StepParams");
             let want = [
                 ("gravity", offset_of!(StepParams, gravity)),

@@ -1,8 +1,9 @@
 //! The cloth solver: small-step XPBD.
 //!
 //! **One substep** is declared once, here, and run by both executors (GPU
-//! and CPU twin): predict → distance constraints (one Gauss–Seidel sweep,
-//! colour by colour) → body collision → finalize. The CPU prepares data
+//! and CPU twin): predict → stretch constraints (one Gauss–Seidel sweep,
+//! colour by colour) → bending (one Jacobi pass) → body collision →
+//! finalize. The CPU prepares data
 //! once per frame only (body positions at the frame's start and end, and
 //! each cloth vertex's candidate body triangles); every substep of a frame
 //! is encoded into one GPU submission.
@@ -115,13 +116,15 @@ struct GpuState {
     ranges: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
     distance: (wgpu::ComputePipeline, wgpu::BindGroup),
-    collide: Option<(wgpu::ComputePipeline, wgpu::BindGroup)>,
+    bending: (wgpu::ComputePipeline, wgpu::BindGroup),
+    collide: (wgpu::ComputePipeline, wgpu::BindGroup),
     finalize: (wgpu::ComputePipeline, wgpu::BindGroup),
     stride: u64,
 }
 
 struct CpuState {
     prev: Vec<Vec4>,
+    delta: Vec<Vec4>,
     body_from: Vec<Vec4>,
     body_to: Vec<Vec4>,
     candidates: Vec<[u32; 4]>,
@@ -248,6 +251,7 @@ impl<'g> Solver<'g> {
         let exec = match gpu {
             None => Exec::Cpu(CpuState {
                 prev: pos.clone(),
+                delta: vec![Vec4::ZERO; n],
                 body_from: vec![Vec4::ZERO; body_vertices],
                 body_to: vec![Vec4::ZERO; body_vertices],
                 candidates: vec![[NONE; 4]; n],
@@ -298,6 +302,9 @@ impl<'g> Solver<'g> {
         let tris_b = init("tris", bytemuck::cast_slice(tris));
         let candidates = init("candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
+        let offsets = init("bend offsets", bytemuck::cast_slice(&cloth.bend_offsets));
+        let bend = init("bend", bytemuck::cast_slice::<Constraint, u8>(&cloth.bend));
+        let delta = init("delta", bytemuck::cast_slice(&vec![Vec4::ZERO; n]));
         let stride = u64::from(d.limits().min_uniform_buffer_offset_alignment).max(256);
         let uni = |label, entries: u64| {
             d.create_buffer(&wgpu::BufferDescriptor {
@@ -326,21 +333,26 @@ impl<'g> Solver<'g> {
         );
         let distance =
             pipeline(gpu, shaders::DISTANCE, &[(&params, ps), (&ranges, rs)], &[(&pos_b, false), (&cons_b, true)]);
-        let collide = (!tris.is_empty()).then(|| {
-            pipeline(
-                gpu,
-                shaders::COLLIDE,
-                &[(&params, ps)],
-                &[
-                    (&pos_b, false),
-                    (&prev_b, true),
-                    (&body_from, true),
-                    (&body_to, true),
-                    (&tris_b, true),
-                    (&candidates, true),
-                ],
-            )
-        });
+        let bending = pipeline(
+            gpu,
+            shaders::BENDING,
+            &[(&params, ps)],
+            &[(&pos_b, true), (&offsets, true), (&bend, true), (&delta, false)],
+        );
+        let collide = pipeline(
+            gpu,
+            shaders::COLLIDE,
+            &[(&params, ps)],
+            &[
+                (&pos_b, false),
+                (&prev_b, true),
+                (&body_from, true),
+                (&body_to, true),
+                (&tris_b, true),
+                (&candidates, true),
+                (&delta, true),
+            ],
+        );
         let finalize =
             pipeline(gpu, shaders::FINALIZE, &[(&params, ps)], &[(&pos_b, true), (&prev_b, true), (&vel_b, false)]);
         let mut range_bytes = vec![0u8; (stride as usize) * cloth.colors.len().max(1)];
@@ -359,6 +371,7 @@ impl<'g> Solver<'g> {
             ranges,
             predict,
             distance,
+            bending,
             collide,
             finalize,
             stride,
@@ -458,17 +471,17 @@ impl<'g> Solver<'g> {
                     for &(first, count) in &self.cloth.colors {
                         cpu::solver::distance(p, first, count, &mut self.pos, &self.cloth.constraints);
                     }
-                    if has_body {
-                        cpu::solver::collide(
-                            p,
-                            &mut self.pos,
-                            &s.prev,
-                            &s.body_from,
-                            &s.body_to,
-                            &self.tris,
-                            &s.candidates,
-                        );
-                    }
+                    cpu::solver::bending(p, &self.pos, &self.cloth.bend_offsets, &self.cloth.bend, &mut s.delta);
+                    cpu::solver::collide(
+                        p,
+                        &mut self.pos,
+                        &s.prev,
+                        &s.body_from,
+                        &s.body_to,
+                        &self.tris,
+                        &s.candidates,
+                        &s.delta,
+                    );
                     cpu::solver::finalize(p, &self.pos, &s.prev, &mut self.vel);
                 }
             }
@@ -498,11 +511,12 @@ impl<'g> Solver<'g> {
                             pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
                             pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
                         }
-                        if let Some((pipe, group)) = &s.collide {
-                            pass.set_pipeline(pipe);
-                            pass.set_bind_group(0, group, &[off]);
-                            pass.dispatch_workgroups(groups, 1, 1);
-                        }
+                        pass.set_pipeline(&s.bending.0);
+                        pass.set_bind_group(0, &s.bending.1, &[off]);
+                        pass.dispatch_workgroups(groups, 1, 1);
+                        pass.set_pipeline(&s.collide.0);
+                        pass.set_bind_group(0, &s.collide.1, &[off]);
+                        pass.dispatch_workgroups(groups, 1, 1);
                         pass.set_pipeline(&s.finalize.0);
                         pass.set_bind_group(0, &s.finalize.1, &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);

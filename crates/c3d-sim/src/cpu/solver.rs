@@ -56,6 +56,27 @@ pub fn distance(p: &StepParams, first: u32, count: u32, pos: &mut [Vec4], cons: 
     }
 }
 
+/// Bending springs, one Jacobi pass: per-vertex corrections into `delta`.
+pub fn bending(p: &StepParams, pos: &[Vec4], offsets: &[u32], bend: &[Constraint], delta: &mut [Vec4]) {
+    delta.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, out)| {
+        let a = pos[i];
+        let mut d = Vec3::ZERO;
+        if a.w != 0.0 {
+            for c in &bend[offsets[i] as usize..offsets[i + 1] as usize] {
+                let b = pos[c.j as usize];
+                let e = a.xyz() - b.xyz();
+                let len = e.length();
+                if len < 1e-9 {
+                    continue;
+                }
+                let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
+                d += e / len * (a.w * dl);
+            }
+        }
+        *out = d.extend(0.0);
+    });
+}
+
 /// The point of triangle `t` closest to `q` (Ericson 5.1.5), as the shader's `closest`.
 pub fn closest_on_triangle(q: Vec3, [a, b, c]: [Vec3; 3]) -> Vec3 {
     let (ab, ac, ap) = (b - a, c - a, q - a);
@@ -98,13 +119,16 @@ pub fn collide(
     body_to: &[Vec4],
     tris: &[[u32; 4]],
     candidates: &[[u32; 4]],
+    delta: &[Vec4],
 ) {
     let body_at = |v: u32| body_from[v as usize].xyz().lerp(body_to[v as usize].xyz(), p.alpha);
     pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
-        let x = *xi;
-        if x.w == 0.0 {
+        let x0 = *xi;
+        if x0.w == 0.0 {
             return;
         }
+        let x = (x0.xyz() + delta[i].xyz()).extend(x0.w);
+        *xi = x;
         let (mut best, mut hit, mut normal, mut motion) = (1e30f32, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
         for &t in &candidates[i] {
             if t >= p.body_tris {
