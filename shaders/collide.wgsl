@@ -7,19 +7,7 @@
 // margin; friction removes part of its motion relative to the body.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `collide`.
 
-struct StepParams {
-    gravity: vec3<f32>,
-    dt: f32,
-    drag: f32,
-    damping: f32,
-    margin: f32,
-    friction: f32,
-    alpha: f32,
-    count: u32,
-    body_tris: u32,
-    // Substeps in this frame.
-    substeps: u32,
-}
+#import step_params
 
 @group(0) @binding(0) var<uniform> p: StepParams;
 @group(0) @binding(1) var<storage, read_write> pos: array<vec4<f32>>;

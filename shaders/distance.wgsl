@@ -1,36 +1,15 @@
-// Substep stage 2 of 4: XPBD distance constraints (stretch, bending,
-// elastic bands, sewing), Gauss–Seidel by colour. One dispatch handles one
+// Substep stage 2 of 4: XPBD distance constraints (stretch, elastic bands,
+// sewing), Gauss–Seidel by colour. One dispatch handles one
 // colour: no two constraints in it share a vertex, so each writes its two
 // vertices without atomics and every run is bit-identical.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `distance`.
 
-struct StepParams {
-    gravity: vec3<f32>,
-    dt: f32,
-    drag: f32,
-    damping: f32,
-    margin: f32,
-    friction: f32,
-    alpha: f32,
-    count: u32,
-    body_tris: u32,
-    // Substeps in this frame.
-    substeps: u32,
-}
+#import step_params
 
 // Keep in sync with `ColorRange` in crates/c3d-sim/src/solver.rs.
 struct ColorRange {
     first: u32,
     count: u32,
-}
-
-// Keep in sync with `Constraint` in crates/c3d-sim/src/cloth.rs.
-struct Constraint {
-    i: u32,
-    j: u32,
-    rest: f32,
-    // Compliance, m/N (inverse stiffness).
-    compliance: f32,
 }
 
 @group(0) @binding(0) var<uniform> p: StepParams;

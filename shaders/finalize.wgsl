@@ -1,19 +1,7 @@
 // Substep stage 4 of 4: velocities from positions, then damping.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `finalize`.
 
-struct StepParams {
-    gravity: vec3<f32>,
-    dt: f32,
-    drag: f32,
-    damping: f32,
-    margin: f32,
-    friction: f32,
-    alpha: f32,
-    count: u32,
-    body_tris: u32,
-    // Substeps in this frame.
-    substeps: u32,
-}
+#import step_params
 
 @group(0) @binding(0) var<uniform> p: StepParams;
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;

@@ -5,25 +5,7 @@
 // the frame) at a fixed offset.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `predict`.
 
-// Keep in sync with `StepParams` in crates/c3d-sim/src/solver.rs.
-struct StepParams {
-    gravity: vec3<f32>,
-    dt: f32,
-    // Air drag rate, 1/s.
-    drag: f32,
-    // Velocity damping rate, 1/s.
-    damping: f32,
-    // Collision margin, m.
-    margin: f32,
-    // Coulomb friction coefficient.
-    friction: f32,
-    // Body interpolation within the frame, 0..1, at the end of this substep.
-    alpha: f32,
-    count: u32,
-    body_tris: u32,
-    // Substeps in this frame.
-    substeps: u32,
-}
+#import step_params
 
 @group(0) @binding(0) var<uniform> p: StepParams;
 @group(0) @binding(1) var<storage, read_write> pos: array<vec4<f32>>;

@@ -8,6 +8,7 @@
 //! and never on each other.
 
 pub mod body;
+pub mod geometry;
 pub mod mesh;
 pub mod motion;
 pub mod selfcollision;

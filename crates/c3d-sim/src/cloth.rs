@@ -21,7 +21,7 @@ use c3d_core::TriMesh;
 
 use crate::fabric::Fabric;
 
-/// One distance constraint. Keep in sync with `Constraint` in shaders/distance.wgsl.
+/// One distance constraint. Keep in sync with `Constraint` in shaders/shared/step_params.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Constraint {

@@ -1,16 +1,53 @@
 //! The WGSL sources, embedded at build time from the top-level `shaders/`.
+//!
+//! Shared declarations live in `shaders/shared/NAME.wgsl` and are pulled in
+//! by a line `#import NAME`, expanded by [`Shader::source`] (a plain text
+//! substitution, as vello's; WGSL itself has no imports).
+
+use std::borrow::Cow;
 
 /// One embedded WGSL file.
 #[derive(Clone, Copy, Debug)]
 pub struct Shader {
     /// File name inside `shaders/`.
     pub name: &'static str,
-    pub source: &'static str,
+    /// The file as written, before `#import` lines are expanded.
+    pub text: &'static str,
+}
+
+/// Files under `shaders/shared/`, by import name.
+pub const SHARED: &[(&str, &str)] = &[("step_params", include_str!("../../../shaders/shared/step_params.wgsl"))];
+
+impl Shader {
+    /// The WGSL with every `#import NAME` replaced by `shaders/shared/NAME.wgsl`.
+    pub fn source(&self) -> Cow<'static, str> {
+        expand(self.text).unwrap_or_else(|missing| panic!("{}: unknown #import {missing}", self.name))
+    }
+}
+
+/// Expands `#import` lines; an unknown name is returned as the error.
+pub fn expand(text: &str) -> Result<Cow<'_, str>, String> {
+    if !text.contains("#import") {
+        return Ok(Cow::Borrowed(text));
+    }
+    let mut out = String::with_capacity(text.len() + 1024);
+    for line in text.lines() {
+        match line.trim().strip_prefix("#import ") {
+            Some(name) => {
+                let (_, body) =
+                    SHARED.iter().find(|(n, _)| *n == name.trim()).ok_or_else(|| name.trim().to_string())?;
+                out.push_str(body);
+            }
+            None => out.push_str(line),
+        }
+        out.push('\n');
+    }
+    Ok(Cow::Owned(out))
 }
 
 macro_rules! shader {
     ($file:literal) => {
-        Shader { name: $file, source: include_str!(concat!("../../../shaders/", $file)) }
+        Shader { name: $file, text: include_str!(concat!("../../../shaders/", $file)) }
     };
 }
 
@@ -56,7 +93,14 @@ mod tests {
         for entry in std::fs::read_dir(shader_dir()).unwrap() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|e| e == "wgsl") {
-                let source = std::fs::read_to_string(&path).unwrap();
+                let text = std::fs::read_to_string(&path).unwrap();
+                let source = match expand(&text) {
+                    Ok(s) => s.into_owned(),
+                    Err(missing) => {
+                        failures.push(format!("{}: unknown #import {missing}", path.display()));
+                        continue;
+                    }
+                };
                 if let Err(diagnostic) = validate(&path.display().to_string(), &source) {
                     failures.push(diagnostic);
                 }
@@ -68,6 +112,17 @@ mod tests {
         let mut embedded: Vec<_> = ALL.iter().map(|s| s.name.to_string()).collect();
         embedded.sort();
         assert_eq!(names, embedded, "shaders/ and shaders::ALL must list the same files");
+        let mut shared: Vec<String> = std::fs::read_dir(shader_dir().join("shared"))
+            .unwrap()
+            .map(|e| e.unwrap().path().file_stem().unwrap().to_string_lossy().into_owned())
+            .collect();
+        shared.sort();
+        let mut listed: Vec<String> = SHARED.iter().map(|(n, _)| n.to_string()).collect();
+        listed.sort();
+        assert_eq!(shared, listed, "shaders/shared/ and shaders::SHARED must list the same files");
+        for s in ALL {
+            assert_eq!(s.source(), expand(&std::fs::read_to_string(shader_dir().join(s.name)).unwrap()).unwrap());
+        }
     }
 
     #[test]
@@ -81,7 +136,7 @@ mod tests {
     /// computes for the WGSL side.
     /// Member offsets and size of a struct as naga lays it out.
     fn wgsl_layout(shader: Shader, name: &str) -> (Vec<(String, u32)>, u32) {
-        let module = validate(shader.name, shader.source).unwrap();
+        let module = validate(shader.name, &shader.source()).unwrap();
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).unwrap();
         let (handle, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).unwrap();
@@ -122,7 +177,7 @@ mod tests {
     #[test]
     fn uniform_structs_match_wgsl_layout() {
         use crate::kernels::integrate::IntegrateParams;
-        let module = validate(INTEGRATE.name, INTEGRATE.source).unwrap();
+        let module = validate(INTEGRATE.name, &INTEGRATE.source()).unwrap();
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).unwrap();
         let (handle, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some("IntegrateParams")).unwrap();

@@ -29,8 +29,7 @@ use crate::fabric::Fabric;
 use crate::proximity::{BodyBvh, NONE};
 use crate::shaders;
 
-/// Uniforms of one substep. Keep in sync with `StepParams` in shaders/predict.wgsl
-/// (and the copies in distance.wgsl, collide.wgsl, finalize.wgsl).
+/// Uniforms of one substep. Keep in sync with `StepParams` in shaders/shared/step_params.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct StepParams {
@@ -196,7 +195,7 @@ fn pipeline(
         d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(shader.name), entries: &entries });
     let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(shader.name),
-        source: wgpu::ShaderSource::Wgsl(shader.source.into()),
+        source: wgpu::ShaderSource::Wgsl(shader.source()),
     });
     let pl = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some(shader.name),

@@ -51,7 +51,7 @@ impl Integrator {
     pub fn new(gpu: &Gpu) -> Self {
         let module = gpu.device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(shaders::INTEGRATE.name),
-            source: wgpu::ShaderSource::Wgsl(shaders::INTEGRATE.source.into()),
+            source: wgpu::ShaderSource::Wgsl(shaders::INTEGRATE.source()),
         });
         let pipeline = gpu.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some("integrate"),

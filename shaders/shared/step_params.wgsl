@@ -1,0 +1,31 @@
+// Uniforms of one solver substep, shared by every solver kernel.
+// Keep in sync with `StepParams` in crates/c3d-sim/src/solver.rs.
+struct StepParams {
+    // Gravity, m/s² (Z up).
+    gravity: vec3<f32>,
+    // Substep length, s.
+    dt: f32,
+    // Air drag rate, 1/s.
+    drag: f32,
+    // Velocity damping rate, 1/s.
+    damping: f32,
+    // Collision margin, m.
+    margin: f32,
+    // Coulomb friction coefficient.
+    friction: f32,
+    // Body interpolation within the frame, 0..1, at the end of this substep.
+    alpha: f32,
+    count: u32,
+    body_tris: u32,
+    // Substeps in this frame.
+    substeps: u32,
+}
+
+// One distance constraint. Keep in sync with `Constraint` in crates/c3d-sim/src/cloth.rs.
+struct Constraint {
+    i: u32,
+    j: u32,
+    rest: f32,
+    // Compliance, m/N (inverse stiffness).
+    compliance: f32,
+}
