@@ -71,12 +71,22 @@ impl BodyBvh {
                 let pa = Vec3A::from(p);
                 self.bvh.aabb_traverse(Aabb::new(pa - r, pa + r), |bvh, node| {
                     let n = &bvh.nodes[node as usize];
+                    // Skip a leaf that can't beat the current fourth-nearest.
+                    let nearest = pa.clamp(n.aabb().min, n.aabb().max).distance_squared(pa);
+                    if nearest > best[CANDIDATES - 1].0 {
+                        return true;
+                    }
                     for k in n.first_index..n.first_index + n.prim_count {
                         let t = bvh.primitive_indices[k as usize];
                         let d = p.distance_squared(closest_on_triangle(p, self.tris[t as usize]));
                         if d < best[CANDIDATES - 1].0 {
-                            best[CANDIDATES - 1] = (d, t);
-                            best.sort_by(|a, b| a.0.total_cmp(&b.0));
+                            // Insert in order (the list is tiny).
+                            let mut at = CANDIDATES - 1;
+                            while at > 0 && best[at - 1].0 > d {
+                                best[at] = best[at - 1];
+                                at -= 1;
+                            }
+                            best[at] = (d, t);
                         }
                     }
                     true

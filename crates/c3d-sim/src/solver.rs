@@ -440,7 +440,7 @@ impl<'g> Solver<'g> {
             // this vertex's own motion over the frame at its current speed.
             let (dt, margin) = (self.config.frame_dt, self.config.margin);
             let vel = &self.vel;
-            let reach = |i: usize| 0.02 + margin + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
+            let reach = |i: usize| 0.015 + margin + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
             BodyBvh::swept(body_from, body_to, &self.body_faces).candidates_within(&self.positions(), reach)
         } else {
             Vec::new()
