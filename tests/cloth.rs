@@ -383,3 +383,18 @@ fn standin_skirt_stays_on_a_walking_body() {
     eprintln!("skirt: {inside} of {} vertices more than 5 mm inside the body", p.len());
     assert!(inside * 100 <= p.len(), "{inside} vertices inside the body");
 }
+
+/// A blow-up stops the run with an error that names the frame.
+#[test]
+fn instability_names_the_frame() {
+    let mesh = grid(0.2, 0.2, 0.05, 1.0);
+    let fabric = Fabric::preset("silk").unwrap();
+    let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
+    // Normal gravity is fine; 1e4 m/s² passes 100 m/s within the first frame.
+    let mut s = Solver::new(Some(gpu()), cloth.clone(), fabric.clone(), Config::default(), &[], 0);
+    assert!(s.step_frame(&[], &[]).is_ok());
+    let config = Config { gravity: Vec3::new(0.0, 0.0, -1.0e4), ..Default::default() };
+    let mut s = Solver::new(Some(gpu()), cloth, fabric, config, &[], 0);
+    let e = s.step_frame(&[], &[]).unwrap_err().to_string();
+    assert!(e.starts_with("frame 0: the simulation became unstable (a vertex moves at"), "{e}");
+}
