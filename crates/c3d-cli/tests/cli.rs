@@ -171,7 +171,9 @@ fn usage_errors_exit_2_and_help_has_examples() {
     for sub in ["inspect", "convert", "diff", "demo"] {
         c3d().args(["pc16", sub, "--help"]).assert().success().stdout(predicate::str::contains("Example"));
     }
-    for args in [&["device"][..], &["body"], &["motion", "list"], &["motion", "show"], &["motion", "export"]] {
+    for args in
+        [&["device"][..], &["body"], &["simulate"], &["motion", "list"], &["motion", "show"], &["motion", "export"]]
+    {
         c3d().args(args).arg("--help").assert().success().stdout(predicate::str::contains("Example"));
     }
 }
