@@ -14,7 +14,6 @@ use c3d_core::glam::Vec3;
 use c3d_core::motion::{Schedule, POSE_TRANSITION_FRAMES};
 use c3d_core::{Motion, TriMesh};
 use c3d_sim::cloth::{Cloth, ClothSpec};
-use c3d_sim::proximity::{BodyBvh, NONE};
 use c3d_sim::solver::{Backend, Config, FrameQuality, SimError, Solver};
 use c3d_sim::{Fabric, Gpu};
 
@@ -123,25 +122,6 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
     Ok(BodyFrames { faces: model.faces.clone(), frames, roots, recorded_from: sched.recorded_from, model: Some(model) })
 }
 
-/// Cloth vertices behind the body surface by more than the margin, and the deepest.
-fn penetration(body: &[Vec3], faces: &[[u32; 3]], cloth: &[Vec3], margin: f32) -> (usize, f32) {
-    let bvh = BodyBvh::new(body, faces);
-    let near = bvh.candidates(cloth, 0.05);
-    let mut count = 0;
-    let mut deepest = 0.0f32;
-    for (p, cand) in cloth.iter().zip(&near) {
-        let Some(&t) = cand.iter().find(|&&t| t != NONE) else { continue };
-        let [a, b, c] = faces[t as usize].map(|i| body[i as usize]);
-        let q = c3d_sim::cpu::solver::closest_on_triangle(*p, [a, b, c]);
-        let d = (*p - q).dot((b - a).cross(c - a).normalize_or_zero());
-        if d < -margin {
-            count += 1;
-            deepest = deepest.max(-d);
-        }
-    }
-    (count, deepest)
-}
-
 /// Runs the simulation and writes `<out>/{<Garment>.obj, <Garment>.pc16,
 /// Body.obj, Body.pc16, quality.json}` atomically (a temporary folder renamed
 /// into place). `progress(done, total)` is called after each frame.
@@ -198,10 +178,7 @@ pub fn simulate(
         let t1 = Instant::now();
         if f >= body.recorded_from {
             let p = solver.positions();
-            let mut q = solver.quality();
-            let (inside, deepest) = penetration(to, &body.faces, &p, req.config.margin);
-            q.inside_body = inside;
-            q.deepest_inside = deepest;
+            let q = solver.quality();
             quality.push(FrameQualityRecord { frame: f - body.recorded_from, q });
             let root = body.roots[f];
             garment_cache.push_frames(&rel(&p, root)).map_err(|e| c3d_io::Error::new(req.out, e))?;

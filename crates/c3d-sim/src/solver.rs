@@ -149,6 +149,9 @@ pub struct Solver<'g> {
     frame: usize,
     /// Wall time spent in per-frame proximity queries, s.
     pub prox_seconds: f64,
+    /// The last frame's body BVH (its triangles at the frame's end), kept
+    /// for the quality report's penetration check.
+    body_bvh: Option<BodyBvh>,
 }
 
 const WG: u32 = 64;
@@ -271,6 +274,7 @@ impl<'g> Solver<'g> {
             exec,
             frame: 0,
             prox_seconds: 0.0,
+            body_bvh: None,
         }
     }
 
@@ -441,7 +445,10 @@ impl<'g> Solver<'g> {
             let (dt, margin) = (self.config.frame_dt, self.config.margin);
             let vel = &self.vel;
             let reach = |i: usize| 0.015 + margin + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
-            BodyBvh::swept(body_from, body_to, &self.body_faces).candidates_within(&self.positions(), reach)
+            let bvh = BodyBvh::swept(body_from, body_to, &self.body_faces);
+            let found = bvh.candidates_within(&self.positions(), reach);
+            self.body_bvh = Some(bvh);
+            found
         } else {
             Vec::new()
         };
@@ -540,9 +547,21 @@ impl<'g> Solver<'g> {
         Ok(())
     }
 
-    /// Strain and kinetic energy of the current state (body checks are in `quality`).
+    /// The current state's quality: vertices inside the body beyond the
+    /// margin (against the body at the end of the last frame), edge strain,
+    /// kinetic energy.
     pub fn quality(&self) -> FrameQuality {
         let mut q = FrameQuality::default();
+        if let Some(bvh) = &self.body_bvh {
+            let p = self.positions();
+            for (x, c) in p.iter().zip(bvh.candidates(&p, 0.05)) {
+                let depth = bvh.depth(*x, c[0]);
+                if depth > self.config.margin {
+                    q.inside_body += 1;
+                    q.deepest_inside = q.deepest_inside.max(depth);
+                }
+            }
+        }
         let (mut sum, mut n) = (0.0f64, 0usize);
         for (c, &k) in self.cloth.constraints.iter().zip(&self.cloth.kinds) {
             if k != 0 {
