@@ -367,13 +367,13 @@ impl SelfCollision {
         let radius = points.iter().map(|p| p.distance(centre)).fold(0.0, f32::max) + REACH;
         let ins_a = self.inside(v, a, b, centre, radius);
         let ins_b = self.inside(v, b, a, centre, radius);
-        let mean = |ids: &[(u32, f32)], s: Segment| {
+        // The centroid of a segment's vertices near the contact.
+        let mean = |s: Segment| {
             let all = self.segment_vertices.get(&s).map(Vec::as_slice).unwrap_or(&[]);
             let near: Vec<Vec3> = all.iter().map(|&i| v[i as usize]).filter(|p| p.distance(centre) < radius).collect();
-            let _ = ids;
             near.iter().copied().sum::<Vec3>() / near.len().max(1) as f32
         };
-        let towards_a = mean(&ins_a, a) - mean(&ins_b, b);
+        let towards_a = mean(a) - mean(b);
         let t = towards_a.normalize_or_zero();
         let fitted = if points.len() >= 6 {
             let cov = points.iter().fold(Mat3::ZERO, |m, p| {

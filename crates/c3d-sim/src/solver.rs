@@ -112,7 +112,6 @@ struct GpuState {
     body_to: wgpu::Buffer,
     candidates: wgpu::Buffer,
     params: wgpu::Buffer,
-    ranges: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
     distance: (wgpu::ComputePipeline, wgpu::BindGroup),
     bending: (wgpu::ComputePipeline, wgpu::BindGroup),
@@ -371,7 +370,6 @@ impl<'g> Solver<'g> {
             body_to,
             candidates,
             params,
-            ranges,
             predict,
             distance,
             bending,
@@ -532,7 +530,6 @@ impl<'g> Solver<'g> {
                 let size = self.pos.len() as u64 * 16;
                 self.pos = bytemuck::pod_collect_to_vec(&gpu.read_buffer(&s.pos, size)?);
                 self.vel = bytemuck::pod_collect_to_vec(&gpu.read_buffer(&s.vel, size)?);
-                let _ = &s.ranges;
             }
         }
         let frame = self.frame;
