@@ -1,8 +1,15 @@
-// Substep stage 3 of 4: first adds the bending pass's corrections, then body
-// collision. The body moves within the frame:
-// its vertices are interpolated between the frame's start and end. Each
-// cloth vertex checks the candidate triangles found for it on the CPU once
-// per frame, takes the nearest, and if it is closer than the margin, or
+// Substep stage 3 of 3: bending, then body collision, from `work` into `pos`.
+// Bending springs are one Jacobi pass: each vertex gathers the corrections
+// of its own bending springs from the positions after the stretch sweep.
+// Every spring is evaluated from both ends with the same inputs, so the
+// result is symmetric and deterministic; bending springs are soft next to a
+// vertex's inertia at these substeps (α/dt² ≫ w), so summing without
+// averaging is safe. Reading `work` and writing `pos` keeps the neighbours'
+// positions unchanged while they are read.
+// Body collision: the body moves within the frame, its vertices interpolated
+// between the frame's start and end. Each cloth vertex checks the candidate
+// triangles found for it on the CPU once per frame (nearest first, unused
+// slots last), takes the nearest, and if it is closer than the margin, or
 // behind the surface, it is pushed out along the surface normal to the
 // margin; friction removes part of its motion relative to the body.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `collide`.
@@ -10,17 +17,22 @@
 #import step_params
 
 @group(0) @binding(0) var<uniform> p: StepParams;
-@group(0) @binding(1) var<storage, read_write> pos: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> prev: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> body_from: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> body_to: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> tris: array<vec4<u32>>;
+@group(0) @binding(1) var<storage, read> work: array<vec4<f32>>;
+// Vertex i's springs are bend[offsets[i] .. offsets[i + 1]], each with i first.
+@group(0) @binding(2) var<storage, read> offsets: array<u32>;
+@group(0) @binding(3) var<storage, read> bend: array<Constraint>;
+@group(0) @binding(4) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> body_from: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read> body_to: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> tris: array<vec4<u32>>;
 // Up to 4 candidate triangles per cloth vertex; 0xffffffff = none.
-@group(0) @binding(6) var<storage, read> candidates: array<vec4<u32>>;
-@group(0) @binding(7) var<storage, read> delta: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read> candidates: array<vec4<u32>>;
+// The body's vertices at this substep (predict.wgsl).
+@group(0) @binding(10) var<storage, read> body_now: array<vec4<f32>>;
 
 fn body_at(v: u32) -> vec3<f32> {
-    return mix(body_from[v].xyz, body_to[v].xyz, p.alpha);
+    return body_now[v].xyz;
 }
 
 // Closest point on triangle abc to q (Ericson 5.1.5).
@@ -57,21 +69,34 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if i >= p.count {
         return;
     }
-    let x0 = pos[i];
-    if x0.w == 0.0 {
+    let a = work[i];
+    if a.w == 0.0 {
+        pos[i] = a;
         return;
     }
-    let x = vec4<f32>(x0.xyz + delta[i].xyz, x0.w);
+    var d = vec3<f32>(0.0);
+    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+        let c = bend[k];
+        let b = work[c.j];
+        let e = a.xyz - b.xyz;
+        let len = length(e);
+        if len < 1e-9 {
+            continue;
+        }
+        let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
+        d += e / len * (a.w * dl);
+    }
+    let x = vec4<f32>(a.xyz + d, a.w);
     pos[i] = x;
     let cand = candidates[i];
     var best = 1e30;
     var hit = vec3<f32>(0.0);
     var normal = vec3<f32>(0.0);
-    var tri_motion = vec3<f32>(0.0);
+    var face = vec4<u32>(0u);
     for (var k = 0u; k < 4u; k++) {
         let t = cand[k];
         if t >= p.body_tris {
-            continue;
+            break;
         }
         let f = tris[t];
         let a = body_at(f.x);
@@ -83,8 +108,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             best = dist2;
             hit = q;
             normal = normalize(cross(b - a, c - a));
-            tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
-                - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
+            face = f;
         }
     }
     if best >= 1e30 {
@@ -94,6 +118,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if depth >= p.margin {
         return;
     }
+    // The contact triangle's mean motion over the frame.
+    let f = face;
+    let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
+        - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
     // Push out to the margin along the normal.
     var y = x.xyz + normal * (p.margin - depth);
     // Friction: remove up to mu x push of the tangential motion relative to the body.

@@ -1,4 +1,4 @@
-// Substep stage 2 of 4: XPBD distance constraints (stretch, elastic bands,
+// Substep stage 2 of 3: XPBD distance constraints (stretch, elastic bands,
 // sewing), Gauss–Seidel by colour. One dispatch handles one
 // colour: no two constraints in it share a vertex, so each writes its two
 // vertices without atomics and every run is bit-identical.
@@ -14,7 +14,7 @@ struct ColorRange {
 
 @group(0) @binding(0) var<uniform> p: StepParams;
 @group(0) @binding(1) var<uniform> range: ColorRange;
-@group(0) @binding(2) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> work: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> cons: array<Constraint>;
 
 @compute @workgroup_size(64)
@@ -23,8 +23,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let c = cons[range.first + id.x];
-    let a = pos[c.i];
-    let b = pos[c.j];
+    let a = work[c.i];
+    let b = work[c.j];
     let w = a.w + b.w;
     let d = a.xyz - b.xyz;
     let len = length(d);
@@ -33,6 +33,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let n = d / len;
     let dl = -(len - c.rest) / (w + c.compliance / (p.dt * p.dt));
-    pos[c.i] = vec4<f32>(a.xyz + n * (a.w * dl), a.w);
-    pos[c.j] = vec4<f32>(b.xyz - n * (b.w * dl), b.w);
+    work[c.i] = vec4<f32>(a.xyz + n * (a.w * dl), a.w);
+    work[c.j] = vec4<f32>(b.xyz - n * (b.w * dl), b.w);
 }

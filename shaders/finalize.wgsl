@@ -1,4 +1,5 @@
-// Substep stage 4 of 4: velocities from positions, then damping.
+// End of a frame: velocities from positions, then damping. Within a frame
+// predict.wgsl does this at the start of each substep after the first.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `finalize`.
 
 #import step_params

@@ -19,7 +19,13 @@ struct StepParams {
     body_tris: u32,
     // Substeps in this frame.
     substeps: u32,
+    // FINALIZE_FIRST, or 0.
+    flags: u32,
+    body_vertices: u32,
 }
+
+// predict.wgsl first derives the velocity from the previous substep.
+const FINALIZE_FIRST: u32 = 1u;
 
 // One distance constraint. Keep in sync with `Constraint` in crates/c3d-sim/src/cloth.rs.
 struct Constraint {

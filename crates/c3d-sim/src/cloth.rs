@@ -5,7 +5,7 @@
 //! **Model.** Stretch (and shear: Blender's presets set them equal) are
 //! springs on mesh edges, solved by colour. Bending uses Blender's "linear"
 //! model: springs across each interior edge between the two opposite
-//! vertices, solved as one Jacobi pass (`bending.wgsl`). Elastic
+//! vertices, solved as one Jacobi pass (in `collide.wgsl`). Elastic
 //! bands are edges between marked vertices, with a shorter rest length and a
 //! stiffer spring; sewing springs have rest length 0.
 //!

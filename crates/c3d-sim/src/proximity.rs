@@ -63,19 +63,46 @@ impl BodyBvh {
         BodyBvh { bvh, tris }
     }
 
-    /// The nearest triangles within `reach` of each point, nearest first.
+    /// The nearest triangles within distance `reach` of each point, nearest first.
     pub fn candidates(&self, points: &[Vec3], reach: f32) -> Vec<[u32; CANDIDATES]> {
-        self.candidates_within(points, |_| reach)
+        self.candidates_within(points, |_| reach, None)
     }
 
-    /// As [`BodyBvh::candidates`], with a reach per point.
-    pub fn candidates_within(&self, points: &[Vec3], reach: impl Fn(usize) -> f32 + Sync) -> Vec<[u32; CANDIDATES]> {
+    /// As [`BodyBvh::candidates`], with a reach per point, and optionally
+    /// seeded with each point's candidates from the previous frame. Seeds
+    /// only speed the search up (the distances found are the same; among
+    /// equally near triangles, which are kept may differ): once four
+    /// triangles are known within distance d, any nearer one lies inside the
+    /// box of half-size d, so the query box shrinks from `reach` to d.
+    pub fn candidates_within(
+        &self,
+        points: &[Vec3],
+        reach: impl Fn(usize) -> f32 + Sync,
+        seeds: Option<&[[u32; CANDIDATES]]>,
+    ) -> Vec<[u32; CANDIDATES]> {
         points
             .par_iter()
             .enumerate()
             .map(|(i, &p)| {
+                let reach = reach(i);
                 let mut best = [(f32::INFINITY, NONE); CANDIDATES];
-                let r = Vec3A::splat(reach(i));
+                let insert = |best: &mut [(f32, u32); CANDIDATES], d: f32, t: u32| {
+                    if d <= reach * reach && d < best[CANDIDATES - 1].0 && !best.iter().any(|b| b.1 == t) {
+                        // Insert in order (the list is tiny).
+                        let mut at = CANDIDATES - 1;
+                        while at > 0 && best[at - 1].0 > d {
+                            best[at] = best[at - 1];
+                            at -= 1;
+                        }
+                        best[at] = (d, t);
+                    }
+                };
+                for &t in seeds.and_then(|s| s.get(i)).into_iter().flatten() {
+                    if let Some(tri) = self.tris.get(t as usize) {
+                        insert(&mut best, p.distance_squared(closest_on_triangle(p, *tri)), t);
+                    }
+                }
+                let r = Vec3A::splat(reach.min(best[CANDIDATES - 1].0.sqrt() * 1.0001));
                 let pa = Vec3A::from(p);
                 self.bvh.aabb_traverse(Aabb::new(pa - r, pa + r), |bvh, node| {
                     let n = &bvh.nodes[node as usize];
@@ -87,15 +114,7 @@ impl BodyBvh {
                     for k in n.first_index..n.first_index + n.prim_count {
                         let t = bvh.primitive_indices[k as usize];
                         let d = p.distance_squared(closest_on_triangle(p, self.tris[t as usize]));
-                        if d < best[CANDIDATES - 1].0 {
-                            // Insert in order (the list is tiny).
-                            let mut at = CANDIDATES - 1;
-                            while at > 0 && best[at - 1].0 > d {
-                                best[at] = best[at - 1];
-                                at -= 1;
-                            }
-                            best[at] = (d, t);
-                        }
+                        insert(&mut best, d, t);
                     }
                     true
                 });

@@ -54,19 +54,17 @@ macro_rules! shader {
 /// The predict step: gravity and symplectic Euler.
 pub const INTEGRATE: Shader = shader!("integrate.wgsl");
 
-/// Solver substep stage 1: predict.
+/// Solver substep stage 1: (finalize the previous substep and) predict.
 pub const PREDICT: Shader = shader!("predict.wgsl");
 /// Solver substep stage 2: XPBD distance constraints, one colour.
 pub const DISTANCE: Shader = shader!("distance.wgsl");
-/// Solver substep stage 2b: bending, one Jacobi pass.
-pub const BENDING: Shader = shader!("bending.wgsl");
-/// Solver substep stage 3: body collision.
+/// Solver substep stage 3: bending (one Jacobi pass) and body collision.
 pub const COLLIDE: Shader = shader!("collide.wgsl");
-/// Solver substep stage 4: velocities and damping.
+/// End of a frame: velocities and damping.
 pub const FINALIZE: Shader = shader!("finalize.wgsl");
 
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
-pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, BENDING, COLLIDE, FINALIZE];
+pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, COLLIDE, FINALIZE];
 
 #[cfg(test)]
 mod tests {
@@ -148,7 +146,7 @@ mod tests {
     fn solver_structs_match_wgsl_layout() {
         use crate::solver::{ColorRange, StepParams};
         use std::mem::{offset_of, size_of};
-        for shader in [PREDICT, DISTANCE, BENDING, COLLIDE, FINALIZE] {
+        for shader in [PREDICT, DISTANCE, COLLIDE, FINALIZE] {
             let (members, size) = wgsl_layout(shader, "StepParams");
             let want = [
                 ("gravity", offset_of!(StepParams, gravity)),
@@ -161,6 +159,8 @@ mod tests {
                 ("count", offset_of!(StepParams, count)),
                 ("body_tris", offset_of!(StepParams, body_tris)),
                 ("substeps", offset_of!(StepParams, substeps)),
+                ("flags", offset_of!(StepParams, flags)),
+                ("body_vertices", offset_of!(StepParams, body_vertices)),
             ];
             let want: Vec<(String, u32)> = want.iter().map(|(n, o)| (n.to_string(), *o as u32)).collect();
             assert_eq!(members, want, "{}", shader.name);

@@ -1,8 +1,9 @@
 //! The cloth solver: small-step XPBD.
 //!
 //! **One substep** is declared once, here, and run by both executors (GPU
-//! and CPU twin): predict → stretch constraints (one Gauss–Seidel sweep,
-//! colour by colour) → bending (one Jacobi pass) → body collision →
+//! and CPU twin): predict (which first finalizes the previous substep's
+//! velocities) → stretch constraints (one Gauss–Seidel sweep, colour by
+//! colour) → bending (one Jacobi pass) and body collision; a frame ends with
 //! finalize. The CPU prepares data
 //! once per frame only (body positions at the frame's start and end, and
 //! each cloth vertex's candidate body triangles); every substep of a frame
@@ -43,7 +44,14 @@ pub struct StepParams {
     pub count: u32,
     pub body_tris: u32,
     pub substeps: u32,
+    /// [`FINALIZE_FIRST`] or 0.
+    pub flags: u32,
+    pub body_vertices: u32,
+    pub _pad: [u32; 2],
 }
+
+/// `StepParams::flags`: predict first finalizes the previous substep.
+pub const FINALIZE_FIRST: u32 = 1;
 
 /// A colour's constraint range. Keep in sync with `ColorRange` in shaders/distance.wgsl.
 #[repr(C)]
@@ -106,6 +114,8 @@ pub struct FrameQuality {
 }
 
 struct GpuState {
+    /// Settled positions (after collision); `work` holds a substep's
+    /// predicted and constrained positions.
     pos: wgpu::Buffer,
     vel: wgpu::Buffer,
     body_from: wgpu::Buffer,
@@ -114,7 +124,6 @@ struct GpuState {
     params: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
     distance: (wgpu::ComputePipeline, wgpu::BindGroup),
-    bending: (wgpu::ComputePipeline, wgpu::BindGroup),
     collide: (wgpu::ComputePipeline, wgpu::BindGroup),
     finalize: (wgpu::ComputePipeline, wgpu::BindGroup),
     stride: u64,
@@ -122,9 +131,10 @@ struct GpuState {
 
 struct CpuState {
     prev: Vec<Vec4>,
-    delta: Vec<Vec4>,
+    work: Vec<Vec4>,
     body_from: Vec<Vec4>,
     body_to: Vec<Vec4>,
+    body_now: Vec<Vec4>,
     candidates: Vec<[u32; 4]>,
 }
 
@@ -151,6 +161,9 @@ pub struct Solver<'g> {
     /// The last frame's body BVH (its triangles at the frame's end), kept
     /// for the quality report's penetration check.
     body_bvh: Option<BodyBvh>,
+    /// Each vertex's candidate triangles found this frame (seeds the next
+    /// frame's search).
+    candidates: Vec<[u32; crate::proximity::CANDIDATES]>,
 }
 
 const WG: u32 = 64;
@@ -252,9 +265,10 @@ impl<'g> Solver<'g> {
         let exec = match gpu {
             None => Exec::Cpu(CpuState {
                 prev: pos.clone(),
-                delta: vec![Vec4::ZERO; n],
+                work: pos.clone(),
                 body_from: vec![Vec4::ZERO; body_vertices],
                 body_to: vec![Vec4::ZERO; body_vertices],
+                body_now: vec![Vec4::ZERO; body_vertices],
                 candidates: vec![[NONE; 4]; n],
             }),
             Some(gpu) => {
@@ -274,6 +288,7 @@ impl<'g> Solver<'g> {
             frame: 0,
             prox_seconds: 0.0,
             body_bvh: None,
+            candidates: Vec::new(),
         }
     }
 
@@ -301,12 +316,13 @@ impl<'g> Solver<'g> {
         let zeros = vec![Vec4::ZERO; body_vertices.max(1)];
         let body_from = init("body_from", bytemuck::cast_slice(&zeros));
         let body_to = init("body_to", bytemuck::cast_slice(&zeros));
+        let body_now = init("body_now", bytemuck::cast_slice(&zeros));
         let tris_b = init("tris", bytemuck::cast_slice(tris));
         let candidates = init("candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
         let offsets = init("bend offsets", bytemuck::cast_slice(&cloth.bend_offsets));
         let bend = init("bend", bytemuck::cast_slice::<Constraint, u8>(&cloth.bend));
-        let delta = init("delta", bytemuck::cast_slice(&vec![Vec4::ZERO; n]));
+        let work = init("work", bytemuck::cast_slice(pos));
         let stride = u64::from(d.limits().min_uniform_buffer_offset_alignment).max(256);
         let uni = |label, entries: u64| {
             d.create_buffer(&wgpu::BufferDescriptor {
@@ -325,34 +341,33 @@ impl<'g> Solver<'g> {
             shaders::PREDICT,
             &[(&params, ps)],
             &[
-                (&pos_b, false),
+                (&pos_b, true),
                 (&prev_b, false),
                 (&vel_b, false),
+                (&work, false),
                 (&body_from, true),
                 (&body_to, true),
                 (&attach, true),
+                (&body_now, false),
             ],
         );
         let distance =
-            pipeline(gpu, shaders::DISTANCE, &[(&params, ps), (&ranges, rs)], &[(&pos_b, false), (&cons_b, true)]);
-        let bending = pipeline(
-            gpu,
-            shaders::BENDING,
-            &[(&params, ps)],
-            &[(&pos_b, true), (&offsets, true), (&bend, true), (&delta, false)],
-        );
+            pipeline(gpu, shaders::DISTANCE, &[(&params, ps), (&ranges, rs)], &[(&work, false), (&cons_b, true)]);
         let collide = pipeline(
             gpu,
             shaders::COLLIDE,
             &[(&params, ps)],
             &[
+                (&work, true),
+                (&offsets, true),
+                (&bend, true),
                 (&pos_b, false),
                 (&prev_b, true),
                 (&body_from, true),
                 (&body_to, true),
                 (&tris_b, true),
                 (&candidates, true),
-                (&delta, true),
+                (&body_now, true),
             ],
         );
         let finalize =
@@ -372,7 +387,6 @@ impl<'g> Solver<'g> {
             params,
             predict,
             distance,
-            bending,
             collide,
             finalize,
             stride,
@@ -406,7 +420,7 @@ impl<'g> Solver<'g> {
                 gpu.queue.write_buffer(&s.pos, 0, bytemuck::cast_slice(&self.pos));
                 gpu.queue.write_buffer(&s.vel, 0, bytemuck::cast_slice(&self.vel));
             }
-            Exec::Cpu(s) => s.prev.clone_from(&self.pos),
+            Exec::Cpu(_) => {}
         }
     }
 
@@ -423,6 +437,9 @@ impl<'g> Solver<'g> {
             count: self.pos.len() as u32,
             body_tris: self.tris.len() as u32,
             substeps: c.substeps,
+            flags: 0,
+            body_vertices: if self.tris.is_empty() { 0 } else { self.body_vertices as u32 },
+            _pad: [0; 2],
         }
     }
 
@@ -444,7 +461,9 @@ impl<'g> Solver<'g> {
             let vel = &self.vel;
             let reach = |i: usize| 0.015 + margin + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
             let bvh = BodyBvh::swept(body_from, body_to, &self.body_faces);
-            let found = bvh.candidates_within(&self.positions(), reach);
+            let seeds = (self.candidates.len() == self.pos.len()).then_some(&self.candidates[..]);
+            let found = bvh.candidates_within(&self.positions(), reach, seeds);
+            self.candidates.clone_from(&found);
             self.body_bvh = Some(bvh);
             found
         } else {
@@ -453,8 +472,12 @@ impl<'g> Solver<'g> {
         self.prox_seconds += t_prox.elapsed().as_secs_f64();
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
-        let all_params: Vec<StepParams> =
-            (0..substeps).map(|s| self.params((s + 1) as f32 / substeps as f32)).collect();
+        let all_params: Vec<StepParams> = (0..substeps)
+            .map(|s| StepParams {
+                flags: if s > 0 { FINALIZE_FIRST } else { 0 },
+                ..self.params((s + 1) as f32 / substeps as f32)
+            })
+            .collect();
         match &mut self.exec {
             Exec::Cpu(s) => {
                 if has_body {
@@ -465,27 +488,33 @@ impl<'g> Solver<'g> {
                 for p in &all_params {
                     cpu::solver::predict(
                         p,
-                        &mut self.pos,
+                        &self.pos,
                         &mut s.prev,
                         &mut self.vel,
+                        &mut s.work,
                         &s.body_from,
                         &s.body_to,
                         &self.cloth.attach,
+                        &mut s.body_now,
                     );
                     for &(first, count) in &self.cloth.colors {
-                        cpu::solver::distance(p, first, count, &mut self.pos, &self.cloth.constraints);
+                        cpu::solver::distance(p, first, count, &mut s.work, &self.cloth.constraints);
                     }
-                    cpu::solver::bending(p, &self.pos, &self.cloth.bend_offsets, &self.cloth.bend, &mut s.delta);
                     cpu::solver::collide(
                         p,
+                        &s.work,
+                        &self.cloth.bend_offsets,
+                        &self.cloth.bend,
                         &mut self.pos,
                         &s.prev,
                         &s.body_from,
                         &s.body_to,
                         &self.tris,
                         &s.candidates,
-                        &s.delta,
+                        &s.body_now,
                     );
+                }
+                if let Some(p) = all_params.last() {
                     cpu::solver::finalize(p, &self.pos, &s.prev, &mut self.vel);
                 }
             }
@@ -502,6 +531,8 @@ impl<'g> Solver<'g> {
                 }
                 gpu.queue.write_buffer(&s.params, 0, &bytes);
                 let groups = (self.pos.len() as u32).div_ceil(WG);
+                // predict.wgsl also interpolates the body's vertices.
+                let predict_groups = (self.pos.len().max(all_params[0].body_vertices as usize) as u32).div_ceil(WG);
                 let mut enc = gpu.device.create_command_encoder(&Default::default());
                 {
                     let mut pass = enc.begin_compute_pass(&Default::default());
@@ -509,18 +540,18 @@ impl<'g> Solver<'g> {
                         let off = (k as u64 * s.stride) as u32;
                         pass.set_pipeline(&s.predict.0);
                         pass.set_bind_group(0, &s.predict.1, &[off]);
-                        pass.dispatch_workgroups(groups, 1, 1);
+                        pass.dispatch_workgroups(predict_groups, 1, 1);
                         pass.set_pipeline(&s.distance.0);
                         for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
                             pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
                             pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
                         }
-                        pass.set_pipeline(&s.bending.0);
-                        pass.set_bind_group(0, &s.bending.1, &[off]);
-                        pass.dispatch_workgroups(groups, 1, 1);
                         pass.set_pipeline(&s.collide.0);
                         pass.set_bind_group(0, &s.collide.1, &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);
+                    }
+                    if substeps > 0 {
+                        let off = (u64::from(substeps - 1) * s.stride) as u32;
                         pass.set_pipeline(&s.finalize.0);
                         pass.set_bind_group(0, &s.finalize.1, &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);
@@ -551,7 +582,8 @@ impl<'g> Solver<'g> {
         let mut q = FrameQuality::default();
         if let Some(bvh) = &self.body_bvh {
             let p = self.positions();
-            for (x, c) in p.iter().zip(bvh.candidates(&p, 0.05)) {
+            let seeds = (self.candidates.len() == p.len()).then_some(&self.candidates[..]);
+            for (x, c) in p.iter().zip(bvh.candidates_within(&p, |_| 0.05, seeds)) {
                 let depth = bvh.depth(*x, c[0]);
                 if depth > self.config.margin {
                     q.inside_body += 1;

@@ -1,6 +1,7 @@
 //! CPU twins of the solver kernels, each read beside its shader:
 //! `predict` ↔ shaders/predict.wgsl, `distance` ↔ shaders/distance.wgsl,
-//! `collide` ↔ shaders/collide.wgsl, `finalize` ↔ shaders/finalize.wgsl.
+//! `collide` ↔ shaders/collide.wgsl (bending and body collision),
+//! `finalize` ↔ shaders/finalize.wgsl.
 //! Bindings come in the shaders' `@binding` order. Per-vertex stages run in
 //! parallel with rayon; a colour's constraints touch disjoint vertices, so
 //! they are applied in order with the same result as the GPU's.
@@ -10,33 +11,50 @@ use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
 use crate::cloth::Constraint;
-use crate::solver::StepParams;
+use crate::solver::{StepParams, FINALIZE_FIRST};
 
 pub fn predict(
     p: &StepParams,
-    pos: &mut [Vec4],
+    pos: &[Vec4],
     prev: &mut [Vec4],
     vel: &mut [Vec4],
+    work: &mut [Vec4],
     body_from: &[Vec4],
     body_to: &[Vec4],
     attach: &[Vec4],
+    body_now: &mut [Vec4],
 ) {
+    body_now.par_iter_mut().enumerate().take(p.body_vertices as usize).for_each(|(i, b)| {
+        *b = body_from[i].xyz().lerp(body_to[i].xyz(), p.alpha).extend(0.0);
+    });
     let g = Vec3::from_array(p.gravity);
-    pos.par_iter_mut().zip(prev.par_iter_mut()).zip(vel.par_iter_mut()).zip(attach).take(p.count as usize).for_each(
-        |(((x, pr), v), a)| {
-            *pr = *x;
+    let finalize_first = p.flags & FINALIZE_FIRST != 0;
+    (prev.par_iter_mut(), vel.par_iter_mut(), work.par_iter_mut())
+        .into_par_iter()
+        .enumerate()
+        .take(p.count as usize)
+        .for_each(|(i, (pr, v, out))| {
+            let x = pos[i];
+            let mut nv = v.xyz();
+            if finalize_first {
+                nv = (x.xyz() - pr.xyz()) / p.dt / (1.0 + p.damping * p.dt);
+            }
+            *pr = x;
             if x.w == 0.0 {
-                if a.w >= 0.0 {
+                *v = Vec4::ZERO;
+                let a = attach[i];
+                *out = if a.w >= 0.0 {
                     let b = a.w as usize;
-                    *x = (body_from[b].xyz().lerp(body_to[b].xyz(), p.alpha) + a.xyz()).extend(0.0);
-                }
+                    (body_from[b].xyz().lerp(body_to[b].xyz(), p.alpha) + a.xyz()).extend(0.0)
+                } else {
+                    x
+                };
                 return;
             }
-            let nv = (v.xyz() + g * p.dt) / (1.0 + p.drag * p.dt);
+            nv = (nv + g * p.dt) / (1.0 + p.drag * p.dt);
             *v = nv.extend(0.0);
-            *x = (x.xyz() + nv * p.dt).extend(x.w);
-        },
-    );
+            *out = (x.xyz() + nv * p.dt).extend(x.w);
+        });
 }
 
 /// One colour of constraints.
@@ -56,53 +74,48 @@ pub fn distance(p: &StepParams, first: u32, count: u32, pos: &mut [Vec4], cons: 
     }
 }
 
-/// Bending springs, one Jacobi pass: per-vertex corrections into `delta`.
-pub fn bending(p: &StepParams, pos: &[Vec4], offsets: &[u32], bend: &[Constraint], delta: &mut [Vec4]) {
-    delta.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, out)| {
-        let a = pos[i];
-        let mut d = Vec3::ZERO;
-        if a.w != 0.0 {
-            for c in &bend[offsets[i] as usize..offsets[i + 1] as usize] {
-                let b = pos[c.j as usize];
-                let e = a.xyz() - b.xyz();
-                let len = e.length();
-                if len < 1e-9 {
-                    continue;
-                }
-                let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
-                d += e / len * (a.w * dl);
-            }
-        }
-        *out = d.extend(0.0);
-    });
-}
-
 /// The shader's `closest` is the WGSL copy of this.
 pub use c3d_core::geometry::closest_on_triangle;
 
 #[allow(clippy::too_many_arguments)]
 pub fn collide(
     p: &StepParams,
+    work: &[Vec4],
+    offsets: &[u32],
+    bend: &[Constraint],
     pos: &mut [Vec4],
     prev: &[Vec4],
     body_from: &[Vec4],
     body_to: &[Vec4],
     tris: &[[u32; 4]],
     candidates: &[[u32; 4]],
-    delta: &[Vec4],
+    body_now: &[Vec4],
 ) {
-    let body_at = |v: u32| body_from[v as usize].xyz().lerp(body_to[v as usize].xyz(), p.alpha);
+    let body_at = |v: u32| body_now[v as usize].xyz();
     pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
-        let x0 = *xi;
-        if x0.w == 0.0 {
+        let a = work[i];
+        if a.w == 0.0 {
+            *xi = a;
             return;
         }
-        let x = (x0.xyz() + delta[i].xyz()).extend(x0.w);
+        // Bending springs, one Jacobi pass.
+        let mut d = Vec3::ZERO;
+        for c in &bend[offsets[i] as usize..offsets[i + 1] as usize] {
+            let b = work[c.j as usize];
+            let e = a.xyz() - b.xyz();
+            let len = e.length();
+            if len < 1e-9 {
+                continue;
+            }
+            let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
+            d += e / len * (a.w * dl);
+        }
+        let x = (a.xyz() + d).extend(a.w);
         *xi = x;
         let (mut best, mut hit, mut normal, mut motion) = (1e30f32, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
         for &t in &candidates[i] {
             if t >= p.body_tris {
-                continue;
+                break;
             }
             let f = tris[t as usize];
             let (a, b, c) = (body_at(f[0]), body_at(f[1]), body_at(f[2]));
