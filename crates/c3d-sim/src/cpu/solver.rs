@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use crate::cloth::Constraint;
 use crate::solver::{StepParams, FINALIZE_FIRST};
 
+#[allow(clippy::too_many_arguments)]
 pub fn predict(
     p: &StepParams,
     pos: &[Vec4],
