@@ -122,8 +122,14 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let f = face;
     let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
         - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
-    // Push out to the margin along the normal.
+    // Push out to the margin along the normal. A vertex behind the surface
+    // goes to the margin above its nearest surface point: keeping its
+    // tangential offset could leave it behind the neighbouring triangle
+    // when the nearest point is on an edge.
     var y = x.xyz + normal * (p.margin - depth);
+    if depth < 0.0 {
+        y = hit + normal * p.margin;
+    }
     // Friction: remove up to mu x push of the tangential motion relative to the body.
     let body_step = tri_motion / f32(max(p.substeps, 1u));
     let rel = (y - prev[i].xyz) - body_step;

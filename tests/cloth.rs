@@ -71,7 +71,7 @@ fn hanging_strip_static_stretch_matches_theory() {
     let height = 1.0 - rest_bottom;
     let predicted = fabric.density * 9.81 * height * height / (2.0 * fabric.stretch);
     // XPBD with one sweep per substep adds stretch of order (rows)²·g·dt²
-    // (about 30% here at the default 40 substeps): 160 substeps make that
+    // (0.039 m against 0.025 m, 58% extra, at the default 30 substeps): 160 substeps make that
     // small, so the test checks the constitutive model, not convergence.
     let config = Config { substeps: 160, ..Default::default() };
     let p = run(Some(gpu()), &mesh, fabric, &pin_top(&mesh), config, 150);
@@ -288,8 +288,9 @@ fn drape_is_resolution_independent() {
         let pins =
             mesh.positions.iter().map(|p| if p.z > top - 1e-4 && p.x.abs() > 0.249 { 1.0 } else { 0.0 }).collect();
         let fabric = Fabric::preset("denim").unwrap();
-        // At the default 40 substeps the unconverged stretch of the finer mesh
-        // adds about 6% of sag; 100 substeps leave the material model to decide.
+        // At the default 30 substeps the unconverged stretch of the finer mesh
+        // adds about 4% of sag (0.532 m against 0.512 m); 100 substeps leave
+        // the material model to decide.
         let config = Config { substeps: 100, ..Default::default() };
         let p = run(Some(gpu()), &mesh, fabric, &ClothSpec { pins, ..Default::default() }, config, 60);
         boxes.push(bbox(&p));

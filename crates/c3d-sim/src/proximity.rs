@@ -8,6 +8,14 @@
 //! frame (a fast build, milliseconds) over each triangle's swept box from
 //! the frame's start to its end, so a fast limb is found along its path
 //! while the query boxes stay small.
+//!
+//! The sweep is measured in a frame that moves with the body's mean motion
+//! over the frame (its walk): otherwise every triangle of a walking body
+//! sweeps a few centimetres forward, the boxes overlap, and each query tests
+//! many triangles. In that frame the body ends where it really ends, it
+//! starts shifted by the mean motion `shift`, and a cloth vertex's query
+//! point is its start plus `shift`; its reach covers its motion relative to
+//! the body's mean.
 
 use c3d_core::glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb;
@@ -28,23 +36,32 @@ pub const NONE: u32 = u32::MAX;
 pub struct BodyBvh {
     bvh: Bvh2,
     tris: Vec<[Vec3; 3]>,
+    shift: Vec3,
 }
 
 impl BodyBvh {
-    /// Over the triangles' swept boxes from `from` to `to`; distances are
-    /// measured to the triangles at `to`.
+    /// Over the triangles' swept boxes from `from` to `to` (in the frame
+    /// that moves with the body's mean motion); distances are measured to
+    /// the triangles at `to`.
     pub fn swept(from: &[Vec3], to: &[Vec3], faces: &[[u32; 3]]) -> BodyBvh {
+        let n = from.len().min(to.len()).max(1) as f32;
+        let shift = from.iter().zip(to).fold(Vec3::ZERO, |s, (a, b)| s + (*b - *a)) / n;
         let tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| to[i as usize])).collect();
         let boxes: Vec<Aabb> = faces
             .iter()
             .map(|f| {
                 let pts: Vec<Vec3A> =
-                    f.iter().flat_map(|&i| [from[i as usize].into(), to[i as usize].into()]).collect();
+                    f.iter().flat_map(|&i| [(from[i as usize] + shift).into(), to[i as usize].into()]).collect();
                 Aabb::from_points(&pts)
             })
             .collect();
         let bvh = build_bvh2(&boxes, BvhBuildParams::fastest_build(), &mut Default::default());
-        BodyBvh { bvh, tris }
+        BodyBvh { bvh, tris, shift }
+    }
+
+    /// The body's mean motion over the frame (zero for a static body).
+    pub fn shift(&self) -> Vec3 {
+        self.shift
     }
 
     /// How far `p` is behind triangle `t` (along its normal; 0 if in front
@@ -55,15 +72,30 @@ impl BodyBvh {
         (-(p - q).dot((b - a).cross(c - a).normalize_or_zero())).max(0.0)
     }
 
+    /// Which of `candidates` is nearest to `p` ([`NONE`] if none is).
+    pub fn nearest_of(&self, p: Vec3, candidates: &[u32]) -> u32 {
+        let mut best = (f32::INFINITY, NONE);
+        for &t in candidates {
+            if let Some(tri) = self.tris.get(t as usize) {
+                let d = p.distance_squared(closest_on_triangle(p, *tri));
+                if d < best.0 {
+                    best = (d, t);
+                }
+            }
+        }
+        best.1
+    }
+
     pub fn new(vertices: &[Vec3], faces: &[[u32; 3]]) -> BodyBvh {
         let tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| vertices[i as usize])).collect();
         let prims: Vec<Triangle> =
             tris.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
         let bvh = build_bvh2_from_tris(&prims, BvhBuildParams::fastest_build(), &mut Default::default());
-        BodyBvh { bvh, tris }
+        BodyBvh { bvh, tris, shift: Vec3::ZERO }
     }
 
-    /// The nearest triangles within distance `reach` of each point, nearest first.
+    /// The nearest triangles within distance `reach` of each point (moved by
+    /// [`BodyBvh::shift`]), nearest first.
     pub fn candidates(&self, points: &[Vec3], reach: f32) -> Vec<[u32; CANDIDATES]> {
         self.candidates_within(points, |_| reach, None)
     }
@@ -84,6 +116,7 @@ impl BodyBvh {
             .par_iter()
             .enumerate()
             .map(|(i, &p)| {
+                let p = p + self.shift;
                 let reach = reach(i);
                 let mut best = [(f32::INFINITY, NONE); CANDIDATES];
                 let insert = |best: &mut [(f32, u32); CANDIDATES], d: f32, t: u32| {

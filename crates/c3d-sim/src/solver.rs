@@ -68,10 +68,11 @@ pub struct Config {
     pub gravity: Vec3,
     /// Frame length, s (1/30 for CLOTH3D).
     pub frame_dt: f32,
-    /// Substeps per frame (one constraint sweep each). 40 at 30 fps is 1200
+    /// Substeps per frame (one constraint sweep each). 30 at 30 fps is 900
     /// per second: CLOTH3D ran Blender's implicit solver at 420–600, but XPBD
-    /// with one sweep needs smaller steps to keep a 1 m drop of 1 cm cloth
-    /// within a few percent of strain (tests/cloth.rs).
+    /// with one sweep needs smaller steps to keep the strain of every preset
+    /// on a 1 m sheet within a few percent (tests/cloth.rs). 40 cost a third
+    /// more time for a 20k-vertex garment and changed no test's verdict.
     pub substeps: u32,
     /// Cloth–body distance kept, m (2 mm, as the paper).
     pub margin: f32,
@@ -79,7 +80,7 @@ pub struct Config {
 
 impl Default for Config {
     fn default() -> Self {
-        Config { gravity: Vec3::new(0.0, 0.0, -9.81), frame_dt: 1.0 / 30.0, substeps: 40, margin: 0.002 }
+        Config { gravity: Vec3::new(0.0, 0.0, -9.81), frame_dt: 1.0 / 30.0, substeps: 30, margin: 0.002 }
     }
 }
 
@@ -456,11 +457,13 @@ impl<'g> Solver<'g> {
         let t_prox = std::time::Instant::now();
         let candidates = if has_body {
             // The body's motion is in the swept boxes; the query box covers
-            // this vertex's own motion over the frame at its current speed.
+            // this vertex's own motion over the frame at its current speed,
+            // relative to the body's mean motion (see proximity.rs).
             let (dt, margin) = (self.config.frame_dt, self.config.margin);
             let vel = &self.vel;
-            let reach = |i: usize| 0.015 + margin + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
             let bvh = BodyBvh::swept(body_from, body_to, &self.body_faces);
+            let shift = bvh.shift();
+            let reach = |i: usize| 0.015 + margin + 2.0 * (vel[i].xyz() * dt - shift).length().min(0.25);
             let seeds = (self.candidates.len() == self.pos.len()).then_some(&self.candidates[..]);
             let found = bvh.candidates_within(&self.positions(), reach, seeds);
             self.candidates.clone_from(&found);
@@ -582,9 +585,11 @@ impl<'g> Solver<'g> {
         let mut q = FrameQuality::default();
         if let Some(bvh) = &self.body_bvh {
             let p = self.positions();
-            let seeds = (self.candidates.len() == p.len()).then_some(&self.candidates[..]);
-            for (x, c) in p.iter().zip(bvh.candidates_within(&p, |_| 0.05, seeds)) {
-                let depth = bvh.depth(*x, c[0]);
+            // The frame's candidates were found within the vertex's reach
+            // over the whole frame, so its nearest triangle at the frame's
+            // end is among them.
+            for (x, c) in p.iter().zip(&self.candidates) {
+                let depth = bvh.depth(*x, bvh.nearest_of(*x, c));
                 if depth > self.config.margin {
                     q.inside_body += 1;
                     q.deepest_inside = q.deepest_inside.max(depth);
@@ -593,7 +598,9 @@ impl<'g> Solver<'g> {
         }
         let (mut sum, mut n) = (0.0f64, 0usize);
         for (c, &k) in self.cloth.constraints.iter().zip(&self.cloth.kinds) {
-            if k != 0 {
+            // Stretch edges only, and only those the solver moves: an edge
+            // between two pinned (or body-attached) vertices follows the pins.
+            if k != 0 || (self.pos[c.i as usize].w == 0.0 && self.pos[c.j as usize].w == 0.0) {
                 continue;
             }
             let len = self.pos[c.i as usize].xyz().distance(self.pos[c.j as usize].xyz());

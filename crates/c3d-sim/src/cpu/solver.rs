@@ -141,6 +141,9 @@ pub fn collide(
             return;
         }
         let mut y = x.xyz() + normal * (p.margin - depth);
+        if depth < 0.0 {
+            y = hit + normal * p.margin;
+        }
         let body_step = motion / p.substeps.max(1) as f32;
         let rel = (y - prev[i].xyz()) - body_step;
         let tangential = rel - normal * rel.dot(normal);
