@@ -30,6 +30,10 @@
 @group(0) @binding(9) var<storage, read> candidates: array<vec4<u32>>;
 // The body's vertices at this substep (predict.wgsl).
 @group(0) @binding(10) var<storage, read> body_now: array<vec4<f32>>;
+// The cloth's triangles, and per vertex up to 4 triangles of the garment
+// just inside its own (found on the CPU once per frame); 0xffffffff = none.
+@group(0) @binding(11) var<storage, read> faces: array<vec4<u32>>;
+@group(0) @binding(12) var<storage, read> layer_candidates: array<vec4<u32>>;
 
 fn body_at(v: u32) -> vec3<f32> {
     return body_now[v].xyz;
@@ -63,6 +67,102 @@ fn closest(q: vec3<f32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>) -> vec3<f32> 
     return a + ab * (vb * denom) + ac * (vc * denom);
 }
 
+// Body contact of cloth vertex i at x: the pushed-out position (or x).
+fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
+    let cand = candidates[i];
+    var best = 1e30;
+    var hit = vec3<f32>(0.0);
+    var normal = vec3<f32>(0.0);
+    var face = vec4<u32>(0u);
+    for (var k = 0u; k < 4u; k++) {
+        let t = cand[k];
+        if t >= p.body_tris {
+            break;
+        }
+        let f = tris[t];
+        let a = body_at(f.x);
+        let b = body_at(f.y);
+        let c = body_at(f.z);
+        let q = closest(x, a, b, c);
+        let dist2 = dot(x - q, x - q);
+        if dist2 < best {
+            best = dist2;
+            hit = q;
+            normal = normalize(cross(b - a, c - a));
+            face = f;
+        }
+    }
+    if best >= 1e30 {
+        return x;
+    }
+    let depth = dot(x - hit, normal);
+    if depth >= p.margin {
+        return x;
+    }
+    // The contact triangle's mean motion over the frame.
+    let f = face;
+    let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
+        - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
+    // Push out to the margin along the normal. A vertex behind the surface
+    // goes to the margin above its nearest surface point: keeping its
+    // tangential offset could leave it behind the neighbouring triangle
+    // when the nearest point is on an edge.
+    var y = x + normal * (p.margin - depth);
+    if depth < 0.0 {
+        y = hit + normal * p.margin;
+    }
+    // Friction: remove up to mu x push of the tangential motion relative to the body.
+    let body_step = tri_motion / f32(max(p.substeps, 1u));
+    let rel = (y - prev[i].xyz) - body_step;
+    let tangential = rel - normal * dot(rel, normal);
+    let tl = length(tangential);
+    if tl > 0.0 {
+        let cut = min(tl, p.friction * (p.margin - depth));
+        y = y - tangential * (cut / tl);
+    }
+    return y;
+}
+
+// Garment layering: a vertex of an outer garment is kept `layer_gap` in
+// front of the garment just inside it (its triangles at this substep's
+// constrained positions, whose normals point away from the body). Only the
+// outer vertex moves: one-sided, so the result is a per-vertex gather.
+fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
+    let cand = layer_candidates[i];
+    var best = 1e30;
+    var hit = vec3<f32>(0.0);
+    var normal = vec3<f32>(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        let t = cand[k];
+        if t >= p.cloth_faces {
+            break;
+        }
+        let f = faces[t];
+        let a = work[f.x].xyz;
+        let b = work[f.y].xyz;
+        let c = work[f.z].xyz;
+        let q = closest(x, a, b, c);
+        let dist2 = dot(x - q, x - q);
+        let n = cross(b - a, c - a);
+        if dist2 < best && dot(n, n) > 0.0 {
+            best = dist2;
+            hit = q;
+            normal = normalize(n);
+        }
+    }
+    if best >= 1e30 {
+        return x;
+    }
+    let depth = dot(x - hit, normal);
+    if depth >= p.layer_gap {
+        return x;
+    }
+    if depth < 0.0 {
+        return hit + normal * p.layer_gap;
+    }
+    return x + normal * (p.layer_gap - depth);
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -86,58 +186,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
         d += e / len * (a.w * dl);
     }
-    let x = vec4<f32>(a.xyz + d, a.w);
-    pos[i] = x;
-    let cand = candidates[i];
-    var best = 1e30;
-    var hit = vec3<f32>(0.0);
-    var normal = vec3<f32>(0.0);
-    var face = vec4<u32>(0u);
-    for (var k = 0u; k < 4u; k++) {
-        let t = cand[k];
-        if t >= p.body_tris {
-            break;
-        }
-        let f = tris[t];
-        let a = body_at(f.x);
-        let b = body_at(f.y);
-        let c = body_at(f.z);
-        let q = closest(x.xyz, a, b, c);
-        let dist2 = dot(x.xyz - q, x.xyz - q);
-        if dist2 < best {
-            best = dist2;
-            hit = q;
-            normal = normalize(cross(b - a, c - a));
-            face = f;
-        }
-    }
-    if best >= 1e30 {
-        return;
-    }
-    let depth = dot(x.xyz - hit, normal);
-    if depth >= p.margin {
-        return;
-    }
-    // The contact triangle's mean motion over the frame.
-    let f = face;
-    let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
-        - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
-    // Push out to the margin along the normal. A vertex behind the surface
-    // goes to the margin above its nearest surface point: keeping its
-    // tangential offset could leave it behind the neighbouring triangle
-    // when the nearest point is on an edge.
-    var y = x.xyz + normal * (p.margin - depth);
-    if depth < 0.0 {
-        y = hit + normal * p.margin;
-    }
-    // Friction: remove up to mu x push of the tangential motion relative to the body.
-    let body_step = tri_motion / f32(max(p.substeps, 1u));
-    let rel = (y - prev[i].xyz) - body_step;
-    let tangential = rel - normal * dot(rel, normal);
-    let tl = length(tangential);
-    if tl > 0.0 {
-        let cut = min(tl, p.friction * (p.margin - depth));
-        y = y - tangential * (cut / tl);
-    }
-    pos[i] = vec4<f32>(y, x.w);
+    let x = a.xyz + d;
+    let y = layer_contact(i, body_contact(i, x));
+    pos[i] = vec4<f32>(y, a.w);
 }

@@ -399,3 +399,77 @@ fn instability_names_the_frame() {
     let e = s.step_frame(&[], &[]).unwrap_err().to_string();
     assert!(e.starts_with("frame 0: the simulation became unstable (a vertex moves at"), "{e}");
 }
+
+/// Outer-garment vertices within 1 cm of the inner garment and behind its
+/// surface (the inner one's normals point away from the body).
+fn crossings(p: &[Vec3], inner_faces: &[[u32; 3]], outer: std::ops::Range<usize>) -> usize {
+    let bvh = c3d::sim::proximity::BodyBvh::new(p, inner_faces);
+    let near = bvh.candidates(&p[outer.clone()], 0.01);
+    p[outer]
+        .iter()
+        .zip(&near)
+        .filter(|(x, c)| {
+            c[0] != u32::MAX && {
+                let [a, b, d] = inner_faces[c[0] as usize].map(|i| p[i as usize]);
+                let q = c3d::sim::cpu::solver::closest_on_triangle(**x, [a, b, d]);
+                (**x - q).dot((b - a).cross(d - a).normalize()) < 0.0
+            }
+        })
+        .count()
+}
+
+/// Check 9: Two layered garments on a walking body stay layered. A shorter
+/// skirt 5 mm outside a longer one: the legs push both out, and without
+/// layering the inner one comes through the outer one.
+#[test]
+fn layered_garments_stay_layered_on_a_walking_body() {
+    use c3d::io::default_model;
+    use c3d::motion::procedural::{generate, Params};
+    let m = default_model(c3d::Gender::Female);
+    let motion = generate("walk", &Params { seconds: 1.0, ..Default::default() }).unwrap();
+    let posed = m.pose_motion(&[], &motion).unwrap();
+    let first = &posed.frames[0];
+    let root = first.joints[0];
+    let inner = c3d::standin::skirt(m, &first.vertices, root, 0.42, 0.02, 0.02);
+    let mut outer = c3d::standin::skirt(m, &first.vertices, root, 0.30, 0.02, 0.02);
+    let out = |p: Vec3| Vec3::new(p.x - root.x, p.y - root.y, 0.0).normalize() * 0.005;
+    for (c, _, offset) in &mut outer.attach {
+        *offset += out(outer.mesh.positions[*c as usize]);
+    }
+    for p in &mut outer.mesh.positions {
+        *p += out(*p);
+    }
+    let (cotton, denim) = (Fabric::preset("cotton").unwrap(), Fabric::preset("denim").unwrap());
+    let spec_in = ClothSpec { attach: inner.attach.clone(), ..Default::default() };
+    let spec_out = ClothSpec { attach: outer.attach.clone(), ..Default::default() };
+    let n_in = inner.mesh.positions.len();
+    let outer_range = n_in..n_in + outer.mesh.positions.len();
+    let run = |layered: bool| {
+        let parts = [(&inner.mesh, &cotton, &spec_in), (&outer.mesh, &denim, &spec_out)];
+        let mut cloth = Cloth::layered(&parts).unwrap();
+        if !layered {
+            // The same two garments as one layer: no layering contact.
+            cloth.layer.iter_mut().for_each(|l| *l = 0);
+            cloth.parts = vec![(0, cloth.vertex_count() as u32)];
+        }
+        let mut sol = Solver::new(Some(gpu()), cloth, cotton.clone(), Config::default(), &m.faces, m.vertex_count());
+        let (mut worst, mut reported) = (0, 0);
+        for f in 0..posed.frames.len() {
+            let from = &posed.frames[f.saturating_sub(1)].vertices;
+            sol.step_frame(from, &posed.frames[f].vertices).unwrap();
+            let p = sol.positions();
+            worst = worst.max(crossings(&p, &inner.mesh.faces, outer_range.clone()));
+            reported = reported.max(sol.quality().inside_inner);
+        }
+        (worst, reported)
+    };
+    let (layered, reported) = run(true);
+    let (loose, _) = run(false);
+    let n_out = outer_range.len();
+    eprintln!(
+        "outer vertices through the inner skirt: {layered} of {n_out} layered (reported {reported}), {loose} without"
+    );
+    assert!(loose * 20 > n_out, "the legs push the skirts together ({loose} crossings without layering)");
+    assert!(layered * 200 <= n_out, "{layered} of {n_out} outer vertices came through the inner skirt");
+    assert!(reported * 200 <= n_out, "the quality report counts {reported}");
+}

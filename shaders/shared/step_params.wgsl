@@ -22,6 +22,10 @@ struct StepParams {
     // FINALIZE_FIRST, or 0.
     flags: u32,
     body_vertices: u32,
+    // Distance an outer garment keeps from the one inside it, m.
+    layer_gap: f32,
+    // Triangles of the cloth (layer candidates index them).
+    cloth_faces: u32,
 }
 
 // predict.wgsl first derives the velocity from the previous substep.

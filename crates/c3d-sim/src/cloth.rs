@@ -85,6 +85,10 @@ pub struct Cloth {
     pub total_mass: f32,
     /// Per vertex: xyz offset, w body vertex index or -1.
     pub attach: Vec<c3d_core::glam::Vec4>,
+    /// Per vertex: its garment's layer, 0 = innermost (see [`Cloth::layered`]).
+    pub layer: Vec<u32>,
+    /// Vertex range (first, count) of each garment, inner to outer.
+    pub parts: Vec<(u32, u32)>,
 }
 
 fn tri_area(p: &[Vec3], f: [u32; 3]) -> f32 {
@@ -94,7 +98,42 @@ fn tri_area(p: &[Vec3], f: [u32; 3]) -> f32 {
 
 impl Cloth {
     pub fn new(mesh: &TriMesh, fabric: &Fabric, spec: &ClothSpec) -> Result<Cloth, ClothError> {
+        Self::build(mesh, std::slice::from_ref(fabric), &vec![0; mesh.positions.len()], spec)
+    }
+
+    /// The garments of one outfit as one cloth, listed from the inner to the
+    /// outer: garment k is layer k, and the solver keeps each garment's
+    /// vertices outside the garment just inside it. Each keeps its own
+    /// fabric's masses, stretch and bending. Damping, drag and friction are
+    /// one per solver: it takes them from the fabric it is given.
+    pub fn layered(parts: &[(&TriMesh, &Fabric, &ClothSpec)]) -> Result<Cloth, ClothError> {
+        let mut mesh = TriMesh::default();
+        let mut spec = ClothSpec::default();
+        let (mut layer, mut fabrics) = (Vec::new(), Vec::new());
+        for (k, (m, f, s)) in parts.iter().enumerate() {
+            m.validate()?;
+            let (base, n) = (mesh.positions.len() as u32, m.positions.len());
+            for (what, got) in [("pins", s.pins.len()), ("elastic", s.elastic.len())] {
+                if got != 0 && got != n {
+                    return Err(ClothError::Length { what, got, vertices: n });
+                }
+            }
+            mesh.positions.extend(&m.positions);
+            mesh.faces.extend(m.faces.iter().map(|f| f.map(|i| i + base)));
+            spec.pins.extend(if s.pins.is_empty() { vec![0.0; n] } else { s.pins.clone() });
+            spec.elastic.extend(if s.elastic.is_empty() { vec![false; n] } else { s.elastic.clone() });
+            spec.sewing.extend(s.sewing.iter().map(|&(i, j)| (i + base, j + base)));
+            spec.attach.extend(s.attach.iter().map(|&(c, b, o)| (c + base, b, o)));
+            layer.extend(std::iter::repeat_n(k as u32, n));
+            fabrics.push((*f).clone());
+        }
+        Self::build(&mesh, &fabrics, &layer, &spec)
+    }
+
+    /// `layer[v]` is vertex v's garment, and indexes `fabrics`.
+    fn build(mesh: &TriMesh, fabrics: &[Fabric], layer: &[u32], spec: &ClothSpec) -> Result<Cloth, ClothError> {
         mesh.validate()?;
+        let fabric_of = |v: u32| &fabrics[layer[v as usize] as usize];
         let n = mesh.positions.len();
         if mesh.faces.is_empty() {
             return Err(ClothError::Empty);
@@ -127,9 +166,16 @@ impl Cloth {
         }
         let pinned = |v: usize| spec.pins.get(v).is_some_and(|&w| w >= 0.999) || attach[v].w >= 0.0;
         let inv_mass: Vec<f32> = (0..n)
-            .map(|v| if pinned(v) || vertex_area[v] <= 0.0 { 0.0 } else { 1.0 / (fabric.density * vertex_area[v]) })
+            .map(|v| {
+                let density = fabric_of(v as u32).density;
+                if pinned(v) || vertex_area[v] <= 0.0 {
+                    0.0
+                } else {
+                    1.0 / (density * vertex_area[v])
+                }
+            })
             .collect();
-        let total_mass = vertex_area.iter().sum::<f32>() * fabric.density;
+        let total_mass = vertex_area.iter().enumerate().map(|(v, a)| a * fabric_of(v as u32).density).sum();
         let elastic = |v: u32| spec.elastic.get(v as usize).copied().unwrap_or(false);
         let mut list: Vec<(Constraint, u8)> = Vec::new();
         let mut by_vertex: Vec<Vec<Constraint>> = vec![Vec::new(); n];
@@ -139,6 +185,7 @@ impl Cloth {
                 continue;
             }
             let band = elastic(i) && elastic(j);
+            let fabric = fabric_of(i);
             let k = 3.0 * fabric.stretch * area / (len * len) * if band { ELASTIC_STIFFNESS } else { 1.0 };
             let rest = if band { len * ELASTIC_REST } else { len };
             list.push((Constraint { i, j, rest, compliance: 1.0 / k }, if band { 2 } else { 0 }));
@@ -155,7 +202,7 @@ impl Cloth {
             if i as usize >= n || j as usize >= n || i == j {
                 return Err(ClothError::Sewing(i, j));
             }
-            let k = 3.0 * fabric.stretch;
+            let k = 3.0 * fabric_of(i).stretch.max(fabric_of(j).stretch);
             list.push((Constraint { i, j, rest: 0.0, compliance: 1.0 / k }, 3));
         }
         // Greedy colouring: the lowest colour neither endpoint uses yet.
@@ -195,6 +242,13 @@ impl Cloth {
             faces: mesh.faces.clone(),
             total_mass,
             attach,
+            parts: (0..fabrics.len() as u32)
+                .map(|k| {
+                    let first = layer.iter().position(|&l| l == k).unwrap_or(n) as u32;
+                    (first, layer.iter().filter(|&&l| l == k).count() as u32)
+                })
+                .collect(),
+            layer: layer.to_vec(),
         })
     }
 

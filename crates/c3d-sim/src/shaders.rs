@@ -161,6 +161,8 @@ mod tests {
                 ("substeps", offset_of!(StepParams, substeps)),
                 ("flags", offset_of!(StepParams, flags)),
                 ("body_vertices", offset_of!(StepParams, body_vertices)),
+                ("layer_gap", offset_of!(StepParams, layer_gap)),
+                ("cloth_faces", offset_of!(StepParams, cloth_faces)),
             ];
             let want: Vec<(String, u32)> = want.iter().map(|(n, o)| (n.to_string(), *o as u32)).collect();
             assert_eq!(members, want, "{}", shader.name);

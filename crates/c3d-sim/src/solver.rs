@@ -47,7 +47,8 @@ pub struct StepParams {
     /// [`FINALIZE_FIRST`] or 0.
     pub flags: u32,
     pub body_vertices: u32,
-    pub _pad: [u32; 2],
+    pub layer_gap: f32,
+    pub cloth_faces: u32,
 }
 
 /// `StepParams::flags`: predict first finalizes the previous substep.
@@ -76,11 +77,19 @@ pub struct Config {
     pub substeps: u32,
     /// Cloth–body distance kept, m (2 mm, as the paper).
     pub margin: f32,
+    /// Distance an outer garment keeps from the garment inside it, m.
+    pub layer_gap: f32,
 }
 
 impl Default for Config {
     fn default() -> Self {
-        Config { gravity: Vec3::new(0.0, 0.0, -9.81), frame_dt: 1.0 / 30.0, substeps: 30, margin: 0.002 }
+        Config {
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            frame_dt: 1.0 / 30.0,
+            substeps: 30,
+            margin: 0.002,
+            layer_gap: 0.002,
+        }
     }
 }
 
@@ -108,6 +117,10 @@ pub struct FrameQuality {
     pub inside_body: usize,
     /// Deepest such vertex, m.
     pub deepest_inside: f32,
+    /// Outer-garment vertices behind the garment inside them (within 1 cm
+    /// of its surface, so that a vertex past the inner garment's edge does
+    /// not count).
+    pub inside_inner: usize,
     pub max_strain: f32,
     pub mean_strain: f32,
     /// Kinetic energy, J.
@@ -122,6 +135,7 @@ struct GpuState {
     body_from: wgpu::Buffer,
     body_to: wgpu::Buffer,
     candidates: wgpu::Buffer,
+    layer_candidates: wgpu::Buffer,
     params: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
     distance: (wgpu::ComputePipeline, wgpu::BindGroup),
@@ -137,6 +151,7 @@ struct CpuState {
     body_to: Vec<Vec4>,
     body_now: Vec<Vec4>,
     candidates: Vec<[u32; 4]>,
+    layer_candidates: Vec<[u32; 4]>,
 }
 
 enum Exec<'g> {
@@ -165,6 +180,11 @@ pub struct Solver<'g> {
     /// Each vertex's candidate triangles found this frame (seeds the next
     /// frame's search).
     candidates: Vec<[u32; crate::proximity::CANDIDATES]>,
+    /// Each outer-garment vertex's candidate triangles of the garment
+    /// inside it (indices into `cloth.faces`), found this frame.
+    layer_candidates: Vec<[u32; crate::proximity::CANDIDATES]>,
+    /// Faces as the shaders read them.
+    faces4: Vec<[u32; 4]>,
 }
 
 const WG: u32 = 64;
@@ -263,6 +283,7 @@ impl<'g> Solver<'g> {
         let pos: Vec<Vec4> = cloth.rest.iter().zip(&cloth.inv_mass).map(|(p, &w)| p.extend(w)).collect();
         let vel = vec![Vec4::ZERO; n];
         let tris: Vec<[u32; 4]> = body_faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
+        let cloth_faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
         let exec = match gpu {
             None => Exec::Cpu(CpuState {
                 prev: pos.clone(),
@@ -271,6 +292,7 @@ impl<'g> Solver<'g> {
                 body_to: vec![Vec4::ZERO; body_vertices],
                 body_now: vec![Vec4::ZERO; body_vertices],
                 candidates: vec![[NONE; 4]; n],
+                layer_candidates: vec![[NONE; 4]; n],
             }),
             Some(gpu) => {
                 Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, config.substeps)))
@@ -290,6 +312,8 @@ impl<'g> Solver<'g> {
             prox_seconds: 0.0,
             body_bvh: None,
             candidates: Vec::new(),
+            layer_candidates: Vec::new(),
+            faces4: cloth_faces4,
         }
     }
 
@@ -320,6 +344,9 @@ impl<'g> Solver<'g> {
         let body_now = init("body_now", bytemuck::cast_slice(&zeros));
         let tris_b = init("tris", bytemuck::cast_slice(tris));
         let candidates = init("candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
+        let layer_candidates = init("layer candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
+        let faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
+        let faces_b = init("faces", bytemuck::cast_slice(&faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
         let offsets = init("bend offsets", bytemuck::cast_slice(&cloth.bend_offsets));
         let bend = init("bend", bytemuck::cast_slice::<Constraint, u8>(&cloth.bend));
@@ -369,6 +396,8 @@ impl<'g> Solver<'g> {
                 (&tris_b, true),
                 (&candidates, true),
                 (&body_now, true),
+                (&faces_b, true),
+                (&layer_candidates, true),
             ],
         );
         let finalize =
@@ -385,6 +414,7 @@ impl<'g> Solver<'g> {
             body_from,
             body_to,
             candidates,
+            layer_candidates,
             params,
             predict,
             distance,
@@ -440,8 +470,53 @@ impl<'g> Solver<'g> {
             substeps: c.substeps,
             flags: 0,
             body_vertices: if self.tris.is_empty() { 0 } else { self.body_vertices as u32 },
-            _pad: [0; 2],
+            layer_gap: c.layer_gap,
+            cloth_faces: self.cloth.faces.len() as u32,
         }
+    }
+
+    /// For each vertex of an outer garment, the nearest triangles of the
+    /// garment just inside it (empty when the cloth is one garment). Their
+    /// faces are contiguous in `cloth.faces`, garment after garment.
+    fn find_layer_candidates(&mut self) -> Vec<[u32; 4]> {
+        let parts = &self.cloth.parts;
+        if parts.len() < 2 {
+            return Vec::new();
+        }
+        let n = self.pos.len();
+        let layer_of_face = |f: &[u32; 3]| self.cloth.layer[f[0] as usize];
+        let mut found = vec![[NONE; 4]; n];
+        let positions = self.positions();
+        let dt = self.config.frame_dt;
+        for outer in 1..parts.len() as u32 {
+            let first = self.cloth.faces.iter().position(|f| layer_of_face(f) == outer - 1).unwrap_or(0);
+            let inner: Vec<[u32; 3]> =
+                self.cloth.faces.iter().filter(|f| layer_of_face(f) == outer - 1).copied().collect();
+            if inner.is_empty() {
+                continue;
+            }
+            let bvh = BodyBvh::new(&positions, &inner);
+            let (v0, count) = parts[outer as usize];
+            let range = v0 as usize..(v0 + count) as usize;
+            let points = &positions[range.clone()];
+            let seeds: Option<Vec<[u32; 4]>> = (self.layer_candidates.len() == n).then(|| {
+                self.layer_candidates[range.clone()]
+                    .iter()
+                    .map(|c| c.map(|t| if t == NONE { NONE } else { t.wrapping_sub(first as u32) }))
+                    .collect()
+            });
+            // Both garments move: cover this vertex's motion over the frame
+            // and as much again for the inner garment.
+            let vel = &self.vel[range.clone()];
+            let gap = self.config.layer_gap;
+            let reach = |i: usize| 0.01 + gap + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
+            let local = bvh.candidates_within(points, reach, seeds.as_deref());
+            for (slot, c) in found[range].iter_mut().zip(local) {
+                *slot = c.map(|t| if t == NONE { NONE } else { t + first as u32 });
+            }
+        }
+        self.layer_candidates.clone_from(&found);
+        found
     }
 
     /// Advances one frame while the body moves from `body_from` to `body_to`
@@ -472,6 +547,7 @@ impl<'g> Solver<'g> {
         } else {
             Vec::new()
         };
+        let layer_candidates = self.find_layer_candidates();
         self.prox_seconds += t_prox.elapsed().as_secs_f64();
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
@@ -487,6 +563,9 @@ impl<'g> Solver<'g> {
                     s.body_from = to4(body_from);
                     s.body_to = to4(body_to);
                     s.candidates = candidates;
+                }
+                if !layer_candidates.is_empty() {
+                    s.layer_candidates = layer_candidates;
                 }
                 for p in &all_params {
                     cpu::solver::predict(
@@ -515,6 +594,8 @@ impl<'g> Solver<'g> {
                         &self.tris,
                         &s.candidates,
                         &s.body_now,
+                        &self.faces4,
+                        &s.layer_candidates,
                     );
                 }
                 if let Some(p) = all_params.last() {
@@ -526,6 +607,9 @@ impl<'g> Solver<'g> {
                     gpu.queue.write_buffer(&s.body_from, 0, bytemuck::cast_slice(&to4(body_from)));
                     gpu.queue.write_buffer(&s.body_to, 0, bytemuck::cast_slice(&to4(body_to)));
                     gpu.queue.write_buffer(&s.candidates, 0, bytemuck::cast_slice(&candidates));
+                }
+                if !layer_candidates.is_empty() {
+                    gpu.queue.write_buffer(&s.layer_candidates, 0, bytemuck::cast_slice(&layer_candidates));
                 }
                 let mut bytes = vec![0u8; s.stride as usize * substeps as usize];
                 for (k, p) in all_params.iter().enumerate() {
@@ -594,6 +678,22 @@ impl<'g> Solver<'g> {
                     q.inside_body += 1;
                     q.deepest_inside = q.deepest_inside.max(depth);
                 }
+            }
+        }
+        for (i, c) in self.layer_candidates.iter().enumerate() {
+            let x = self.pos[i].xyz();
+            let mut best = (f32::INFINITY, 0.0f32);
+            for &t in c.iter().take_while(|&&t| t != NONE) {
+                let f = self.cloth.faces[t as usize].map(|v| self.pos[v as usize].xyz());
+                let q = cpu::solver::closest_on_triangle(x, f);
+                let n = (f[1] - f[0]).cross(f[2] - f[0]).normalize_or_zero();
+                let d = x.distance_squared(q);
+                if d < best.0 {
+                    best = (d, (x - q).dot(n));
+                }
+            }
+            if best.0 < 0.01 * 0.01 && best.1 < 0.0 {
+                q.inside_inner += 1;
             }
         }
         let (mut sum, mut n) = (0.0f64, 0usize);

@@ -91,6 +91,8 @@ pub fn collide(
     tris: &[[u32; 4]],
     candidates: &[[u32; 4]],
     body_now: &[Vec4],
+    faces: &[[u32; 4]],
+    layer_candidates: &[[u32; 4]],
 ) {
     let body_at = |v: u32| body_now[v as usize].xyz();
     pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
@@ -111,49 +113,98 @@ pub fn collide(
             let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
             d += e / len * (a.w * dl);
         }
-        let x = (a.xyz() + d).extend(a.w);
-        *xi = x;
-        let (mut best, mut hit, mut normal, mut motion) = (1e30f32, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO);
-        for &t in &candidates[i] {
-            if t >= p.body_tris {
-                break;
-            }
-            let f = tris[t as usize];
-            let (a, b, c) = (body_at(f[0]), body_at(f[1]), body_at(f[2]));
-            let q = closest_on_triangle(x.xyz(), [a, b, c]);
-            let d2 = (x.xyz() - q).dot(x.xyz() - q);
-            if d2 < best {
-                best = d2;
-                hit = q;
-                normal = (b - a).cross(c - a).normalize();
-                motion = (body_to[f[0] as usize].xyz() + body_to[f[1] as usize].xyz() + body_to[f[2] as usize].xyz()
-                    - body_from[f[0] as usize].xyz()
-                    - body_from[f[1] as usize].xyz()
-                    - body_from[f[2] as usize].xyz())
-                    / 3.0;
-            }
-        }
-        if best >= 1e30 {
-            return;
-        }
-        let depth = (x.xyz() - hit).dot(normal);
-        if depth >= p.margin {
-            return;
-        }
-        let mut y = x.xyz() + normal * (p.margin - depth);
-        if depth < 0.0 {
-            y = hit + normal * p.margin;
-        }
-        let body_step = motion / p.substeps.max(1) as f32;
-        let rel = (y - prev[i].xyz()) - body_step;
-        let tangential = rel - normal * rel.dot(normal);
-        let tl = tangential.length();
-        if tl > 0.0 {
-            let cut = tl.min(p.friction * (p.margin - depth));
-            y -= tangential * (cut / tl);
-        }
-        *xi = y.extend(x.w);
+        let x = a.xyz() + d;
+        let y = body_contact(p, i, x, prev, body_from, body_to, tris, candidates, &body_at);
+        *xi = layer_contact(p, y, work, faces, &layer_candidates[i]).extend(a.w);
     });
+}
+
+/// `body_contact` in collide.wgsl.
+#[allow(clippy::too_many_arguments)]
+fn body_contact(
+    p: &StepParams,
+    i: usize,
+    x: Vec3,
+    prev: &[Vec4],
+    body_from: &[Vec4],
+    body_to: &[Vec4],
+    tris: &[[u32; 4]],
+    candidates: &[[u32; 4]],
+    body_at: &impl Fn(u32) -> Vec3,
+) -> Vec3 {
+    let (mut best, mut hit, mut normal, mut face) = (1e30f32, Vec3::ZERO, Vec3::ZERO, [0u32; 4]);
+    for &t in &candidates[i] {
+        if t >= p.body_tris {
+            break;
+        }
+        let f = tris[t as usize];
+        let (a, b, c) = (body_at(f[0]), body_at(f[1]), body_at(f[2]));
+        let q = closest_on_triangle(x, [a, b, c]);
+        let d2 = (x - q).dot(x - q);
+        if d2 < best {
+            best = d2;
+            hit = q;
+            normal = (b - a).cross(c - a).normalize();
+            face = f;
+        }
+    }
+    if best >= 1e30 {
+        return x;
+    }
+    let depth = (x - hit).dot(normal);
+    if depth >= p.margin {
+        return x;
+    }
+    let f = face.map(|v| v as usize);
+    let motion = (body_to[f[0]].xyz() + body_to[f[1]].xyz() + body_to[f[2]].xyz()
+        - body_from[f[0]].xyz()
+        - body_from[f[1]].xyz()
+        - body_from[f[2]].xyz())
+        / 3.0;
+    let mut y = x + normal * (p.margin - depth);
+    if depth < 0.0 {
+        y = hit + normal * p.margin;
+    }
+    let body_step = motion / p.substeps.max(1) as f32;
+    let rel = (y - prev[i].xyz()) - body_step;
+    let tangential = rel - normal * rel.dot(normal);
+    let tl = tangential.length();
+    if tl > 0.0 {
+        let cut = tl.min(p.friction * (p.margin - depth));
+        y -= tangential * (cut / tl);
+    }
+    y
+}
+
+/// `layer_contact` in collide.wgsl.
+fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
+    let (mut best, mut hit, mut normal) = (1e30f32, Vec3::ZERO, Vec3::ZERO);
+    for &t in cand {
+        if t >= p.cloth_faces {
+            break;
+        }
+        let f = faces[t as usize];
+        let (a, b, c) = (work[f[0] as usize].xyz(), work[f[1] as usize].xyz(), work[f[2] as usize].xyz());
+        let q = closest_on_triangle(x, [a, b, c]);
+        let d2 = (x - q).dot(x - q);
+        let n = (b - a).cross(c - a);
+        if d2 < best && n.dot(n) > 0.0 {
+            best = d2;
+            hit = q;
+            normal = n.normalize();
+        }
+    }
+    if best >= 1e30 {
+        return x;
+    }
+    let depth = (x - hit).dot(normal);
+    if depth >= p.layer_gap {
+        x
+    } else if depth < 0.0 {
+        hit + normal * p.layer_gap
+    } else {
+        x + normal * (p.layer_gap - depth)
+    }
 }
 
 pub fn finalize(p: &StepParams, pos: &[Vec4], prev: &[Vec4], vel: &mut [Vec4]) {
