@@ -104,12 +104,15 @@ fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
         - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
     // Push out to the margin along the normal. A vertex behind the surface
-    // goes to the margin above its nearest surface point: keeping its
-    // tangential offset could leave it behind the neighbouring triangle
-    // when the nearest point is on an edge.
+    // also moves toward its nearest surface point, by up to two margins:
+    // keeping its whole tangential offset could leave it behind the
+    // neighbouring triangle when the nearest point is on an edge, while
+    // a vertex deep inside a limb must not jump across it in one substep.
     var y = x + normal * (p.margin - depth);
     if depth < 0.0 {
-        y = hit + normal * p.margin;
+        let t = (x - hit) - normal * depth;
+        let tl = length(t);
+        y = y - t * min(1.0, 2.0 * p.margin / max(tl, 1e-12));
     }
     // Friction: remove up to mu x push of the tangential motion relative to the body.
     let body_step = tri_motion / f32(max(p.substeps, 1u));
@@ -157,10 +160,20 @@ fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     if depth >= p.layer_gap {
         return x;
     }
+    var y = x + normal * (p.layer_gap - depth);
     if depth < 0.0 {
-        return hit + normal * p.layer_gap;
+        y = hit + normal * p.layer_gap;
     }
-    return x + normal * (p.layer_gap - depth);
+    // A vertex found far through the inner garment (tangled cloth) comes
+    // back over several substeps: at most two gaps per substep, so the
+    // correction cannot turn into a burst of speed.
+    let step = y - x;
+    let len = length(step);
+    let most = 2.0 * p.layer_gap;
+    if len > most {
+        y = x + step * (most / len);
+    }
+    return y;
 }
 
 @compute @workgroup_size(64)

@@ -19,11 +19,33 @@ use c3d_sim::{Fabric, Gpu};
 
 use crate::human::{self, HumanError, MotionRequest};
 
+/// One garment of an outfit, in the body's rest pose.
+#[derive(Clone, Debug)]
+pub struct Garment {
+    /// File name stem of its outputs (`Tshirt`, `Skirt`, …).
+    pub name: String,
+    pub mesh: TriMesh,
+    pub spec: ClothSpec,
+    pub fabric: Fabric,
+}
+
+impl Garment {
+    /// A garment read from an OBJ, named after the file.
+    pub fn from_obj(path: &Path, fabric: &Fabric) -> Result<Garment, SimulateError> {
+        let mesh = c3d_io::read_obj(path)?;
+        let name = path.file_stem().map_or("Garment".into(), |s| s.to_string_lossy().into_owned());
+        Ok(Garment { name, mesh, spec: ClothSpec::default(), fabric: fabric.clone() })
+    }
+}
+
 /// What to simulate.
 pub struct Request<'a> {
+    /// The fabric of the built-in skirt. (With several garments the solver
+    /// takes damping, drag and friction from the outermost one's fabric.)
     pub fabric: Fabric,
-    /// A garment OBJ in the rest pose; `None` uses the built-in skirt.
-    pub garment_obj: Option<&'a Path>,
+    /// The garments, inner to outer (they are simulated together, each kept
+    /// outside the one before it); empty uses the built-in skirt.
+    pub garments: Vec<Garment>,
     pub motion: MotionRequest<'a>,
     pub gender: Gender,
     pub shape: &'a [f32],
@@ -43,7 +65,9 @@ pub struct Request<'a> {
 pub struct Report {
     pub backend: String,
     pub adapter: Option<String>,
+    /// The garments' names joined with `+`, inner to outer.
     pub garment: String,
+    pub garments: Vec<GarmentReport>,
     pub garment_vertices: usize,
     pub body_vertices: usize,
     pub frames_simulated: usize,
@@ -52,6 +76,13 @@ pub struct Report {
     pub seconds: f64,
     pub fabric: Fabric,
     pub quality: Vec<FrameQualityRecord>,
+}
+
+#[derive(Debug, serde::Serialize)]
+pub struct GarmentReport {
+    pub name: String,
+    pub vertices: usize,
+    pub fabric: Fabric,
 }
 
 /// Per recorded frame: the solver's figures plus body penetration.
@@ -133,33 +164,41 @@ pub fn simulate(
     let start = Instant::now();
     let motion = if req.collider.is_none() { Some(human::load_motion(&req.motion)?) } else { None };
     let body = body_frames(req, motion.as_ref())?;
-    let (name, garment, spec) = match req.garment_obj {
-        Some(path) => {
-            let mesh = c3d_io::read_obj(path)?;
-            let name = path.file_stem().map_or("Garment".into(), |s| s.to_string_lossy().into_owned());
-            (name, mesh, ClothSpec::default())
-        }
-        None => {
-            let Some(model) = &body.model else {
-                return Err(SimulateError::Input(
-                    "--collider-obj needs --garment-obj (the built-in skirt fits the body model)".into(),
-                ));
-            };
-            let s = crate::standin::skirt(model, &body.frames[0], body.roots[0], 0.42, req.skirt_spacing, 0.02);
-            ("Skirt".to_string(), s.mesh, ClothSpec { elastic: s.elastic, attach: s.attach, ..Default::default() })
-        }
+    let garments = if req.garments.is_empty() {
+        let Some(model) = &body.model else {
+            return Err(SimulateError::Input(
+                "--collider-obj needs --garment-obj (the built-in skirt fits the body model)".into(),
+            ));
+        };
+        let s = crate::standin::skirt(model, &body.frames[0], body.roots[0], 0.42, req.skirt_spacing, 0.02);
+        let spec = ClothSpec { elastic: s.elastic, attach: s.attach, ..Default::default() };
+        vec![Garment { name: "Skirt".into(), mesh: s.mesh, spec, fabric: req.fabric.clone() }]
+    } else {
+        req.garments.clone()
     };
-    let cloth = Cloth::new(&garment, &req.fabric, &spec).map_err(|e| SimulateError::Input(e.to_string()))?;
+    let mut names = std::collections::HashSet::new();
+    if let Some(g) = garments.iter().find(|g| {
+        let lower = g.name.to_lowercase();
+        lower == "body" || !names.insert(lower)
+    }) {
+        return Err(SimulateError::Input(format!("two garments would both write {}.obj", g.name)));
+    }
+    let name = garments.iter().map(|g| g.name.as_str()).collect::<Vec<_>>().join("+");
+    let parts: Vec<(&TriMesh, &Fabric, &ClothSpec)> = garments.iter().map(|g| (&g.mesh, &g.fabric, &g.spec)).collect();
+    let cloth = Cloth::layered(&parts).map_err(|e| SimulateError::Input(format!("{name}: {e}")))?;
+    let ranges: Vec<std::ops::Range<usize>> =
+        cloth.parts.iter().map(|&(first, count)| first as usize..(first + count) as usize).collect();
     let body_vertices = body.frames[0].len();
-    let mut solver = Solver::new(gpu, cloth, req.fabric.clone(), req.config.clone(), &body.faces, body_vertices);
+    let outer = garments.last().map_or(&req.fabric, |g| &g.fabric).clone();
+    let mut solver = Solver::new(gpu, cloth, outer, req.config.clone(), &body.faces, body_vertices);
     let available = body.frames.len() - body.recorded_from;
     let recorded = req.frames.map_or(available, |n| n.min(available));
     if recorded == 0 {
         return Err(SimulateError::Input("no frames to record".into()));
     }
     let total = body.recorded_from + recorded;
-    let points = garment.positions.len();
-    let mut garment_cache = c3d_io::PointCache::new(points);
+    let points = ranges.last().map_or(0, |r| r.end);
+    let mut caches: Vec<c3d_io::PointCache> = ranges.iter().map(|r| c3d_io::PointCache::new(r.len())).collect();
     let mut body_cache = c3d_io::PointCache::new(body_vertices);
     let mut quality = Vec::with_capacity(recorded);
     let rel = |v: &[Vec3], root: Vec3| v.iter().map(|p| *p - root).collect::<Vec<Vec3>>();
@@ -181,7 +220,9 @@ pub fn simulate(
             let q = solver.quality();
             quality.push(FrameQualityRecord { frame: f - body.recorded_from, q });
             let root = body.roots[f];
-            garment_cache.push_frames(&rel(&p, root)).map_err(|e| c3d_io::Error::new(req.out, e))?;
+            for (cache, r) in caches.iter_mut().zip(&ranges) {
+                cache.push_frames(&rel(&p[r.clone()], root)).map_err(|e| c3d_io::Error::new(req.out, e))?;
+            }
             body_cache.push_frames(&rel(to, root)).map_err(|e| c3d_io::Error::new(req.out, e))?;
         }
         t_quality += t1.elapsed().as_secs_f64();
@@ -198,6 +239,10 @@ pub fn simulate(
         },
         adapter: gpu.map(|g| g.adapter.to_string()),
         garment: name.clone(),
+        garments: garments
+            .iter()
+            .map(|g| GarmentReport { name: g.name.clone(), vertices: g.mesh.positions.len(), fabric: g.fabric.clone() })
+            .collect(),
         garment_vertices: points,
         body_vertices,
         frames_simulated: total,
@@ -207,15 +252,14 @@ pub fn simulate(
         fabric: req.fabric.clone(),
         quality,
     };
-    write_sample(req.out, &name, &garment, &garment_cache, &body, &body_cache, &report)?;
+    write_sample(req.out, &garments, &caches, &body, &body_cache, &report)?;
     Ok(report)
 }
 
 fn write_sample(
     out: &Path,
-    name: &str,
-    garment: &TriMesh,
-    garment_cache: &c3d_io::PointCache,
+    garments: &[Garment],
+    caches: &[c3d_io::PointCache],
     body: &BodyFrames,
     body_cache: &c3d_io::PointCache,
     report: &Report,
@@ -231,8 +275,10 @@ fn write_sample(
     std::fs::create_dir_all(&parent).map_err(io)?;
     let tmp = tempfile::Builder::new().prefix(".c3d-sample.").tempdir_in(&parent).map_err(io)?;
     let dir = tmp.path();
-    c3d_io::write_obj(dir.join(format!("{name}.obj")), garment)?;
-    garment_cache.write(dir.join(format!("{name}.pc16")))?;
+    for (g, cache) in garments.iter().zip(caches) {
+        c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &g.mesh)?;
+        cache.write(dir.join(format!("{}.pc16", g.name)))?;
+    }
     let body_mesh = TriMesh { positions: body.frames[0].clone(), faces: body.faces.clone(), ..Default::default() };
     c3d_io::write_obj(dir.join("Body.obj"), &body_mesh)?;
     body_cache.write(dir.join("Body.pc16"))?;

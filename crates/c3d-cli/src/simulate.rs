@@ -28,8 +28,10 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "FILE.toml")]
     fabric_file: Option<PathBuf>,
     /// A garment OBJ in the body's rest pose (default: a built-in skirt).
+    /// Repeat it for an outfit, inner garment first: they are simulated
+    /// together, each kept outside the one before it.
     #[arg(long, value_name = "FILE")]
-    garment_obj: Option<PathBuf>,
+    garment_obj: Vec<PathBuf>,
     /// A built-in motion name, an AMASS .npz or a CMU .bvh.
     #[arg(long, default_value = "walk")]
     motion: String,
@@ -86,9 +88,11 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         Some(g) => writeln!(w, "adapter: {}", g.adapter)?,
         None => writeln!(w, "backend: cpu (the solver's CPU twin)")?,
     }
+    let garments =
+        a.garment_obj.iter().map(|p| c3d::simulate::Garment::from_obj(p, &fabric)).collect::<Result<Vec<_>, _>>()?;
     let req = c3d::simulate::Request {
         fabric,
-        garment_obj: a.garment_obj.as_deref(),
+        garments,
         motion: a.motion_args.request(&a.motion),
         gender: a.body.gender(),
         shape: a.body.shape(),
@@ -113,6 +117,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let worst_inside = report.quality.iter().map(|q| q.q.inside_body).max().unwrap_or(0);
     let deepest = report.quality.iter().map(|q| q.q.deepest_inside).fold(0.0, f32::max);
     let strain = report.quality.iter().map(|q| q.q.max_strain).fold(0.0, f32::max);
+    let layers = report.quality.iter().map(|q| q.q.inside_inner).max().unwrap_or(0);
     writeln!(
         w,
         "simulated {} frames ({} recorded) of a {}-vertex {} in {} at {} substeps/frame: {:.1} s ({:.1} frames/s)",
@@ -127,16 +132,11 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     )?;
     writeln!(
         w,
-        "quality: at most {worst_inside} vertices inside the body (deepest {:.1} mm), max strain {:.1}%",
+        "quality: at most {worst_inside} vertices inside the body (deepest {:.1} mm), {layers} through an inner garment, max strain {:.1}%",
         deepest * 1000.0,
         strain * 100.0
     )?;
-    writeln!(
-        w,
-        "wrote {}/{{{}.obj, {}.pc16, Body.obj, Body.pc16, quality.json}}",
-        a.out.display(),
-        report.garment,
-        report.garment
-    )?;
+    let files: Vec<String> = report.garments.iter().map(|g| format!("{0}.obj, {0}.pc16, ", g.name)).collect();
+    writeln!(w, "wrote {}/{{{}Body.obj, Body.pc16, quality.json}}", a.out.display(), files.concat())?;
     Ok(Outcome::Success)
 }

@@ -163,7 +163,9 @@ fn body_contact(
         / 3.0;
     let mut y = x + normal * (p.margin - depth);
     if depth < 0.0 {
-        y = hit + normal * p.margin;
+        let t = (x - hit) - normal * depth;
+        let tl = t.length();
+        y -= t * (2.0 * p.margin / tl.max(1e-12)).min(1.0);
     }
     let body_step = motion / p.substeps.max(1) as f32;
     let rel = (y - prev[i].xyz()) - body_step;
@@ -199,12 +201,18 @@ fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], can
     }
     let depth = (x - hit).dot(normal);
     if depth >= p.layer_gap {
-        x
-    } else if depth < 0.0 {
-        hit + normal * p.layer_gap
-    } else {
-        x + normal * (p.layer_gap - depth)
+        return x;
     }
+    let mut y = x + normal * (p.layer_gap - depth);
+    if depth < 0.0 {
+        y = hit + normal * p.layer_gap;
+    }
+    let step = y - x;
+    let (len, most) = (step.length(), 2.0 * p.layer_gap);
+    if len > most {
+        y = x + step * (most / len);
+    }
+    y
 }
 
 pub fn finalize(p: &StepParams, pos: &[Vec4], prev: &[Vec4], vel: &mut [Vec4]) {
