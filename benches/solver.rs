@@ -2,7 +2,7 @@
 //! 80k vertices draped against a collider, on the GPU path (whatever adapter
 //! `Gpu::new` picks: lavapipe here) and on the CPU twin; and the same with
 //! collision off, to show what proximity costs. One iteration = one frame
-//! (40 substeps), proximity included.
+//! (30 substeps, the default), proximity included.
 //!
 //!     cargo bench --bench solver
 

@@ -34,6 +34,10 @@
 // just inside its own (found on the CPU once per frame); 0xffffffff = none.
 @group(0) @binding(11) var<storage, read> faces: array<vec4<u32>>;
 @group(0) @binding(12) var<storage, read> layer_candidates: array<vec4<u32>>;
+// Soft pins: goal xyz = rest position, w = pin weight (0 = none); a soft pin
+// attached to the body (attach w = body vertex) aims at the body instead.
+@group(0) @binding(13) var<storage, read> goal: array<vec4<f32>>;
+@group(0) @binding(14) var<storage, read> attach: array<vec4<f32>>;
 
 fn body_at(v: u32) -> vec3<f32> {
     return body_now[v].xyz;
@@ -199,7 +203,17 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
         d += e / len * (a.w * dl);
     }
-    let x = a.xyz + d;
+    var x = a.xyz + d;
+    // Soft pin: an XPBD spring of weight·PIN_RATE per unit mass to the goal.
+    let g = goal[i];
+    if g.w > 0.0 {
+        var aim = g.xyz;
+        let at = attach[i];
+        if at.w >= 0.0 {
+            aim = body_now[u32(at.w)].xyz + at.xyz;
+        }
+        x = x + (aim - x) / (1.0 + 1.0 / (g.w * PIN_RATE * p.dt * p.dt));
+    }
     let y = layer_contact(i, body_contact(i, x));
     pos[i] = vec4<f32>(y, a.w);
 }

@@ -323,15 +323,57 @@ fn gpu_and_cpu_solvers_agree() {
         out.push(s.positions());
     }
     let worst = out[0].iter().zip(&out[1]).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
-    eprintln!("GPU vs CPU after 120 substeps with contact: {worst:.2e} m");
+    eprintln!("GPU vs CPU after 90 substeps with contact: {worst:.2e} m");
     assert!(worst < 1e-4, "{worst}");
-    // Without contact, over 10 frames (400 substeps).
+    // Without contact, over 10 frames (300 substeps).
     let sheet = grid(0.5, 0.5, 0.025, 1.0);
     let cpu_run = run(None, &sheet, fabric.clone(), &pin_top(&sheet), Config::default(), 10);
     let gpu_run = run(Some(gpu()), &sheet, fabric, &pin_top(&sheet), Config::default(), 10);
     let worst = cpu_run.iter().zip(&gpu_run).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
-    eprintln!("GPU vs CPU after 400 substeps hanging: {worst:.2e} m");
+    eprintln!("GPU vs CPU after 300 substeps hanging: {worst:.2e} m");
     assert!(worst < 1e-4, "{worst}");
+}
+
+/// Check 8, kernel by kernel: each substep cut after predict, after the
+/// stretch sweep, after bending + collision (with body contact, layering
+/// and soft pins all active), and the whole step with finalize; GPU and CPU
+/// twin agree within 1e-6 m (a few float roundings at 0.2 m) at every cut.
+/// Over many substeps contact decisions amplify single roundings (0.2 mm
+/// after 60 substeps here); `gpu_and_cpu_solvers_agree` bounds that case.
+#[test]
+fn gpu_and_cpu_kernels_agree() {
+    use c3d::sim::Stages;
+    let ball = sphere(Vec3::ZERO, 0.2, 10, 20);
+    let sheet = |z: f32| {
+        let mut m = grid(0.4, 0.4, 0.025, 0.0);
+        for p in &mut m.positions {
+            *p = Vec3::new(p.x, p.z + 0.2, z);
+        }
+        m
+    };
+    let (inner, outer) = (sheet(0.21), sheet(0.214));
+    let pins: Vec<f32> = (0..inner.positions.len()).map(|v| if v % 7 == 0 { 0.3 } else { 0.0 }).collect();
+    let (silk, denim) = (Fabric::preset("silk").unwrap(), Fabric::preset("denim").unwrap());
+    let spec_in = ClothSpec { pins, ..Default::default() };
+    let spec_out = ClothSpec::default();
+    for stages in [Stages::Predict, Stages::Distance, Stages::Collide, Stages::All] {
+        let mut out = Vec::new();
+        for g in [Some(gpu()), None] {
+            let cloth = Cloth::layered(&[(&inner, &silk, &spec_in), (&outer, &denim, &spec_out)]).unwrap();
+            // One substep per frame: each kernel applied to the same input
+            // on both sides, four times (contact starts in the second).
+            let config = Config { substeps: 1, ..Default::default() };
+            let mut s = Solver::new(g, cloth, silk.clone(), config, &ball.faces, ball.positions.len());
+            s.stages = stages;
+            for _ in 0..4 {
+                s.step_frame(&ball.positions, &ball.positions).unwrap();
+            }
+            out.push(s.positions());
+        }
+        let worst = out[0].iter().zip(&out[1]).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+        eprintln!("GPU vs CPU, substeps cut after {stages:?}: {worst:.2e} m");
+        assert!(worst < 1e-6, "{stages:?}: {worst}");
+    }
 }
 
 /// Bit-identical reruns on one device.
@@ -472,4 +514,37 @@ fn layered_garments_stay_layered_on_a_walking_body() {
     assert!(loose * 20 > n_out, "the legs push the skirts together ({loose} crossings without layering)");
     assert!(layered * 200 <= n_out, "{layered} of {n_out} outer vertices came through the inner skirt");
     assert!(reported * 200 <= n_out, "the quality report counts {reported}");
+}
+
+/// Per-vertex pin weights: a triangle held by soft pins of weight w hangs
+/// g/(w·PIN_RATE) below its goal; weight 1 holds it fixed, 0 lets it fall.
+#[test]
+fn soft_pins_hang_by_their_weight() {
+    use c3d::sim::cloth::PIN_RATE;
+    let mesh = TriMesh {
+        positions: vec![Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.1, 0.0, 1.0), Vec3::new(0.0, 0.1, 1.0)],
+        faces: vec![[0, 1, 2]],
+        ..Default::default()
+    };
+    let fabric = soft(40.0, 5.0);
+    for w in [0.25f32, 0.5] {
+        let spec = ClothSpec { pins: vec![w; 3], ..Default::default() };
+        let p = run(Some(gpu()), &mesh, fabric.clone(), &spec, Config::default(), 90);
+        let sag = 1.0 - p[0].z;
+        let predicted = 9.81 / (w * PIN_RATE);
+        eprintln!("pin weight {w}: sag {sag:.5} m, predicted {predicted:.5} m");
+        assert!((sag - predicted).abs() < 0.05 * predicted, "weight {w}: {sag} vs {predicted}");
+    }
+    let fixed = run(
+        Some(gpu()),
+        &mesh,
+        fabric.clone(),
+        &ClothSpec { pins: vec![1.0; 3], ..Default::default() },
+        Config::default(),
+        30,
+    );
+    assert_eq!(fixed[0], mesh.positions[0]);
+    let free =
+        run(Some(gpu()), &mesh, fabric, &ClothSpec { pins: vec![0.0; 3], ..Default::default() }, Config::default(), 30);
+    assert!(free[0].z < 0.0, "unpinned, it falls");
 }

@@ -28,6 +28,10 @@ struct StepParams {
     cloth_faces: u32,
 }
 
+// A weight-1 soft pin's stiffness per unit mass, 1/s². Keep in sync with
+// `PIN_RATE` in crates/c3d-sim/src/cloth.rs.
+const PIN_RATE: f32 = 1.0e4;
+
 // predict.wgsl first derives the velocity from the previous substep.
 const FINALIZE_FIRST: u32 = 1u;
 

@@ -35,7 +35,11 @@ pub struct Constraint {
 /// What the garment stage marks on a mesh.
 #[derive(Clone, Debug, Default)]
 pub struct ClothSpec {
-    /// Pin weight per vertex (≥ 0.999 is fixed); empty = none.
+    /// Pin weight per vertex; empty = none. 0 is free, ≥ 0.999 fixed (or,
+    /// for an attached vertex, carried by the body). A weight w between
+    /// pulls the vertex toward its goal (its rest position, or its body
+    /// attachment) with a spring of w·[`PIN_RATE`] per unit mass, as
+    /// Blender's pin group with goal springs.
     pub pins: Vec<f32>,
     /// Vertices on elastic bands (cuffs, waist); empty = none.
     pub elastic: Vec<bool>,
@@ -45,6 +49,11 @@ pub struct ClothSpec {
     /// offset). They follow the body instead of being simulated.
     pub attach: Vec<(u32, u32, Vec3)>,
 }
+
+/// A weight-1 soft pin's stiffness per unit mass, 1/s² (N/m per kg): a
+/// vertex with weight w hangs g/(w·PIN_RATE) below its goal (1 mm at w = 1).
+/// Keep in sync with shaders/shared/step_params.wgsl.
+pub const PIN_RATE: f32 = 1.0e4;
 
 /// Elastic bands: rest-length factor and stiffness factor.
 pub const ELASTIC_REST: f32 = 0.85;
@@ -85,6 +94,9 @@ pub struct Cloth {
     pub total_mass: f32,
     /// Per vertex: xyz offset, w body vertex index or -1.
     pub attach: Vec<c3d_core::glam::Vec4>,
+    /// Per vertex: xyz rest position, w soft pin weight (0 = none; see
+    /// [`ClothSpec::pins`]).
+    pub goal: Vec<c3d_core::glam::Vec4>,
     /// Per vertex: its garment's layer, 0 = innermost (see [`Cloth::layered`]).
     pub layer: Vec<u32>,
     /// Vertex range (first, count) of each garment, inner to outer.
@@ -164,7 +176,10 @@ impl Cloth {
             }
             attach[c as usize] = offset.extend(b as f32);
         }
-        let pinned = |v: usize| spec.pins.get(v).is_some_and(|&w| w >= 0.999) || attach[v].w >= 0.0;
+        let weight = |v: usize| spec.pins.get(v).copied().unwrap_or(0.0).clamp(0.0, 1.0);
+        let soft = |v: usize| weight(v) > 0.0 && weight(v) < 0.999;
+        let pinned = |v: usize| weight(v) >= 0.999 || (attach[v].w >= 0.0 && !soft(v));
+        let goal = (0..n).map(|v| p[v].extend(if soft(v) { weight(v) } else { 0.0 })).collect();
         let inv_mass: Vec<f32> = (0..n)
             .map(|v| {
                 let density = fabric_of(v as u32).density;
@@ -242,6 +257,7 @@ impl Cloth {
             faces: mesh.faces.clone(),
             total_mass,
             attach,
+            goal,
             parts: (0..fabrics.len() as u32)
                 .map(|k| {
                     let first = layer.iter().position(|&l| l == k).unwrap_or(n) as u32;

@@ -103,6 +103,18 @@ pub enum SimError {
     Device(#[from] DeviceError),
 }
 
+/// How far each substep runs: every stage (the solver), or, to compare one
+/// kernel of the GPU with its CPU twin, only up to a stage; then the
+/// substep's `work` positions become its result and the frame ends without
+/// finalize.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Stages {
+    Predict,
+    Distance,
+    Collide,
+    All,
+}
+
 /// Which executor runs the substeps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
@@ -131,6 +143,7 @@ struct GpuState {
     /// Settled positions (after collision); `work` holds a substep's
     /// predicted and constrained positions.
     pos: wgpu::Buffer,
+    work: wgpu::Buffer,
     vel: wgpu::Buffer,
     body_from: wgpu::Buffer,
     body_to: wgpu::Buffer,
@@ -185,6 +198,8 @@ pub struct Solver<'g> {
     layer_candidates: Vec<[u32; crate::proximity::CANDIDATES]>,
     /// Faces as the shaders read them.
     faces4: Vec<[u32; 4]>,
+    /// See [`Stages`]; `All` except in kernel tests.
+    pub stages: Stages,
 }
 
 const WG: u32 = 64;
@@ -314,6 +329,7 @@ impl<'g> Solver<'g> {
             candidates: Vec::new(),
             layer_candidates: Vec::new(),
             faces4: cloth_faces4,
+            stages: Stages::All,
         }
     }
 
@@ -348,6 +364,7 @@ impl<'g> Solver<'g> {
         let faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
         let faces_b = init("faces", bytemuck::cast_slice(&faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
+        let goal = init("goal", bytemuck::cast_slice(&cloth.goal));
         let offsets = init("bend offsets", bytemuck::cast_slice(&cloth.bend_offsets));
         let bend = init("bend", bytemuck::cast_slice::<Constraint, u8>(&cloth.bend));
         let work = init("work", bytemuck::cast_slice(pos));
@@ -398,6 +415,8 @@ impl<'g> Solver<'g> {
                 (&body_now, true),
                 (&faces_b, true),
                 (&layer_candidates, true),
+                (&goal, true),
+                (&attach, true),
             ],
         );
         let finalize =
@@ -410,6 +429,7 @@ impl<'g> Solver<'g> {
         gpu.queue.write_buffer(&ranges, 0, &range_bytes);
         GpuState {
             pos: pos_b,
+            work,
             vel: vel_b,
             body_from,
             body_to,
@@ -579,8 +599,15 @@ impl<'g> Solver<'g> {
                         &self.cloth.attach,
                         &mut s.body_now,
                     );
-                    for &(first, count) in &self.cloth.colors {
-                        cpu::solver::distance(p, first, count, &mut s.work, &self.cloth.constraints);
+                    let stages = self.stages;
+                    if stages >= Stages::Distance {
+                        for &(first, count) in &self.cloth.colors {
+                            cpu::solver::distance(p, first, count, &mut s.work, &self.cloth.constraints);
+                        }
+                    }
+                    if stages < Stages::Collide {
+                        self.pos.clone_from(&s.work);
+                        continue;
                     }
                     cpu::solver::collide(
                         p,
@@ -596,9 +623,11 @@ impl<'g> Solver<'g> {
                         &s.body_now,
                         &self.faces4,
                         &s.layer_candidates,
+                        &self.cloth.goal,
+                        &self.cloth.attach,
                     );
                 }
-                if let Some(p) = all_params.last() {
+                if let Some(p) = all_params.last().filter(|_| self.stages == Stages::All) {
                     cpu::solver::finalize(p, &self.pos, &s.prev, &mut self.vel);
                 }
             }
@@ -621,7 +650,27 @@ impl<'g> Solver<'g> {
                 // predict.wgsl also interpolates the body's vertices.
                 let predict_groups = (self.pos.len().max(all_params[0].body_vertices as usize) as u32).div_ceil(WG);
                 let mut enc = gpu.device.create_command_encoder(&Default::default());
-                {
+                let stages = self.stages;
+                if stages < Stages::Collide {
+                    // Kernel tests: each substep's `work` becomes its result.
+                    for k in 0..substeps {
+                        let off = (k as u64 * s.stride) as u32;
+                        {
+                            let mut pass = enc.begin_compute_pass(&Default::default());
+                            pass.set_pipeline(&s.predict.0);
+                            pass.set_bind_group(0, &s.predict.1, &[off]);
+                            pass.dispatch_workgroups(predict_groups, 1, 1);
+                            if stages >= Stages::Distance {
+                                pass.set_pipeline(&s.distance.0);
+                                for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
+                                    pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
+                                    pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
+                                }
+                            }
+                        }
+                        enc.copy_buffer_to_buffer(&s.work, 0, &s.pos, 0, self.pos.len() as u64 * 16);
+                    }
+                } else {
                     let mut pass = enc.begin_compute_pass(&Default::default());
                     for k in 0..substeps {
                         let off = (k as u64 * s.stride) as u32;
@@ -637,7 +686,7 @@ impl<'g> Solver<'g> {
                         pass.set_bind_group(0, &s.collide.1, &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);
                     }
-                    if substeps > 0 {
+                    if substeps > 0 && stages == Stages::All {
                         let off = (u64::from(substeps - 1) * s.stride) as u32;
                         pass.set_pipeline(&s.finalize.0);
                         pass.set_bind_group(0, &s.finalize.1, &[off]);

@@ -10,7 +10,7 @@
 use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
-use crate::cloth::Constraint;
+use crate::cloth::{Constraint, PIN_RATE};
 use crate::solver::{StepParams, FINALIZE_FIRST};
 
 #[allow(clippy::too_many_arguments)]
@@ -93,6 +93,8 @@ pub fn collide(
     body_now: &[Vec4],
     faces: &[[u32; 4]],
     layer_candidates: &[[u32; 4]],
+    goal: &[Vec4],
+    attach: &[Vec4],
 ) {
     let body_at = |v: u32| body_now[v as usize].xyz();
     pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
@@ -113,7 +115,13 @@ pub fn collide(
             let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
             d += e / len * (a.w * dl);
         }
-        let x = a.xyz() + d;
+        let mut x = a.xyz() + d;
+        let g = goal[i];
+        if g.w > 0.0 {
+            let at = attach[i];
+            let target = if at.w >= 0.0 { body_now[at.w as usize].xyz() + at.xyz() } else { g.xyz() };
+            x += (target - x) / (1.0 + 1.0 / (g.w * PIN_RATE * p.dt * p.dt));
+        }
         let y = body_contact(p, i, x, prev, body_from, body_to, tris, candidates, &body_at);
         *xi = layer_contact(p, y, work, faces, &layer_candidates[i]).extend(a.w);
     });
