@@ -38,6 +38,10 @@
 // attached to the body (attach w = body vertex) aims at the body instead.
 @group(0) @binding(13) var<storage, read> goal: array<vec4<f32>>;
 @group(0) @binding(14) var<storage, read> attach: array<vec4<f32>>;
+// Per vertex up to 4 triangles of its own garment beyond its two-ring
+// (self-contact); bit 31 set = the vertex was behind the triangle at the
+// frame's start, and stays there.
+@group(0) @binding(15) var<storage, read> self_candidates: array<vec4<u32>>;
 
 fn body_at(v: u32) -> vec3<f32> {
     return body_now[v].xyz;
@@ -131,20 +135,29 @@ fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
 }
 
 // Garment layering: a vertex of an outer garment is kept `layer_gap` in
-// front of the garment just inside it (its triangles at this substep's
-// constrained positions, whose normals point away from the body). Only the
-// outer vertex moves: one-sided, so the result is a per-vertex gather.
+// front of the garment just inside it, and a vertex of an inner garment
+// `layer_gap` behind the one outside it (candidates with bit 31 set), using
+// their triangles at this substep's constrained positions, whose normals
+// point away from the body. Each vertex moves only itself against the other
+// garment's triangles, so the result is a per-vertex gather.
 fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
-    let cand = layer_candidates[i];
+    return layer_side(layer_side(x, layer_candidates[i], 0u), layer_candidates[i], 1u);
+}
+
+// The nearest candidate of one side (`back`: bit 31) and its correction.
+fn layer_side(x: vec3<f32>, cand: vec4<u32>, back: u32) -> vec3<f32> {
     var best = 1e30;
     var hit = vec3<f32>(0.0);
     var normal = vec3<f32>(0.0);
     for (var k = 0u; k < 4u; k++) {
         let t = cand[k];
-        if t >= p.cloth_faces {
+        if t == 0xffffffffu {
             break;
         }
-        let f = faces[t];
+        if (t >> 31u) != back {
+            continue;
+        }
+        let f = faces[t & 0x7fffffffu];
         let a = work[f.x].xyz;
         let b = work[f.y].xyz;
         let c = work[f.z].xyz;
@@ -159,6 +172,9 @@ fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     }
     if best >= 1e30 {
         return x;
+    }
+    if back == 1u {
+        normal = -normal;
     }
     let depth = dot(x - hit, normal);
     if depth >= p.layer_gap {
@@ -178,6 +194,48 @@ fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
         y = x + step * (most / len);
     }
     return y;
+}
+
+// A garment's contact with itself: the vertex keeps half `layer_gap` on the side
+// of its nearest candidate triangle that it started the frame on, when it
+// is within three gaps of it. One-sided like layering; the correction is
+// bounded to two gaps per substep.
+fn self_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
+    let cand = self_candidates[i];
+    var best = 1e30;
+    var hit = vec3<f32>(0.0);
+    var normal = vec3<f32>(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        let t = cand[k];
+        if t == 0xffffffffu {
+            break;
+        }
+        let f = faces[t & 0x7fffffffu];
+        let a = work[f.x].xyz;
+        let b = work[f.y].xyz;
+        let c = work[f.z].xyz;
+        let n0 = cross(b - a, c - a);
+        let q = closest(x, a, b, c);
+        let dist2 = dot(x - q, x - q);
+        if dist2 < best && dot(n0, n0) > 0.0 {
+            best = dist2;
+            hit = q;
+            normal = normalize(n0);
+            if (t >> 31u) == 1u {
+                normal = -normal;
+            }
+        }
+    }
+    if best >= 9.0 * p.layer_gap * p.layer_gap {
+        return x;
+    }
+    // Half the layering gap: a garment's own folds lie closer.
+    let gap = 0.5 * p.layer_gap;
+    let depth = dot(x - hit, normal);
+    if depth >= gap {
+        return x;
+    }
+    return x + normal * min(gap - depth, 2.0 * p.layer_gap);
 }
 
 @compute @workgroup_size(64)
@@ -214,6 +272,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         }
         x = x + (aim - x) / (1.0 + 1.0 / (g.w * PIN_RATE * p.dt * p.dt));
     }
-    let y = layer_contact(i, body_contact(i, x));
+    let y = body_contact(i, layer_contact(i, self_contact(i, x)));
     pos[i] = vec4<f32>(y, a.w);
 }

@@ -112,6 +112,18 @@ impl BodyBvh {
         reach: impl Fn(usize) -> f32 + Sync,
         seeds: Option<&[[u32; CANDIDATES]]>,
     ) -> Vec<[u32; CANDIDATES]> {
+        self.candidates_where(points, reach, seeds, |_, _| true)
+    }
+
+    /// As [`BodyBvh::candidates_within`], keeping only triangles `t` for
+    /// which `keep(point, t)` holds.
+    pub fn candidates_where(
+        &self,
+        points: &[Vec3],
+        reach: impl Fn(usize) -> f32 + Sync,
+        seeds: Option<&[[u32; CANDIDATES]]>,
+        keep: impl Fn(usize, u32) -> bool + Sync,
+    ) -> Vec<[u32; CANDIDATES]> {
         points
             .par_iter()
             .enumerate()
@@ -120,7 +132,8 @@ impl BodyBvh {
                 let reach = reach(i);
                 let mut best = [(f32::INFINITY, NONE); CANDIDATES];
                 let insert = |best: &mut [(f32, u32); CANDIDATES], d: f32, t: u32| {
-                    if d <= reach * reach && d < best[CANDIDATES - 1].0 && !best.iter().any(|b| b.1 == t) {
+                    if d <= reach * reach && d < best[CANDIDATES - 1].0 && !best.iter().any(|b| b.1 == t) && keep(i, t)
+                    {
                         // Insert in order (the list is tiny).
                         let mut at = CANDIDATES - 1;
                         while at > 0 && best[at - 1].0 > d {

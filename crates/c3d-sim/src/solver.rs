@@ -51,6 +51,41 @@ pub struct StepParams {
     pub cloth_faces: u32,
 }
 
+/// Bit 31 of a cloth–cloth candidate: the vertex stays behind the triangle
+/// (against its winding's normal). Also in shaders/collide.wgsl.
+pub const SELF_BACK: u32 = 1 << 31;
+
+fn ring_offsets(offsets: &[u32], i: usize) -> std::ops::Range<usize> {
+    offsets[i] as usize..offsets[i + 1] as usize
+}
+
+/// Per vertex, the sorted faces within its two-ring (faces that touch it or
+/// a neighbour), which self-contact ignores: they are the cloth's own
+/// smooth surface around it. CSR: vertex i's are `faces[offsets[i]..offsets[i + 1]]`.
+fn two_rings(n: usize, faces: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
+    let mut vf: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (t, f) in faces.iter().enumerate() {
+        for &v in f {
+            vf[v as usize].push(t as u32);
+        }
+    }
+    let mut offsets = vec![0u32];
+    let mut out = Vec::new();
+    for v in 0..n {
+        let mut ring: Vec<u32> = Vec::new();
+        for &t in &vf[v] {
+            for &u in &faces[t as usize] {
+                ring.extend(&vf[u as usize]);
+            }
+        }
+        ring.sort_unstable();
+        ring.dedup();
+        out.extend(ring);
+        offsets.push(out.len() as u32);
+    }
+    (offsets, out)
+}
+
 /// `StepParams::flags`: predict first finalizes the previous substep.
 pub const FINALIZE_FIRST: u32 = 1;
 
@@ -77,8 +112,11 @@ pub struct Config {
     pub substeps: u32,
     /// Cloth–body distance kept, m (2 mm, as the paper).
     pub margin: f32,
-    /// Distance an outer garment keeps from the garment inside it, m.
+    /// Distance an outer garment keeps from the garment inside it, and a
+    /// garment from its own other parts, m.
     pub layer_gap: f32,
+    /// A garment's contact with itself.
+    pub self_contact: bool,
 }
 
 impl Default for Config {
@@ -89,6 +127,7 @@ impl Default for Config {
             substeps: 30,
             margin: 0.002,
             layer_gap: 0.002,
+            self_contact: true,
         }
     }
 }
@@ -149,6 +188,7 @@ struct GpuState {
     body_to: wgpu::Buffer,
     candidates: wgpu::Buffer,
     layer_candidates: wgpu::Buffer,
+    self_candidates: wgpu::Buffer,
     params: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
     distance: (wgpu::ComputePipeline, wgpu::BindGroup),
@@ -165,6 +205,7 @@ struct CpuState {
     body_now: Vec<Vec4>,
     candidates: Vec<[u32; 4]>,
     layer_candidates: Vec<[u32; 4]>,
+    self_candidates: Vec<[u32; 4]>,
 }
 
 enum Exec<'g> {
@@ -198,6 +239,10 @@ pub struct Solver<'g> {
     layer_candidates: Vec<[u32; crate::proximity::CANDIDATES]>,
     /// Faces as the shaders read them.
     faces4: Vec<[u32; 4]>,
+    /// Each free vertex's self-contact candidates (see `find_cloth_candidates`).
+    self_candidates: Vec<[u32; 4]>,
+    ring2: Vec<u32>,
+    ring2_offsets: Vec<u32>,
     /// See [`Stages`]; `All` except in kernel tests.
     pub stages: Stages,
 }
@@ -298,6 +343,8 @@ impl<'g> Solver<'g> {
         let pos: Vec<Vec4> = cloth.rest.iter().zip(&cloth.inv_mass).map(|(p, &w)| p.extend(w)).collect();
         let vel = vec![Vec4::ZERO; n];
         let tris: Vec<[u32; 4]> = body_faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
+        let (ring2_offsets, ring2) =
+            if config.self_contact { two_rings(n, &cloth.faces) } else { (vec![0; n + 1], Vec::new()) };
         let cloth_faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
         let exec = match gpu {
             None => Exec::Cpu(CpuState {
@@ -308,6 +355,7 @@ impl<'g> Solver<'g> {
                 body_now: vec![Vec4::ZERO; body_vertices],
                 candidates: vec![[NONE; 4]; n],
                 layer_candidates: vec![[NONE; 4]; n],
+                self_candidates: vec![[NONE; 4]; n],
             }),
             Some(gpu) => {
                 Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, config.substeps)))
@@ -329,6 +377,9 @@ impl<'g> Solver<'g> {
             candidates: Vec::new(),
             layer_candidates: Vec::new(),
             faces4: cloth_faces4,
+            self_candidates: Vec::new(),
+            ring2,
+            ring2_offsets,
             stages: Stages::All,
         }
     }
@@ -361,6 +412,7 @@ impl<'g> Solver<'g> {
         let tris_b = init("tris", bytemuck::cast_slice(tris));
         let candidates = init("candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let layer_candidates = init("layer candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
+        let self_candidates = init("self candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
         let faces_b = init("faces", bytemuck::cast_slice(&faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
@@ -417,6 +469,7 @@ impl<'g> Solver<'g> {
                 (&layer_candidates, true),
                 (&goal, true),
                 (&attach, true),
+                (&self_candidates, true),
             ],
         );
         let finalize =
@@ -435,6 +488,7 @@ impl<'g> Solver<'g> {
             body_to,
             candidates,
             layer_candidates,
+            self_candidates,
             params,
             predict,
             distance,
@@ -495,48 +549,80 @@ impl<'g> Solver<'g> {
         }
     }
 
-    /// For each vertex of an outer garment, the nearest triangles of the
-    /// garment just inside it (empty when the cloth is one garment). Their
-    /// faces are contiguous in `cloth.faces`, garment after garment.
-    fn find_layer_candidates(&mut self) -> Vec<[u32; 4]> {
-        let parts = &self.cloth.parts;
-        if parts.len() < 2 {
-            return Vec::new();
-        }
+    /// Cloth–cloth candidates, once per frame from one BVH over the
+    /// cloth's triangles at the frame's start: for each vertex of an outer
+    /// garment, the nearest triangles of the garment just inside it; and for
+    /// each free vertex, the nearest triangles of its own garment outside
+    /// its two-ring (self-contact), each tagged in bit 31 with the side of
+    /// the triangle the vertex is on now ([`SELF_BACK`]), which the contact
+    /// then keeps. A list is empty when it does not apply.
+    fn find_cloth_candidates(&mut self) -> (Vec<[u32; 4]>, Vec<[u32; 4]>) {
         let n = self.pos.len();
-        let layer_of_face = |f: &[u32; 3]| self.cloth.layer[f[0] as usize];
-        let mut found = vec![[NONE; 4]; n];
+        if !self.config.self_contact && self.cloth.parts.len() < 2 {
+            return (Vec::new(), Vec::new());
+        }
         let positions = self.positions();
+        let bvh = BodyBvh::new(&positions, &self.cloth.faces);
+        let layer = &self.cloth.layer;
+        let faces = &self.cloth.faces;
+        let face_layer = |t: u32| layer[faces[t as usize][0] as usize];
         let dt = self.config.frame_dt;
-        for outer in 1..parts.len() as u32 {
-            let first = self.cloth.faces.iter().position(|f| layer_of_face(f) == outer - 1).unwrap_or(0);
-            let inner: Vec<[u32; 3]> =
-                self.cloth.faces.iter().filter(|f| layer_of_face(f) == outer - 1).copied().collect();
-            if inner.is_empty() {
-                continue;
-            }
-            let bvh = BodyBvh::new(&positions, &inner);
-            let (v0, count) = parts[outer as usize];
-            let range = v0 as usize..(v0 + count) as usize;
-            let points = &positions[range.clone()];
-            let seeds: Option<Vec<[u32; 4]>> = (self.layer_candidates.len() == n).then(|| {
-                self.layer_candidates[range.clone()]
-                    .iter()
-                    .map(|c| c.map(|t| if t == NONE { NONE } else { t.wrapping_sub(first as u32) }))
-                    .collect()
-            });
+        let gap = self.config.layer_gap;
+        let vel = &self.vel;
+        let layered = if self.cloth.parts.len() > 1 {
             // Both garments move: cover this vertex's motion over the frame
             // and as much again for the inner garment.
-            let vel = &self.vel[range.clone()];
-            let gap = self.config.layer_gap;
-            let reach = |i: usize| 0.01 + gap + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
-            let local = bvh.candidates_within(points, reach, seeds.as_deref());
-            for (slot, c) in found[range].iter_mut().zip(local) {
-                *slot = c.map(|t| if t == NONE { NONE } else { t + first as u32 });
-            }
-        }
-        self.layer_candidates.clone_from(&found);
-        found
+            let both = |i: usize| 0.01 + gap + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
+            let reach = |i: usize| if layer[i] == 0 { 0.0 } else { both(i) };
+            let seeds = (self.layer_candidates.len() == n).then_some(&self.layer_candidates[..]);
+            bvh.candidates_where(&positions, reach, seeds, |i, t| layer[i] > 0 && face_layer(t) == layer[i] - 1)
+        } else {
+            Vec::new()
+        };
+        let own = if self.config.self_contact {
+            let (ring, offsets) = (&self.ring2, &self.ring2_offsets);
+            let pos = &self.pos;
+            let reach = |i: usize| {
+                if pos[i].w == 0.0 {
+                    0.0
+                } else {
+                    0.01 + gap + 1.5 * (vel[i].xyz().length() * dt).min(0.25)
+                }
+            };
+            let strip = |c: &[u32; 4]| c.map(|t| if t == NONE { NONE } else { t & !SELF_BACK });
+            let seeds: Option<Vec<[u32; 4]>> =
+                (self.self_candidates.len() == n).then(|| self.self_candidates.iter().map(strip).collect());
+            let keep = |i: usize, t: u32| {
+                face_layer(t) == layer[i] && ring[ring_offsets(offsets, i)].binary_search(&t).is_err()
+            };
+            let found = bvh.candidates_where(&positions, reach, seeds.as_deref(), keep);
+            // Keep a triangle only if the vertex is clearly above or below
+            // it (not beside it in its plane, as a neighbour past the two-
+            // ring is on a compressed patch), and tag the side it is on.
+            found
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    let mut out = [NONE; 4];
+                    let mut k = 0;
+                    for &t in c.iter().take_while(|t| **t != NONE) {
+                        let [a, b, d] = faces[t as usize].map(|v| positions[v as usize]);
+                        let q = cpu::solver::closest_on_triangle(positions[i], [a, b, d]);
+                        let (e, n) = (positions[i] - q, (b - a).cross(d - a).normalize_or_zero());
+                        if e.dot(n).abs() >= 0.5 * e.length() && e.length() > 0.0 {
+                            out[k] = if e.dot(n) < 0.0 { t | SELF_BACK } else { t };
+                            k += 1;
+                        }
+                    }
+                    out
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.layer_candidates.clone_from(&layered);
+        self.self_candidates.clone_from(&own);
+        (layered, own)
     }
 
     /// Advances one frame while the body moves from `body_from` to `body_to`
@@ -567,7 +653,7 @@ impl<'g> Solver<'g> {
         } else {
             Vec::new()
         };
-        let layer_candidates = self.find_layer_candidates();
+        let (layer_candidates, self_candidates) = self.find_cloth_candidates();
         self.prox_seconds += t_prox.elapsed().as_secs_f64();
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
@@ -586,6 +672,9 @@ impl<'g> Solver<'g> {
                 }
                 if !layer_candidates.is_empty() {
                     s.layer_candidates = layer_candidates;
+                }
+                if !self_candidates.is_empty() {
+                    s.self_candidates = self_candidates;
                 }
                 for p in &all_params {
                     cpu::solver::predict(
@@ -625,6 +714,7 @@ impl<'g> Solver<'g> {
                         &s.layer_candidates,
                         &self.cloth.goal,
                         &self.cloth.attach,
+                        &s.self_candidates,
                     );
                 }
                 if let Some(p) = all_params.last().filter(|_| self.stages == Stages::All) {
@@ -639,6 +729,9 @@ impl<'g> Solver<'g> {
                 }
                 if !layer_candidates.is_empty() {
                     gpu.queue.write_buffer(&s.layer_candidates, 0, bytemuck::cast_slice(&layer_candidates));
+                }
+                if !self_candidates.is_empty() {
+                    gpu.queue.write_buffer(&s.self_candidates, 0, bytemuck::cast_slice(&self_candidates));
                 }
                 let mut bytes = vec![0u8; s.stride as usize * substeps as usize];
                 for (k, p) in all_params.iter().enumerate() {
@@ -732,7 +825,7 @@ impl<'g> Solver<'g> {
         for (i, c) in self.layer_candidates.iter().enumerate() {
             let x = self.pos[i].xyz();
             let mut best = (f32::INFINITY, 0.0f32);
-            for &t in c.iter().take_while(|&&t| t != NONE) {
+            for &t in c.iter().take_while(|&&t| t != NONE).filter(|&&t| t & SELF_BACK == 0) {
                 let f = self.cloth.faces[t as usize].map(|v| self.pos[v as usize].xyz());
                 let q = cpu::solver::closest_on_triangle(x, f);
                 let n = (f[1] - f[0]).cross(f[2] - f[0]).normalize_or_zero();

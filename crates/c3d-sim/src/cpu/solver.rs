@@ -95,6 +95,7 @@ pub fn collide(
     layer_candidates: &[[u32; 4]],
     goal: &[Vec4],
     attach: &[Vec4],
+    self_candidates: &[[u32; 4]],
 ) {
     let body_at = |v: u32| body_now[v as usize].xyz();
     pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
@@ -122,8 +123,10 @@ pub fn collide(
             let target = if at.w >= 0.0 { body_now[at.w as usize].xyz() + at.xyz() } else { g.xyz() };
             x += (target - x) / (1.0 + 1.0 / (g.w * PIN_RATE * p.dt * p.dt));
         }
-        let y = body_contact(p, i, x, prev, body_from, body_to, tris, candidates, &body_at);
-        *xi = layer_contact(p, y, work, faces, &layer_candidates[i]).extend(a.w);
+        // Cloth contacts first, the body last: it has the final word.
+        let y = self_contact(p, x, work, faces, &self_candidates[i]);
+        let y = layer_contact(p, y, work, faces, &layer_candidates[i]);
+        *xi = body_contact(p, i, y, prev, body_from, body_to, tris, candidates, &body_at).extend(a.w);
     });
 }
 
@@ -186,14 +189,52 @@ fn body_contact(
     y
 }
 
-/// `layer_contact` in collide.wgsl.
-fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
+/// `self_contact` in collide.wgsl.
+fn self_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
     let (mut best, mut hit, mut normal) = (1e30f32, Vec3::ZERO, Vec3::ZERO);
     for &t in cand {
-        if t >= p.cloth_faces {
+        if t == u32::MAX {
             break;
         }
-        let f = faces[t as usize];
+        let f = faces[(t & 0x7fff_ffff) as usize];
+        let (a, b, c) = (work[f[0] as usize].xyz(), work[f[1] as usize].xyz(), work[f[2] as usize].xyz());
+        let n0 = (b - a).cross(c - a);
+        let q = closest_on_triangle(x, [a, b, c]);
+        let d2 = (x - q).dot(x - q);
+        if d2 < best && n0.dot(n0) > 0.0 {
+            best = d2;
+            hit = q;
+            normal = if t >> 31 == 1 { -n0.normalize() } else { n0.normalize() };
+        }
+    }
+    if best >= 9.0 * p.layer_gap * p.layer_gap {
+        return x;
+    }
+    let gap = 0.5 * p.layer_gap;
+    let depth = (x - hit).dot(normal);
+    if depth >= gap {
+        return x;
+    }
+    x + normal * (gap - depth).min(2.0 * p.layer_gap)
+}
+
+/// `layer_contact` in collide.wgsl.
+fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
+    let y = layer_side(p, x, work, faces, cand, 0);
+    layer_side(p, y, work, faces, cand, 1)
+}
+
+/// `layer_side` in collide.wgsl.
+fn layer_side(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4], back: u32) -> Vec3 {
+    let (mut best, mut hit, mut normal) = (1e30f32, Vec3::ZERO, Vec3::ZERO);
+    for &t in cand {
+        if t == u32::MAX {
+            break;
+        }
+        if t >> 31 != back {
+            continue;
+        }
+        let f = faces[(t & 0x7fff_ffff) as usize];
         let (a, b, c) = (work[f[0] as usize].xyz(), work[f[1] as usize].xyz(), work[f[2] as usize].xyz());
         let q = closest_on_triangle(x, [a, b, c]);
         let d2 = (x - q).dot(x - q);
@@ -206,6 +247,9 @@ fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], can
     }
     if best >= 1e30 {
         return x;
+    }
+    if back == 1 {
+        normal = -normal;
     }
     let depth = (x - hit).dot(normal);
     if depth >= p.layer_gap {
