@@ -512,8 +512,8 @@ fn layered_garments_stay_layered_on_a_walking_body() {
         "outer vertices through the inner skirt: {layered} of {n_out} layered (reported {reported}), {loose} without"
     );
     assert!(loose * 20 > n_out, "the legs push the skirts together ({loose} crossings without layering)");
-    // 8 of 976 here, 3 with self-contact off: each skirt's own contact
-    // moves its vertices after the other's layering has read them.
+    // 3 of 976 here (8 with self-contact on: each skirt's own contact
+    // moves its vertices after the other's layering has read them).
     assert!(layered * 50 <= n_out, "{layered} of {n_out} outer vertices came through the inner skirt");
     assert!(reported * 50 <= n_out, "the quality report counts {reported}");
 }

@@ -56,6 +56,10 @@ pub struct SimulateArgs {
     steps_per_frame: u32,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
+    /// Also keep each garment from passing through itself (slow: a
+    /// per-frame search over the garment's own triangles).
+    #[arg(long)]
+    self_contact: bool,
     /// Output folder (must not exist or be empty).
     #[arg(long, default_value = "out/sim")]
     out: PathBuf,
@@ -100,7 +104,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
         frames: a.frames,
         skirt_spacing: a.skirt_spacing,
-        config: Config { substeps: a.steps_per_frame, ..Default::default() },
+        config: Config { substeps: a.steps_per_frame, self_contact: a.self_contact, ..Default::default() },
         out: &a.out,
     };
     let bar = ProgressBar::new(0);

@@ -115,7 +115,10 @@ pub struct Config {
     /// Distance an outer garment keeps from the garment inside it, and a
     /// garment from its own other parts, m.
     pub layer_gap: f32,
-    /// A garment's contact with itself.
+    /// A garment's contact with itself. Off by default: its per-frame
+    /// candidate search over the cloth's own triangles costs more than the
+    /// whole solve on a 20k-vertex garment (239 s of proximity against 7 s
+    /// for the body over 330 frames on this 2-core machine).
     pub self_contact: bool,
 }
 
@@ -127,7 +130,7 @@ impl Default for Config {
             substeps: 30,
             margin: 0.002,
             layer_gap: 0.002,
-            self_contact: true,
+            self_contact: false,
         }
     }
 }
