@@ -1,4 +1,7 @@
 //! c3d's garment stage (paper §3.2): templates, Eq. 1 shaping, cuts,
 //! resizing with tightness, sewing, outfit sampling.
 //!
-//! Not built yet: this crate is a placeholder in the workspace layout.
+//! Built so far: plane cuts with clean boundary loops (`cut`). Templates,
+//! shaping, resizing, sewing and outfit sampling are not built yet.
+
+pub mod cut;
