@@ -5,7 +5,7 @@
 //!
 //! - [`io`]: PC2/PC16 point caches and OBJ meshes;
 //! - [`sim`]: the GPU device and cloth kernels with their CPU twins;
-//! - [`garment`]: the garment stage (not built yet).
+//! - [`garment`]: the garment stage (templates and cuts so far);
 //!
 //! The body stage will live in `c3d-core`, beside the shared types.
 

@@ -3,4 +3,5 @@
 mod body;
 mod cloth;
 mod codec;
+mod garment;
 mod gpu;

@@ -5,3 +5,6 @@
 //! shaping, resizing, sewing and outfit sampling are not built yet.
 
 pub mod cut;
+pub mod template;
+
+pub use template::{template, Kind, LoopName, Region, Template, TemplateError};
