@@ -17,5 +17,6 @@ pub use c3d_sim as sim;
 
 pub mod demo;
 pub mod human;
+pub mod outfit;
 pub mod simulate;
 pub mod standin;

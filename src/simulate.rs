@@ -46,6 +46,9 @@ pub struct Request<'a> {
     /// The garments, inner to outer (they are simulated together, each kept
     /// outside the one before it); empty uses the built-in skirt.
     pub garments: Vec<Garment>,
+    /// Generated garments (templates on the body at frame 0), inner to
+    /// outer, simulated inside `garments`.
+    pub generated: Vec<c3d_garment::Kind>,
     pub motion: MotionRequest<'a>,
     pub gender: Gender,
     pub shape: &'a [f32],
@@ -164,7 +167,22 @@ pub fn simulate(
     let start = Instant::now();
     let motion = if req.collider.is_none() { Some(human::load_motion(&req.motion)?) } else { None };
     let body = body_frames(req, motion.as_ref())?;
-    let garments = if req.garments.is_empty() {
+    let mut generated = Vec::new();
+    for &kind in &req.generated {
+        let Some(model) = &body.model else {
+            return Err(SimulateError::Input(
+                "--collider-obj needs --garment-obj (generated garments fit the body model)".into(),
+            ));
+        };
+        let t = crate::outfit::template_on(model, &body.frames[0], kind)
+            .map_err(|e| SimulateError::Input(format!("{}: {e}", kind.name())))?;
+        let spec = crate::outfit::cloth_spec(&t, &body.frames[0]);
+        generated.push(Garment { name: kind.name().into(), mesh: t.mesh, spec, fabric: req.fabric.clone() });
+    }
+    let garments = if !generated.is_empty() {
+        generated.extend(req.garments.iter().cloned());
+        generated
+    } else if req.garments.is_empty() {
         let Some(model) = &body.model else {
             return Err(SimulateError::Input(
                 "--collider-obj needs --garment-obj (the built-in skirt fits the body model)".into(),

@@ -3,6 +3,7 @@
 //! exit 1; usage errors exit 2 (clap); a closed pipe exits 0.
 
 mod human;
+mod outfit;
 mod pc16;
 mod simulate;
 
@@ -48,6 +49,9 @@ enum Command {
         Examples:\n  c3d simulate --fabric denim\n  c3d simulate --fabric silk --motion dance --frames 90 --out out/silk\n  \
         c3d simulate --garment-obj shirt.obj --collider-obj char.obj --collider-cache char.pc2 --out out/mine")]
     Simulate(simulate::SimulateArgs),
+    /// Garments: templates (shaping, cuts and outfit sampling are not built yet).
+    #[command(subcommand)]
+    Outfit(outfit::OutfitCmd),
     /// List, show and export motions.
     #[command(subcommand)]
     Motion(human::MotionCmd),
@@ -78,6 +82,7 @@ fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {
         }
         Command::Motion(cmd) => human::motion(cmd, out),
         Command::Simulate(args) => simulate::run(args, out),
+        Command::Outfit(cmd) => outfit::run(cmd, out),
         Command::Device { json } => {
             let gpu = c3d::sim::Gpu::new()?;
             let a = &gpu.adapter;

@@ -32,6 +32,11 @@ pub struct SimulateArgs {
     /// together, each kept outside the one before it.
     #[arg(long, value_name = "FILE")]
     garment_obj: Vec<PathBuf>,
+    /// A generated garment (its template on this body; a lower garment's
+    /// waist is held to the body). Repeat for an outfit, inner first; these
+    /// come before any --garment-obj.
+    #[arg(long, value_enum)]
+    garment: Vec<crate::outfit::KindArg>,
     /// A built-in motion name, an AMASS .npz or a CMU .bvh.
     #[arg(long, default_value = "walk")]
     motion: String,
@@ -97,6 +102,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let req = c3d::simulate::Request {
         fabric,
         garments,
+        generated: a.garment.iter().map(|&k| k.into()).collect(),
         motion: a.motion_args.request(&a.motion),
         gender: a.body.gender(),
         shape: a.body.shape(),

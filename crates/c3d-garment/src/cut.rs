@@ -26,9 +26,11 @@ impl Piece {
     }
 }
 
-/// Vertices closer than this to the plane are moved onto it, so a cut never
-/// leaves slivers.
-const SNAP: f32 = 1e-4;
+/// Vertices closer than this to the cut count as on it (kept, and used as
+/// the boundary), so a cut never leaves sliver edges: the solver measures
+/// strain relative to rest length, and a 0.1 mm edge makes any motion look
+/// like a tear.
+const SNAP: f32 = 0.002;
 
 /// Keeps the part of `piece` where `field(p) <= 0` (an affine field such as
 /// a signed plane distance), splitting the triangles that cross the zero
@@ -56,6 +58,9 @@ pub fn cut(piece: &Piece, field: impl Fn(Vec3) -> f32) -> Piece {
             out.mesh.positions.len() as u32 - 1
         })
     };
+    // An edge from a vertex on the cut (d = 0) needs no new vertex: the
+    // vertex itself is where the edge crosses.
+    let on = |v: u32| d[v as usize] == 0.0;
     for f in &piece.mesh.faces {
         let inside: Vec<bool> = f.iter().map(|&v| d[v as usize] <= 0.0).collect();
         match inside.iter().filter(|&&k| k).count() {
@@ -69,13 +74,24 @@ pub fn cut(piece: &Piece, field: impl Fn(Vec3) -> f32) -> Piece {
                 // n = 2) comes first; the winding is kept.
                 let lone = (0..3).find(|&k| inside[k] == (n == 1)).unwrap();
                 let (a, b, c) = (f[lone], f[(lone + 1) % 3], f[(lone + 2) % 3]);
-                let (ab, ca) = (split(a, b, &mut out), split(c, a, &mut out));
                 if n == 1 {
+                    // Only a is kept; if it lies on the cut, nothing is left.
+                    if on(a) {
+                        continue;
+                    }
+                    let (ab, ca) = (split(a, b, &mut out), split(c, a, &mut out));
                     let a = keep(a, &mut out);
                     out.mesh.faces.push([a, ab, ca]);
                 } else {
-                    let (b, c) = (keep(b, &mut out), keep(c, &mut out));
-                    out.mesh.faces.extend([[ab, b, c], [ab, c, ca]]);
+                    // a is dropped; b and c are kept, and may lie on the cut.
+                    let (kb, kc) = (keep(b, &mut out), keep(c, &mut out));
+                    let ab = if on(b) { kb } else { split(a, b, &mut out) };
+                    let ca = if on(c) { kc } else { split(c, a, &mut out) };
+                    for t in [[ab, kb, kc], [ab, kc, ca]] {
+                        if t[0] != t[1] && t[1] != t[2] && t[2] != t[0] {
+                            out.mesh.faces.push(t);
+                        }
+                    }
                 }
             }
         }

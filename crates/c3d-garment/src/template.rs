@@ -83,6 +83,8 @@ pub enum TemplateError {
     Loops { kind: Kind, got: usize, want: usize },
     #[error("the body has {got} part labels for {vertices} vertices")]
     Parts { got: usize, vertices: usize },
+    #[error("the body can't be posed: {0}")]
+    Body(String),
 }
 
 // SMPL joint indices used here.
