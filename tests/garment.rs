@@ -62,3 +62,73 @@ fn templates_are_manifold_named_and_outside_the_body() {
         }
     }
 }
+
+fn tshirt() -> c3d::garment::Template {
+    let m = default_model(Gender::Female);
+    let body = m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
+    template(Kind::Tshirt, &body.vertices, &m.faces, &m.parts, &body.joints).unwrap()
+}
+
+/// Mean distance from `region`'s axis of its vertices with |x − at| < 1 cm.
+fn mean_radius(t: &c3d::garment::Template, region: Region, at: f32) -> f32 {
+    let a = c3d::garment::axis(region, &t.joints);
+    let r: Vec<f32> = t
+        .mesh
+        .positions
+        .iter()
+        .zip(&t.region)
+        .zip(&t.x)
+        .filter(|((_, r), x)| **r == region && (**x - at).abs() < 0.01)
+        .map(|((p, _), _)| {
+            let d = *p - a.origin;
+            (d - a.direction * d.dot(a.direction)).length()
+        })
+        .collect();
+    assert!(r.len() > 10, "{region:?} at {at}: {} vertices", r.len());
+    r.iter().sum::<f32>() / r.len() as f32
+}
+
+/// Eq. 1: the cross-section width changes by α1·x + α2·max(0, x − x_offset).
+#[test]
+fn shaping_changes_the_width_by_eq1() {
+    use c3d::garment::{shape, Shaping};
+    let t = tshirt();
+    let s = Shaping { alpha1: -0.04, alpha2: 0.12, x_offset: 0.2 };
+    let shaped = shape(&t, |r| (r == Region::LeftSleeve).then_some(s));
+    for at in [0.12f32, 0.35] {
+        let change = 2.0 * (mean_radius(&shaped, Region::LeftSleeve, at) - mean_radius(&t, Region::LeftSleeve, at));
+        let want = s.delta_width(at);
+        eprintln!("sleeve width change at x = {at}: {change:.4} m, Eq. 1 {want:.4} m");
+        assert!((change - want).abs() < 0.1 * want.abs() + 5e-4, "at {at}: {change} vs {want}");
+    }
+    let torso = mean_radius(&shaped, Region::Torso, 0.3) - mean_radius(&t, Region::Torso, 0.3);
+    assert!(torso.abs() < 1e-4, "unshaped torso moved by {torso}");
+    assert!(is_oriented_manifold(&shaped.mesh.faces));
+}
+
+/// A cut at x removes exactly what lies beyond it (up to the cut's 2 mm
+/// snap) and leaves one new loop in place of the cuff.
+#[test]
+fn a_sleeve_cut_removes_exactly_what_is_beyond() {
+    use c3d::garment::{cut_to, CutPart};
+    let t = tshirt();
+    let at = 0.3;
+    let c = cut_to(&t, CutPart::Sleeves, at).unwrap();
+    let sleeve = |r: &Region| matches!(r, Region::LeftSleeve | Region::RightSleeve);
+    // Vertices within 2 mm of the cut count as on it (no sliver edges).
+    let beyond = c.x.iter().zip(&c.region).filter(|(x, r)| sleeve(r) && **x > at + 0.0021).count();
+    assert_eq!(beyond, 0, "sleeve vertices beyond the cut");
+    let before =
+        |t: &c3d::garment::Template| t.x.iter().zip(&t.region).filter(|(x, r)| sleeve(r) && **x < at - 0.003).count();
+    assert_eq!(before(&c), before(&t), "every sleeve vertex before the cut stays");
+    let names: Vec<LoopName> = c.loops.iter().map(|l| l.0).collect();
+    assert_eq!(names, t.loops.iter().map(|l| l.0).collect::<Vec<_>>(), "the same four loops");
+    for (name, l) in &c.loops {
+        if matches!(name, LoopName::LeftCuff | LoopName::RightCuff) {
+            let worst = l.iter().map(|&v| (c.x[v as usize] - at).abs()).fold(0.0, f32::max);
+            assert!(worst < 0.003, "{name:?} is {worst} m off the cut");
+        }
+    }
+    assert!(is_oriented_manifold(&c.mesh.faces));
+    assert!(c.mesh.positions.len() < t.mesh.positions.len());
+}

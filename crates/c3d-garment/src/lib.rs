@@ -5,6 +5,8 @@
 //! shaping, resizing, sewing and outfit sampling are not built yet.
 
 pub mod cut;
+pub mod shape;
 pub mod template;
 
-pub use template::{template, Kind, LoopName, Region, Template, TemplateError};
+pub use shape::{cut_to, shape, CutPart, Shaping};
+pub use template::{axis, template, Axis, Kind, LoopName, Region, Template, TemplateError};

@@ -74,6 +74,45 @@ pub struct Template {
     pub loops: Vec<(LoopName, Vec<u32>)>,
     /// Each vertex's source body vertex.
     pub body_vertex: Vec<u32>,
+    /// The body's joints it was made on (they place the regions' axes).
+    pub joints: [Vec3; 24],
+}
+
+/// A region's axis: x = (p − origin)·direction, and shaping moves vertices
+/// away from the line through `origin` along `direction`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Axis {
+    pub origin: Vec3,
+    pub direction: Vec3,
+}
+
+impl Axis {
+    pub fn x(&self, p: Vec3) -> f32 {
+        (p - self.origin).dot(self.direction).max(0.0)
+    }
+
+    /// The unit vector from the axis to `p`, across it (zero on the axis).
+    pub fn radial(&self, p: Vec3) -> Vec3 {
+        let d = p - self.origin;
+        (d - self.direction * d.dot(self.direction)).normalize_or_zero()
+    }
+}
+
+/// The axis of `region` on a body with `joints`: sleeves run from the
+/// shoulder joint toward the wrist, the torso down from the shoulders'
+/// height, legs and skirts down from the hips' height (through their
+/// centre).
+pub fn axis(region: Region, j: &[Vec3; 24]) -> Axis {
+    let hips = 0.5 * (j[L_HIP] + j[R_HIP]);
+    let shoulders = 0.5 * (j[L_SHOULDER] + j[R_SHOULDER]);
+    match region {
+        Region::LeftSleeve => Axis { origin: j[L_SHOULDER], direction: (j[L_WRIST] - j[L_ELBOW]).normalize() },
+        Region::RightSleeve => Axis { origin: j[R_SHOULDER], direction: (j[R_WRIST] - j[R_ELBOW]).normalize() },
+        Region::Torso => Axis { origin: Vec3::new(hips.x, hips.y, shoulders.z), direction: -Vec3::Z },
+        Region::LeftLeg => Axis { origin: j[L_HIP], direction: (j[L_ANKLE] - j[L_HIP]).normalize() },
+        Region::RightLeg => Axis { origin: j[R_HIP], direction: (j[R_ANKLE] - j[R_HIP]).normalize() },
+        Region::Skirt => Axis { origin: hips, direction: -Vec3::Z },
+    }
 }
 
 /// What can't be built.
@@ -93,6 +132,7 @@ const L_HIP: usize = 1;
 const R_HIP: usize = 2;
 const SPINE1: usize = 3;
 const L_ANKLE: usize = 7;
+const R_ANKLE: usize = 8;
 const NECK: usize = 12;
 const L_SHOULDER: usize = 16;
 const R_SHOULDER: usize = 17;
@@ -130,7 +170,6 @@ pub fn template(
     let j = joints;
     let arm = |wrist: usize, elbow: usize| (j[wrist] - j[elbow]).normalize();
     let hip_z = 0.5 * (j[L_HIP].z + j[R_HIP].z);
-    let shoulder_z = 0.5 * (j[L_SHOULDER].z + j[R_SHOULDER].z);
     // Every cut keeps where the field is <= 0.
     let piece = match kind {
         Kind::Tshirt | Kind::Top => {
@@ -185,22 +224,12 @@ pub fn template(
             Kind::Skirt => Region::Skirt,
         })
         .collect();
-    let x: Vec<f32> = mesh
-        .positions
-        .iter()
-        .zip(&region)
-        .map(|(p, r)| match r {
-            Region::LeftSleeve => (*p - j[L_SHOULDER]).dot(arm(L_WRIST, L_ELBOW)).max(0.0),
-            Region::RightSleeve => (*p - j[R_SHOULDER]).dot(arm(R_WRIST, R_ELBOW)).max(0.0),
-            Region::Torso => (shoulder_z - p.z).max(0.0),
-            _ => (hip_z - p.z).max(0.0),
-        })
-        .collect();
+    let x: Vec<f32> = mesh.positions.iter().zip(&region).map(|(p, r)| axis(*r, j).x(*p)).collect();
     let loops = name_loops(kind, &mesh, j)?;
     let centre = 0.5 * (j[L_HIP] + j[R_HIP]);
     mesh.uvs = cylinder_uvs(&mesh.positions, centre, Vec3::Z);
     mesh.uv_faces = mesh.faces.clone();
-    Ok(Template { kind, mesh, region, x, loops, body_vertex: piece.source })
+    Ok(Template { kind, mesh, region, x, loops, body_vertex: piece.source, joints: *j })
 }
 
 /// A skirt has no crotch: the trousers' piece is replaced by a tube from
@@ -368,7 +397,11 @@ fn smooth(mesh: &mut TriMesh, iterations: usize) {
 }
 
 /// Names each boundary loop by where it is.
-fn name_loops(kind: Kind, mesh: &TriMesh, j: &[Vec3; 24]) -> Result<Vec<(LoopName, Vec<u32>)>, TemplateError> {
+pub(crate) fn name_loops(
+    kind: Kind,
+    mesh: &TriMesh,
+    j: &[Vec3; 24],
+) -> Result<Vec<(LoopName, Vec<u32>)>, TemplateError> {
     let loops = boundary_loops(&mesh.faces);
     let want = match kind {
         Kind::Tshirt | Kind::Top => 4,
