@@ -132,3 +132,44 @@ fn a_sleeve_cut_removes_exactly_what_is_beyond() {
     assert!(is_oriented_manifold(&c.mesh.faces));
     assert!(c.mesh.positions.len() < t.mesh.positions.len());
 }
+
+/// Resizing to the shape it was made on changes nothing; a larger β1 gives
+/// a larger garment; over 40 random shapes (β uniform in [−3, 3]) no
+/// garment vertex ends up inside the body.
+#[test]
+fn resizing_follows_the_body() {
+    use c3d::garment::resize;
+    use rand::{Rng, SeedableRng};
+    let m = default_model(Gender::Female);
+    let pose = |b: &[f32]| m.pose(b, &rest_pose(), Vec3::ZERO).unwrap();
+    let mean = pose(&[]);
+    let t = template(Kind::Tshirt, &mean.vertices, &m.faces, &m.parts, &mean.joints).unwrap();
+    let same = resize(&t, &mean.vertices, &mean.vertices);
+    assert_eq!(same.mesh.positions, t.mesh.positions, "resizing to β = 0 is the identity");
+    let girth = |t: &c3d::garment::Template| mean_radius(t, Region::Torso, 0.3);
+    let big = pose(&[2.0]);
+    let g0 = girth(&t);
+    let g1 = girth(&resize(&t, &mean.vertices, &big.vertices));
+    eprintln!("torso radius at x = 0.3: {g0:.4} m at β1 = 0, {g1:.4} m at β1 = 2");
+    let body_g = |v: &[Vec3]| v.iter().map(|p| p.x.abs()).fold(0.0, f32::max);
+    assert_eq!(g1 > g0, body_g(&big.vertices) > body_g(&mean.vertices), "the garment grows with the body");
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let mut worst = f32::MAX;
+    for _ in 0..40 {
+        let betas: Vec<f32> = (0..10).map(|_| rng.random_range(-3.0..3.0)).collect();
+        let body = pose(&betas);
+        let r = resize(&t, &mean.vertices, &body.vertices);
+        let bvh = c3d::sim::proximity::BodyBvh::new(&body.vertices, &m.faces);
+        let near = bvh.candidates(&r.mesh.positions, 0.05);
+        for (x, c) in r.mesh.positions.iter().zip(&near) {
+            if c[0] == u32::MAX {
+                continue;
+            }
+            let [a, b, d] = m.faces[c[0] as usize].map(|i| body.vertices[i as usize]);
+            let q = c3d::sim::cpu::solver::closest_on_triangle(*x, [a, b, d]);
+            worst = worst.min((*x - q).dot((b - a).cross(d - a).normalize()));
+        }
+    }
+    eprintln!("nearest resized t-shirt vertex to the body over 40 shapes: {worst:.4} m");
+    assert!(worst > 0.0, "a resized garment vertex is {worst} m inside the body");
+}

@@ -5,8 +5,10 @@
 //! shaping, resizing, sewing and outfit sampling are not built yet.
 
 pub mod cut;
+pub mod resize;
 pub mod shape;
 pub mod template;
 
+pub use resize::{garment_betas, resize};
 pub use shape::{cut_to, shape, CutPart, Shaping};
 pub use template::{axis, template, Axis, Kind, LoopName, Region, Template, TemplateError};

@@ -1,0 +1,52 @@
+//! Resizing (paper §3.2, supplementary): a template made on the mean body
+//! (β = 0) moves to another shape by carrying each garment vertex along
+//! with the body point it came from, then smoothing that displacement field
+//! so that the garment does not inherit the body's small bumps.
+
+use c3d_core::glam::Vec3;
+
+use crate::template::Template;
+
+/// Laplacian passes over the displacement field.
+pub const SMOOTHING: usize = 10;
+
+/// `t` moved from the body `from` (the one it was made on) to `to` (the
+/// same body, same pose, another shape): vertex displacement = its body
+/// vertex's, smoothed. `from` and `to` are vertex positions of one mesh.
+pub fn resize(t: &Template, from: &[Vec3], to: &[Vec3]) -> Template {
+    let mut disp: Vec<Vec3> = t.body_vertex.iter().map(|&b| to[b as usize] - from[b as usize]).collect();
+    let n = t.mesh.positions.len();
+    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for f in &t.mesh.faces {
+        for k in 0..3 {
+            nbrs[f[k] as usize].push(f[(k + 1) % 3]);
+            nbrs[f[(k + 1) % 3] as usize].push(f[k]);
+        }
+    }
+    for _ in 0..SMOOTHING {
+        let d = disp.clone();
+        for (v, nb) in nbrs.iter().enumerate() {
+            if !nb.is_empty() {
+                let mean = nb.iter().map(|&u| d[u as usize]).sum::<Vec3>() / nb.len() as f32;
+                disp[v] = d[v].lerp(mean, 0.5);
+            }
+        }
+    }
+    let mut out = t.clone();
+    for (p, d) in out.mesh.positions.iter_mut().zip(&disp) {
+        *p += *d;
+    }
+    out
+}
+
+/// The shape a garment is made for: the body's β with tightness γ added to
+/// β1 and β2, the first with sign (−1)^(g+1) (g = 0 female, 1 male), as
+/// the paper writes it for SMPL.
+pub fn garment_betas(betas: &[f32], gamma: [f32; 2], male: bool) -> Vec<f32> {
+    let mut b = betas.to_vec();
+    b.resize(b.len().max(2), 0.0);
+    let sign = if male { 1.0 } else { -1.0 };
+    b[0] += sign * gamma[0];
+    b[1] += gamma[1];
+    b
+}
