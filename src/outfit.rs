@@ -97,3 +97,193 @@ pub fn write_templates(dir: &Path, templates: &[Template]) -> Result<(), c3d_io:
     std::fs::rename(tmp.keep(), dir).map_err(io)?;
     Ok(())
 }
+
+/// One garment ready for the solver, in the coordinates of the body it was
+/// placed on.
+pub struct Built {
+    pub name: String,
+    pub mesh: c3d_core::TriMesh,
+    pub spec: ClothSpec,
+    pub fabric: String,
+}
+
+/// Builds `params`' garments: templates on `model`'s mean body, Eq. 1
+/// shaping, cuts, resizing to the garment shape (β + γ), then placed on
+/// `target` (the body at β + γ in the rest pose, in the simulation's
+/// coordinates). A jumpsuit or dress is the upper garment cut at the waist
+/// and sewn to the lower one with sewing springs.
+pub fn build(
+    model: &BodyModel,
+    garment_betas: &[f32],
+    params: &c3d_garment::outfit::OutfitParams,
+    target: &[Vec3],
+) -> Result<Vec<Built>, TemplateError> {
+    use c3d_garment::{cut_to, resize, shape, CutPart};
+    let pose = |b: &[f32]| model.pose(b, &rest_pose(), Vec3::ZERO).map_err(|e| TemplateError::Body(e.to_string()));
+    let mean = pose(&[])?;
+    let sized = pose(garment_betas)?;
+    // The simulation's body differs from `sized` by a translation (grounding).
+    let n = target.len().min(sized.vertices.len()).max(1) as f32;
+    let shift = target.iter().zip(&sized.vertices).fold(Vec3::ZERO, |s, (a, b)| s + (*a - *b)) / n;
+    let mut made = Vec::new();
+    for (k, g) in params.garments.iter().enumerate() {
+        let mut t = template(g.kind, &mean.vertices, &model.faces, &model.parts, &mean.joints)?;
+        let part_of = |r: c3d_garment::Region| match r {
+            c3d_garment::Region::LeftSleeve | c3d_garment::Region::RightSleeve => CutPart::Sleeves,
+            c3d_garment::Region::Torso => CutPart::Torso,
+            c3d_garment::Region::LeftLeg | c3d_garment::Region::RightLeg => CutPart::Legs,
+            c3d_garment::Region::Skirt => CutPart::Skirt,
+        };
+        t = shape(&t, |r| g.shaping.iter().find(|(p, _)| *p == part_of(r)).map(|(_, s)| *s));
+        for &(part, x) in &g.cuts {
+            // A full-body garment's upper half ends at the waist.
+            let x = if params.whole.is_some() && k == 0 && part == CutPart::Torso {
+                let waist = 0.5 * (mean.joints[0].z + mean.joints[3].z) + 0.04;
+                0.5 * (mean.joints[16].z + mean.joints[17].z) - waist
+            } else {
+                x
+            };
+            t = cut_to(&t, part, x)?;
+        }
+        let mut t = resize(&t, &mean.vertices, &sized.vertices);
+        for p in &mut t.mesh.positions {
+            *p += shift;
+        }
+        made.push(t);
+    }
+    let mut out = Vec::new();
+    let elastic_of = |t: &Template, names: &[LoopName]| {
+        let mut e = vec![false; t.mesh.positions.len()];
+        for (name, l) in &t.loops {
+            if names.contains(name) {
+                for &v in l {
+                    e[v as usize] = true;
+                }
+            }
+        }
+        e
+    };
+    let ends = |g: &c3d_garment::outfit::GarmentParams| -> Vec<LoopName> {
+        if g.elastic_ends {
+            vec![LoopName::LeftCuff, LoopName::RightCuff, LoopName::LeftAnkle, LoopName::RightAnkle]
+        } else {
+            Vec::new()
+        }
+    };
+    match params.whole {
+        None => {
+            for (t, g) in made.iter().zip(&params.garments) {
+                let mut spec = cloth_spec(t, target);
+                spec.elastic = elastic_of(t, &ends(g));
+                out.push(Built { name: t.kind.name().into(), mesh: t.mesh.clone(), spec, fabric: g.fabric.clone() });
+            }
+        }
+        Some(whole) => {
+            let (up, low) = (&made[0], &made[1]);
+            let hem = &up.loops.iter().find(|l| l.0 == LoopName::Hem).expect("an upper garment has a hem").1;
+            let waist = &low.loops.iter().find(|l| l.0 == LoopName::Waist).expect("a lower garment has a waist").1;
+            let base = up.mesh.positions.len() as u32;
+            let mut mesh = up.mesh.clone();
+            mesh.positions.extend(&low.mesh.positions);
+            mesh.faces.extend(low.mesh.faces.iter().map(|f| f.map(|v| v + base)));
+            mesh.uvs.extend(&low.mesh.uvs);
+            let uv_base = up.mesh.uvs.len() as u32;
+            mesh.uv_faces.extend(low.mesh.uv_faces.iter().map(|f| f.map(|v| v + uv_base)));
+            // Each waist vertex sewn to the nearest hem vertex.
+            let sewing: Vec<(u32, u32)> = waist
+                .iter()
+                .map(|&w| {
+                    let p = low.mesh.positions[w as usize];
+                    let h = hem
+                        .iter()
+                        .min_by(|a, b| {
+                            let (pa, pb) = (up.mesh.positions[**a as usize], up.mesh.positions[**b as usize]);
+                            pa.distance_squared(p).total_cmp(&pb.distance_squared(p))
+                        })
+                        .expect("the hem has vertices");
+                    (*h, w + base)
+                })
+                .collect();
+            let mut elastic = elastic_of(up, &ends(&params.garments[0]));
+            elastic.extend(elastic_of(low, &ends(&params.garments[1])));
+            if params.elastic_waist {
+                for &(h, w) in &sewing {
+                    elastic[h as usize] = true;
+                    elastic[w as usize] = true;
+                }
+            }
+            let name = match whole {
+                c3d_garment::outfit::Whole::Jumpsuit => "Jumpsuit",
+                c3d_garment::outfit::Whole::Dress => "Dress",
+            };
+            let spec = ClothSpec { elastic, sewing, ..Default::default() };
+            out.push(Built { name: name.into(), mesh, spec, fabric: params.garments[0].fabric.clone() });
+        }
+    }
+    Ok(out)
+}
+
+/// `outfit.json`: everything needed to rebuild an outfit.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct OutfitFile {
+    pub c3d_version: String,
+    pub gender: String,
+    /// The body's β.
+    pub shape: Vec<f32>,
+    /// The garments' shape, β + γ.
+    pub garment_shape: Vec<f32>,
+    pub outfit: c3d_garment::outfit::OutfitParams,
+}
+
+/// Samples an outfit for `seed` on `model` (of `gender`) with shape
+/// `betas`, builds it on the body at β + γ in the rest pose, and writes
+/// `<dir>/<Garment>.obj` and `outfit.json` atomically.
+pub fn sample_to(
+    dir: &Path,
+    model: &BodyModel,
+    gender: c3d_core::body::Gender,
+    betas: &[f32],
+    seed: u64,
+    tightness: Option<[f32; 2]>,
+) -> Result<(OutfitFile, Vec<Built>), c3d_io::Error> {
+    let male = gender == c3d_core::body::Gender::Male;
+    let params = c3d_garment::outfit::sample(seed, male, tightness);
+    let garment_shape = c3d_garment::garment_betas(betas, params.tightness, male);
+    let fail = |e: String| c3d_io::Error::new(dir, c3d_io::ErrorKind::Format(e));
+    let body = model.pose(&garment_shape, &rest_pose(), Vec3::ZERO).map_err(|e| fail(e.to_string()))?;
+    let built = build(model, &garment_shape, &params, &body.vertices).map_err(|e| fail(e.to_string()))?;
+    let file = OutfitFile {
+        c3d_version: env!("CARGO_PKG_VERSION").into(),
+        gender: gender.name().into(),
+        shape: betas.to_vec(),
+        garment_shape,
+        outfit: params,
+    };
+    let io = |e: std::io::Error| c3d_io::Error::new(dir, e);
+    if dir.exists() && std::fs::read_dir(dir).map_err(io)?.next().is_some() {
+        return Err(fail("the output folder exists and is not empty".into()));
+    }
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(io)?;
+    let tmp = tempfile::Builder::new().prefix(".c3d-outfit.").tempdir_in(&parent).map_err(io)?;
+    for b in &built {
+        c3d_io::write_obj(tmp.path().join(format!("{}.obj", b.name)), &b.mesh)?;
+    }
+    let json = serde_json::to_string_pretty(&file).map_err(|e| fail(e.to_string()))?;
+    std::fs::write(tmp.path().join("outfit.json"), json).map_err(io)?;
+    if dir.exists() {
+        std::fs::remove_dir(dir).map_err(io)?;
+    }
+    std::fs::rename(tmp.keep(), dir).map_err(io)?;
+    Ok((file, built))
+}
+
+/// Reads `<dir>/outfit.json`.
+pub fn read_outfit(dir: &Path) -> Result<OutfitFile, c3d_io::Error> {
+    let path = dir.join("outfit.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| c3d_io::Error::new(&path, e))?;
+    serde_json::from_str(&text).map_err(|e| c3d_io::Error::new(&path, c3d_io::ErrorKind::Format(e.to_string())))
+}

@@ -49,6 +49,9 @@ pub struct Request<'a> {
     /// Generated garments (templates on the body at frame 0), inner to
     /// outer, simulated inside `garments`.
     pub generated: Vec<c3d_garment::Kind>,
+    /// A sampled outfit (replaces `generated` and `garments`): the body runs
+    /// the shape transition from β + γ to β, then the pose transition.
+    pub outfit: Option<c3d_garment::outfit::OutfitParams>,
     pub motion: MotionRequest<'a>,
     pub gender: Gender,
     pub shape: &'a [f32],
@@ -147,13 +150,22 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
         )));
     }
     let motion = motion.expect("a motion without a collider");
-    let sched = Schedule::new(motion, req.shape, req.shape, 0, POSE_TRANSITION_FRAMES);
+    let (from, shape_frames) = match &req.outfit {
+        Some(o) => (garment_shape(req, o), c3d_core::motion::SHAPE_TRANSITION_FRAMES),
+        None => (req.shape.to_vec(), 0),
+    };
+    let sched = Schedule::new(motion, &from, req.shape, shape_frames, POSE_TRANSITION_FRAMES);
     let all = Motion::new(motion.name.clone(), motion.fps, sched.poses.clone(), sched.trans.clone())
         .map_err(HumanError::from)?;
     let posed = model.pose_motion(req.shape, &all).map_err(|e| SimulateError::Input(e.to_string()))?;
     let roots = posed.frames.iter().map(|f| f.joints[0]).collect();
     let frames = posed.frames.into_iter().map(|f| f.vertices).collect();
     Ok(BodyFrames { faces: model.faces.clone(), frames, roots, recorded_from: sched.recorded_from, model: Some(model) })
+}
+
+/// The shape an outfit's garments are made for: β + γ.
+fn garment_shape(req: &Request, o: &c3d_garment::outfit::OutfitParams) -> Vec<f32> {
+    c3d_garment::garment_betas(req.shape, o.tightness, req.gender == Gender::Male)
 }
 
 /// Runs the simulation and writes `<out>/{<Garment>.obj, <Garment>.pc16,
@@ -168,6 +180,17 @@ pub fn simulate(
     let motion = if req.collider.is_none() { Some(human::load_motion(&req.motion)?) } else { None };
     let body = body_frames(req, motion.as_ref())?;
     let mut generated = Vec::new();
+    if let Some(o) = &req.outfit {
+        let Some(model) = &body.model else {
+            return Err(SimulateError::Input("--outfit needs the body model, not --collider-obj".into()));
+        };
+        let built = crate::outfit::build(model, &garment_shape(req, o), o, &body.frames[0])
+            .map_err(|e| SimulateError::Input(format!("outfit: {e}")))?;
+        for b in built {
+            let fabric = Fabric::preset(&b.fabric).map_err(|e| SimulateError::Input(e.to_string()))?;
+            generated.push(Garment { name: b.name, mesh: b.mesh, spec: b.spec, fabric });
+        }
+    }
     for &kind in &req.generated {
         let Some(model) = &body.model else {
             return Err(SimulateError::Input(

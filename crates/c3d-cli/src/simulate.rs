@@ -37,6 +37,10 @@ pub struct SimulateArgs {
     /// come before any --garment-obj.
     #[arg(long, value_enum)]
     garment: Vec<crate::outfit::KindArg>,
+    /// An outfit written by `c3d outfit sample` (its gender and shape are
+    /// used; the body runs the shape transition from β + γ to β first).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["garment", "garment_obj"])]
+    outfit: Option<PathBuf>,
     /// A built-in motion name, an AMASS .npz or a CMU .bvh.
     #[arg(long, default_value = "walk")]
     motion: String,
@@ -97,15 +101,21 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         Some(g) => writeln!(w, "adapter: {}", g.adapter)?,
         None => writeln!(w, "backend: cpu (the solver's CPU twin)")?,
     }
+    let outfit = a.outfit.as_deref().map(c3d::outfit::read_outfit).transpose()?;
+    let (gender, shape) = match &outfit {
+        Some(o) => (o.gender.parse::<c3d::Gender>()?, o.shape.clone()),
+        None => (a.body.gender(), a.body.shape().to_vec()),
+    };
     let garments =
         a.garment_obj.iter().map(|p| c3d::simulate::Garment::from_obj(p, &fabric)).collect::<Result<Vec<_>, _>>()?;
     let req = c3d::simulate::Request {
         fabric,
         garments,
         generated: a.garment.iter().map(|&k| k.into()).collect(),
+        outfit: outfit.as_ref().map(|o| o.outfit.clone()),
         motion: a.motion_args.request(&a.motion),
-        gender: a.body.gender(),
-        shape: a.body.shape(),
+        gender,
+        shape: &shape,
         body_model: a.body.model_path(),
         collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
         frames: a.frames,

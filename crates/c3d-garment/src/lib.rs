@@ -5,6 +5,7 @@
 //! shaping, resizing, sewing and outfit sampling are not built yet.
 
 pub mod cut;
+pub mod outfit;
 pub mod resize;
 pub mod shape;
 pub mod template;
