@@ -173,3 +173,81 @@ fn resizing_follows_the_body() {
     eprintln!("nearest resized t-shirt vertex to the body over 40 shapes: {worst:.4} m");
     assert!(worst > 0.0, "a resized garment vertex is {worst} m inside the body");
 }
+
+/// A sewn dress is manifold and holds both parts, joined by sewing springs
+/// along the whole waist.
+#[test]
+fn a_sewn_dress_is_manifold_and_holds_both_parts() {
+    use c3d::garment::outfit::{sample, Whole};
+    let m = default_model(Gender::Female);
+    let seed = (0..100).find(|&s| sample(s, false, None).whole == Some(Whole::Dress)).expect("a dress in 100 seeds");
+    let params = sample(seed, false, None);
+    let shape = c3d::garment::garment_betas(&[], params.tightness, false);
+    let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
+    let built = c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap();
+    assert_eq!(built.len(), 1);
+    let d = &built[0];
+    assert_eq!(d.name, "Dress");
+    assert!(is_oriented_manifold(&d.mesh.faces), "the dress is an oriented manifold");
+    let loops = c3d::garment::cut::boundary_loops(&d.mesh.faces);
+    // Upper: neck, hem, two cuffs; skirt: waist, hem.
+    assert_eq!(loops.len(), 6, "both parts' loops");
+    assert!(d.spec.sewing.len() > 50, "{} sewing springs", d.spec.sewing.len());
+    let gap = d.spec.sewing.iter().map(|&(a, b)| d.mesh.positions[a as usize].distance(d.mesh.positions[b as usize]));
+    let widest = gap.fold(0.0, f32::max);
+    assert!(widest < 0.05, "a seam spans {widest} m");
+}
+
+/// One short simulation per garment type on lavapipe: the template on the
+/// rest body, a 10-frame pose transition into the walk and 3 walking
+/// frames; stable, and by the solver's quality report collision-free.
+#[test]
+fn every_garment_type_simulates_cleanly() {
+    use c3d::motion::procedural::{generate, Params};
+    use c3d::motion::{Motion, Schedule};
+    use c3d::sim::{Cloth, Config, Fabric, Solver};
+    let m = default_model(Gender::Female);
+    let walk = generate("walk", &Params { seconds: 0.2, ..Default::default() }).unwrap();
+    let s = Schedule::new(&walk, &[], &[], 0, 10);
+    let all = Motion::new("walk", 30.0, s.poses.clone(), s.trans.clone()).unwrap();
+    let posed = m.pose_motion(&[], &all).unwrap();
+    let first = &posed.frames[0].vertices;
+    let fabric = Fabric::preset("cotton").unwrap();
+    for kind in Kind::ALL {
+        let t = c3d::outfit::template_on(m, first, kind).unwrap();
+        let spec = c3d::outfit::cloth_spec(&t, first);
+        let cloth = Cloth::new(&t.mesh, &fabric, &spec).unwrap();
+        let n = cloth.vertex_count();
+        let mut sol =
+            Solver::new(Some(crate::gpu::gpu()), cloth, fabric.clone(), Config::default(), &m.faces, m.vertex_count());
+        let mut worst = 0;
+        for f in 0..posed.frames.len() {
+            let from = &posed.frames[f.saturating_sub(1)].vertices;
+            sol.step_frame(from, &posed.frames[f].vertices).unwrap_or_else(|e| panic!("{kind:?}: {e}"));
+            worst = worst.max(sol.quality().inside_body);
+        }
+        eprintln!("{kind:?}: {n} vertices, at most {worst} inside the body over {} frames", posed.frames.len());
+        assert!(worst * 100 <= n, "{kind:?}: {worst} of {n} vertices inside the body");
+    }
+    // The sewn ones, through the outfit builder (no tightness: the body is
+    // already at the garment's shape).
+    use c3d::garment::outfit::{sample, Whole};
+    for whole in [Whole::Jumpsuit, Whole::Dress] {
+        let seed = (0..200).find(|&s| sample(s, false, None).whole == Some(whole)).unwrap();
+        let params = sample(seed, false, Some([0.0, 0.0]));
+        let built = c3d::outfit::build(m, &[], &params, first).unwrap();
+        let b = &built[0];
+        let cloth = Cloth::new(&b.mesh, &fabric, &b.spec).unwrap();
+        let n = cloth.vertex_count();
+        let mut sol =
+            Solver::new(Some(crate::gpu::gpu()), cloth, fabric.clone(), Config::default(), &m.faces, m.vertex_count());
+        let mut worst = 0;
+        for f in 0..posed.frames.len() {
+            let from = &posed.frames[f.saturating_sub(1)].vertices;
+            sol.step_frame(from, &posed.frames[f].vertices).unwrap_or_else(|e| panic!("{whole:?}: {e}"));
+            worst = worst.max(sol.quality().inside_body);
+        }
+        eprintln!("{whole:?}: {n} vertices, at most {worst} inside the body over {} frames", posed.frames.len());
+        assert!(worst * 100 <= n, "{whole:?}: {worst} of {n} vertices inside the body");
+    }
+}
