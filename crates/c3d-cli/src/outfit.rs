@@ -22,7 +22,7 @@ pub enum OutfitCmd {
         #[command(flatten)]
         body: BodyArgs,
         /// γ as two numbers in [-1.5, 0.5] (default: drawn).
-        #[arg(long, value_delimiter = ',', num_args = 2, allow_hyphen_values = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         tightness: Option<Vec<f32>>,
         #[arg(long, default_value = "out/outfit")]
         out: PathBuf,

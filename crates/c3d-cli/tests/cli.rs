@@ -353,3 +353,33 @@ fn simulate_bad_input_is_one_line() {
     assert!(String::from_utf8(e).unwrap().contains("vertex count mismatch: 4 points"));
     assert!(!out.exists());
 }
+
+/// `c3d outfit sample` writes rest-pose OBJs and outfit.json; the same seed
+/// gives the same bytes; `c3d outfit templates` writes the four templates.
+#[test]
+fn outfit_sample_is_deterministic_and_templates_are_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for out in [&a, &b] {
+        c3d().args(["outfit", "sample", "--seed", "1", "--out"]).arg(out).assert().success();
+    }
+    let mut names: Vec<String> =
+        std::fs::read_dir(&a).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert!(names.contains(&"outfit.json".to_string()), "{names:?}");
+    assert!(names.iter().any(|n| n.ends_with(".obj")), "{names:?}");
+    for n in &names {
+        assert_eq!(std::fs::read(a.join(n)).unwrap(), std::fs::read(b.join(n)).unwrap(), "{n} differs");
+    }
+    c3d()
+        .args(["outfit", "sample", "--tightness", "3,0", "--out"])
+        .arg(dir.path().join("c"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("--tightness"));
+    let t = dir.path().join("t");
+    c3d().args(["outfit", "templates", "--out"]).arg(&t).assert().success();
+    for g in ["Tshirt", "Top", "Trousers", "Skirt"] {
+        assert!(t.join(format!("{g}.obj")).exists(), "{g}.obj");
+    }
+}
