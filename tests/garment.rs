@@ -251,3 +251,24 @@ fn every_garment_type_simulates_cleanly() {
         assert!(worst * 100 <= n, "{whole:?}: {worst} of {n} vertices inside the body");
     }
 }
+
+/// Tightness: positive γ1 gives a smaller garment, for each gender (the
+/// sign rule (−1)^(g+1) on β1 assumes SMPL's gender-flipped first
+/// component; this checks what it does on the body in use).
+#[test]
+fn positive_tightness_gives_a_smaller_garment() {
+    use c3d::garment::{garment_betas, resize};
+    for gender in [Gender::Female, Gender::Male] {
+        let m = default_model(gender);
+        let pose = |b: &[f32]| m.pose(b, &rest_pose(), Vec3::ZERO).unwrap();
+        let mean = pose(&[]);
+        let t = template(Kind::Tshirt, &mean.vertices, &m.faces, &m.parts, &mean.joints).unwrap();
+        let girth = |g: f32| {
+            let b = garment_betas(&[], [g, 0.0], gender == Gender::Male);
+            mean_radius(&resize(&t, &mean.vertices, &pose(&b).vertices), Region::Torso, 0.3)
+        };
+        let (tight, loose) = (girth(0.5), girth(-1.5));
+        eprintln!("{gender:?}: torso radius {tight:.4} m at γ1 = 0.5, {loose:.4} m at γ1 = -1.5");
+        assert!(tight < loose, "{gender:?}: positive tightness should give the smaller garment");
+    }
+}

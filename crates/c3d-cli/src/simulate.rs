@@ -138,6 +138,9 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let deepest = report.quality.iter().map(|q| q.q.deepest_inside).fold(0.0, f32::max);
     let strain = report.quality.iter().map(|q| q.q.max_strain).fold(0.0, f32::max);
     let layers = report.quality.iter().map(|q| q.q.inside_inner).max().unwrap_or(0);
+    let mut names: Vec<&str> = report.garments.iter().map(|g| g.fabric.name.as_str()).collect();
+    names.dedup();
+    let fabrics = names.join("+");
     writeln!(
         w,
         "simulated {} frames ({} recorded) of a {}-vertex {} in {} at {} substeps/frame: {:.1} s ({:.1} frames/s)",
@@ -145,7 +148,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         report.frames_recorded,
         report.garment_vertices,
         report.garment,
-        report.fabric.name,
+        fabrics,
         report.substeps_per_frame,
         report.seconds,
         report.frames_simulated as f64 / report.seconds
