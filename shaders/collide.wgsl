@@ -134,55 +134,55 @@ fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     return y;
 }
 
-// Garment layering: a vertex of an outer garment is kept `layer_gap` in
-// front of the garment just inside it, and a vertex of an inner garment
-// `layer_gap` behind the one outside it (candidates with bit 31 set), using
-// their triangles at this substep's constrained positions, whose normals
-// point away from the body. Each vertex moves only itself against the other
-// garment's triangles, so the result is a per-vertex gather.
-fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
-    return layer_side(layer_side(x, layer_candidates[i], 0u), layer_candidates[i], 1u);
+// The nearest of a vertex's candidate cloth triangles (indices into
+// `faces`, bit 31 a side tag, 0xffffffff ends the list), at this substep's
+// constrained positions; degenerate triangles are skipped.
+struct FaceHit {
+    dist2: f32,
+    point: vec3<f32>,
+    // Unit normal of the triangle's winding.
+    normal: vec3<f32>,
+    // Bit 31 of the winning candidate.
+    tag: u32,
 }
 
-// The nearest candidate of one side (`back`: bit 31) and its correction.
-fn layer_side(x: vec3<f32>, cand: vec4<u32>, back: u32) -> vec3<f32> {
-    var best = 1e30;
-    var hit = vec3<f32>(0.0);
-    var normal = vec3<f32>(0.0);
+fn nearest_face(x: vec3<f32>, cand: vec4<u32>) -> FaceHit {
+    var hit = FaceHit(1e30, vec3<f32>(0.0), vec3<f32>(0.0), 0u);
     for (var k = 0u; k < 4u; k++) {
         let t = cand[k];
         if t == 0xffffffffu {
             break;
         }
-        if (t >> 31u) != back {
-            continue;
-        }
         let f = faces[t & 0x7fffffffu];
         let a = work[f.x].xyz;
         let b = work[f.y].xyz;
         let c = work[f.z].xyz;
+        let n = cross(b - a, c - a);
         let q = closest(x, a, b, c);
         let dist2 = dot(x - q, x - q);
-        let n = cross(b - a, c - a);
-        if dist2 < best && dot(n, n) > 0.0 {
-            best = dist2;
-            hit = q;
-            normal = normalize(n);
+        if dist2 < hit.dist2 && dot(n, n) > 0.0 {
+            hit = FaceHit(dist2, q, normalize(n), t >> 31u);
         }
     }
-    if best >= 1e30 {
+    return hit;
+}
+
+// Garment layering: a vertex of an outer garment is kept `layer_gap` in
+// front of the garment just inside it, whose normals point away from the
+// body. Only the outer vertex moves: one-sided, so the result is a
+// per-vertex gather.
+fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
+    let hit = nearest_face(x, layer_candidates[i]);
+    if hit.dist2 >= 1e30 {
         return x;
     }
-    if back == 1u {
-        normal = -normal;
-    }
-    let depth = dot(x - hit, normal);
+    let depth = dot(x - hit.point, hit.normal);
     if depth >= p.layer_gap {
         return x;
     }
-    var y = x + normal * (p.layer_gap - depth);
+    var y = x + hit.normal * (p.layer_gap - depth);
     if depth < 0.0 {
-        y = hit + normal * p.layer_gap;
+        y = hit.point + hit.normal * p.layer_gap;
     }
     // A vertex found far through the inner garment (tangled cloth) comes
     // back over several substeps: at most two gaps per substep, so the
@@ -196,42 +196,22 @@ fn layer_side(x: vec3<f32>, cand: vec4<u32>, back: u32) -> vec3<f32> {
     return y;
 }
 
-// A garment's contact with itself: the vertex keeps half `layer_gap` on the side
-// of its nearest candidate triangle that it started the frame on, when it
-// is within three gaps of it. One-sided like layering; the correction is
-// bounded to two gaps per substep.
+// A garment's contact with itself: the vertex keeps half `layer_gap` on the
+// side of its nearest candidate triangle that it started the frame on (the
+// tag), when it is within three gaps of it. One-sided like layering; the
+// correction is bounded to two gaps per substep.
 fn self_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
-    let cand = self_candidates[i];
-    var best = 1e30;
-    var hit = vec3<f32>(0.0);
-    var normal = vec3<f32>(0.0);
-    for (var k = 0u; k < 4u; k++) {
-        let t = cand[k];
-        if t == 0xffffffffu {
-            break;
-        }
-        let f = faces[t & 0x7fffffffu];
-        let a = work[f.x].xyz;
-        let b = work[f.y].xyz;
-        let c = work[f.z].xyz;
-        let n0 = cross(b - a, c - a);
-        let q = closest(x, a, b, c);
-        let dist2 = dot(x - q, x - q);
-        if dist2 < best && dot(n0, n0) > 0.0 {
-            best = dist2;
-            hit = q;
-            normal = normalize(n0);
-            if (t >> 31u) == 1u {
-                normal = -normal;
-            }
-        }
-    }
-    if best >= 9.0 * p.layer_gap * p.layer_gap {
+    let hit = nearest_face(x, self_candidates[i]);
+    if hit.dist2 >= 9.0 * p.layer_gap * p.layer_gap {
         return x;
+    }
+    var normal = hit.normal;
+    if hit.tag == 1u {
+        normal = -normal;
     }
     // Half the layering gap: a garment's own folds lie closer.
     let gap = 0.5 * p.layer_gap;
-    let depth = dot(x - hit, normal);
+    let depth = dot(x - hit.point, normal);
     if depth >= gap {
         return x;
     }

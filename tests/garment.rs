@@ -203,9 +203,10 @@ fn a_sewn_dress_is_manifold_and_holds_both_parts() {
 /// frames; stable, and by the solver's quality report collision-free.
 #[test]
 fn every_garment_type_simulates_cleanly() {
+    use c3d::garment::outfit::{sample, Whole};
     use c3d::motion::procedural::{generate, Params};
     use c3d::motion::{Motion, Schedule};
-    use c3d::sim::{Cloth, Config, Fabric, Solver};
+    use c3d::sim::{Cloth, ClothSpec, Config, Fabric, Solver};
     let m = default_model(Gender::Female);
     let walk = generate("walk", &Params { seconds: 0.2, ..Default::default() }).unwrap();
     let s = Schedule::new(&walk, &[], &[], 0, 10);
@@ -213,42 +214,31 @@ fn every_garment_type_simulates_cleanly() {
     let posed = m.pose_motion(&[], &all).unwrap();
     let first = &posed.frames[0].vertices;
     let fabric = Fabric::preset("cotton").unwrap();
-    for kind in Kind::ALL {
-        let t = c3d::outfit::template_on(m, first, kind).unwrap();
-        let spec = c3d::outfit::cloth_spec(&t, first);
-        let cloth = Cloth::new(&t.mesh, &fabric, &spec).unwrap();
+    let check = |what: String, mesh: &c3d::TriMesh, spec: &ClothSpec| {
+        let cloth = Cloth::new(mesh, &fabric, spec).unwrap();
         let n = cloth.vertex_count();
         let mut sol =
             Solver::new(Some(crate::gpu::gpu()), cloth, fabric.clone(), Config::default(), &m.faces, m.vertex_count());
         let mut worst = 0;
         for f in 0..posed.frames.len() {
             let from = &posed.frames[f.saturating_sub(1)].vertices;
-            sol.step_frame(from, &posed.frames[f].vertices).unwrap_or_else(|e| panic!("{kind:?}: {e}"));
+            sol.step_frame(from, &posed.frames[f].vertices).unwrap_or_else(|e| panic!("{what}: {e}"));
             worst = worst.max(sol.quality().inside_body);
         }
-        eprintln!("{kind:?}: {n} vertices, at most {worst} inside the body over {} frames", posed.frames.len());
-        assert!(worst * 100 <= n, "{kind:?}: {worst} of {n} vertices inside the body");
+        eprintln!("{what}: {n} vertices, at most {worst} inside the body over {} frames", posed.frames.len());
+        assert!(worst * 100 <= n, "{what}: {worst} of {n} vertices inside the body");
+    };
+    for kind in Kind::ALL {
+        let t = c3d::outfit::template_on(m, first, kind).unwrap();
+        check(format!("{kind:?}"), &t.mesh, &c3d::outfit::cloth_spec(&t, first));
     }
     // The sewn ones, through the outfit builder (no tightness: the body is
     // already at the garment's shape).
-    use c3d::garment::outfit::{sample, Whole};
     for whole in [Whole::Jumpsuit, Whole::Dress] {
         let seed = (0..200).find(|&s| sample(s, false, None).whole == Some(whole)).unwrap();
         let params = sample(seed, false, Some([0.0, 0.0]));
         let built = c3d::outfit::build(m, &[], &params, first).unwrap();
-        let b = &built[0];
-        let cloth = Cloth::new(&b.mesh, &fabric, &b.spec).unwrap();
-        let n = cloth.vertex_count();
-        let mut sol =
-            Solver::new(Some(crate::gpu::gpu()), cloth, fabric.clone(), Config::default(), &m.faces, m.vertex_count());
-        let mut worst = 0;
-        for f in 0..posed.frames.len() {
-            let from = &posed.frames[f.saturating_sub(1)].vertices;
-            sol.step_frame(from, &posed.frames[f].vertices).unwrap_or_else(|e| panic!("{whole:?}: {e}"));
-            worst = worst.max(sol.quality().inside_body);
-        }
-        eprintln!("{whole:?}: {n} vertices, at most {worst} inside the body over {} frames", posed.frames.len());
-        assert!(worst * 100 <= n, "{whole:?}: {worst} of {n} vertices inside the body");
+        check(format!("{whole:?}"), &built[0].mesh, &built[0].spec);
     }
 }
 

@@ -192,6 +192,21 @@ pub fn boundary_loops(faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
     loops
 }
 
+/// Each vertex's neighbours along the faces' edges (an edge shared by two
+/// faces lists its ends twice, which weights a Laplacian mean the same way
+/// for every interior vertex).
+pub fn neighbours(n: usize, faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for f in faces {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            nbrs[a as usize].push(b);
+            nbrs[b as usize].push(a);
+        }
+    }
+    nbrs
+}
+
 /// Is every edge shared by at most two faces, with consistent winding
 /// (each directed edge used once)?
 pub fn is_oriented_manifold(faces: &[[u32; 3]]) -> bool {

@@ -15,14 +15,7 @@ pub const SMOOTHING: usize = 10;
 /// vertex's, smoothed. `from` and `to` are vertex positions of one mesh.
 pub fn resize(t: &Template, from: &[Vec3], to: &[Vec3]) -> Template {
     let mut disp: Vec<Vec3> = t.body_vertex.iter().map(|&b| to[b as usize] - from[b as usize]).collect();
-    let n = t.mesh.positions.len();
-    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for f in &t.mesh.faces {
-        for k in 0..3 {
-            nbrs[f[k] as usize].push(f[(k + 1) % 3]);
-            nbrs[f[(k + 1) % 3] as usize].push(f[k]);
-        }
-    }
+    let nbrs = crate::cut::neighbours(t.mesh.positions.len(), &t.mesh.faces);
     for _ in 0..SMOOTHING {
         let d = disp.clone();
         for (v, nb) in nbrs.iter().enumerate() {

@@ -2,7 +2,7 @@
 
 use c3d_core::glam::Vec3;
 
-use crate::cut::{cut, cylinder_uvs, Piece};
+use crate::cut::{cut, cylinder_uvs, neighbours, Piece};
 use crate::template::{axis, name_loops, Region, Template, TemplateError};
 
 /// Eq. 1's parameters for one region: the width along the region's axis
@@ -39,13 +39,7 @@ pub fn shape(t: &Template, shaping: impl Fn(Region) -> Option<Shaping>) -> Templ
             None => Vec3::ZERO,
         })
         .collect();
-    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); p.len()];
-    for f in &t.mesh.faces {
-        for k in 0..3 {
-            nbrs[f[k] as usize].push(f[(k + 1) % 3]);
-            nbrs[f[(k + 1) % 3] as usize].push(f[k]);
-        }
-    }
+    let nbrs = neighbours(p.len(), &t.mesh.faces);
     for _ in 0..SMOOTHING {
         let d = disp.clone();
         for (v, n) in nbrs.iter().enumerate() {

@@ -376,14 +376,7 @@ fn subdivide(piece: &Piece) -> Piece {
 fn smooth(mesh: &mut TriMesh, iterations: usize) {
     let n = mesh.positions.len();
     let boundary: std::collections::HashSet<u32> = boundary_loops(&mesh.faces).into_iter().flatten().collect();
-    let mut nbrs: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for f in &mesh.faces {
-        for k in 0..3 {
-            let (a, b) = (f[k], f[(k + 1) % 3]);
-            nbrs[a as usize].push(b);
-            nbrs[b as usize].push(a);
-        }
-    }
+    let nbrs = crate::cut::neighbours(n, &mesh.faces);
     for _ in 0..iterations {
         let p = mesh.positions.clone();
         for v in 0..n {

@@ -51,7 +51,7 @@ pub struct StepParams {
     pub cloth_faces: u32,
 }
 
-/// Bit 31 of a cloth–cloth candidate: the vertex stays behind the triangle
+/// Bit 31 of a self-contact candidate: the vertex stays behind the triangle
 /// (against its winding's normal). Also in shaders/collide.wgsl.
 pub const SELF_BACK: u32 = 1 << 31;
 
@@ -575,8 +575,8 @@ impl<'g> Solver<'g> {
         let layered = if self.cloth.parts.len() > 1 {
             // Both garments move: cover this vertex's motion over the frame
             // and as much again for the inner garment.
-            let both = |i: usize| 0.01 + gap + 2.0 * (vel[i].xyz().length() * dt).min(0.25);
-            let reach = |i: usize| if layer[i] == 0 { 0.0 } else { both(i) };
+            let reach =
+                |i: usize| if layer[i] == 0 { 0.0 } else { 0.01 + gap + 2.0 * (vel[i].xyz().length() * dt).min(0.25) };
             let seeds = (self.layer_candidates.len() == n).then_some(&self.layer_candidates[..]);
             bvh.candidates_where(&positions, reach, seeds, |i, t| layer[i] > 0 && face_layer(t) == layer[i] - 1)
         } else {
@@ -828,7 +828,7 @@ impl<'g> Solver<'g> {
         for (i, c) in self.layer_candidates.iter().enumerate() {
             let x = self.pos[i].xyz();
             let mut best = (f32::INFINITY, 0.0f32);
-            for &t in c.iter().take_while(|&&t| t != NONE).filter(|&&t| t & SELF_BACK == 0) {
+            for &t in c.iter().take_while(|&&t| t != NONE) {
                 let f = self.cloth.faces[t as usize].map(|v| self.pos[v as usize].xyz());
                 let q = cpu::solver::closest_on_triangle(x, f);
                 let n = (f[1] - f[0]).cross(f[2] - f[0]).normalize_or_zero();

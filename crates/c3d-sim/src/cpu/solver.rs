@@ -189,29 +189,42 @@ fn body_contact(
     y
 }
 
-/// `self_contact` in collide.wgsl.
-fn self_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
-    let (mut best, mut hit, mut normal) = (1e30f32, Vec3::ZERO, Vec3::ZERO);
+/// `FaceHit` in collide.wgsl: the nearest candidate cloth triangle.
+struct FaceHit {
+    dist2: f32,
+    point: Vec3,
+    normal: Vec3,
+    tag: u32,
+}
+
+/// `nearest_face` in collide.wgsl.
+fn nearest_face(x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> FaceHit {
+    let mut hit = FaceHit { dist2: 1e30, point: Vec3::ZERO, normal: Vec3::ZERO, tag: 0 };
     for &t in cand {
         if t == u32::MAX {
             break;
         }
         let f = faces[(t & 0x7fff_ffff) as usize];
         let (a, b, c) = (work[f[0] as usize].xyz(), work[f[1] as usize].xyz(), work[f[2] as usize].xyz());
-        let n0 = (b - a).cross(c - a);
+        let n = (b - a).cross(c - a);
         let q = closest_on_triangle(x, [a, b, c]);
         let d2 = (x - q).dot(x - q);
-        if d2 < best && n0.dot(n0) > 0.0 {
-            best = d2;
-            hit = q;
-            normal = if t >> 31 == 1 { -n0.normalize() } else { n0.normalize() };
+        if d2 < hit.dist2 && n.dot(n) > 0.0 {
+            hit = FaceHit { dist2: d2, point: q, normal: n.normalize(), tag: t >> 31 };
         }
     }
-    if best >= 9.0 * p.layer_gap * p.layer_gap {
+    hit
+}
+
+/// `self_contact` in collide.wgsl.
+fn self_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
+    let hit = nearest_face(x, work, faces, cand);
+    if hit.dist2 >= 9.0 * p.layer_gap * p.layer_gap {
         return x;
     }
+    let normal = if hit.tag == 1 { -hit.normal } else { hit.normal };
     let gap = 0.5 * p.layer_gap;
-    let depth = (x - hit).dot(normal);
+    let depth = (x - hit.point).dot(normal);
     if depth >= gap {
         return x;
     }
@@ -220,44 +233,17 @@ fn self_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand
 
 /// `layer_contact` in collide.wgsl.
 fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
-    let y = layer_side(p, x, work, faces, cand, 0);
-    layer_side(p, y, work, faces, cand, 1)
-}
-
-/// `layer_side` in collide.wgsl.
-fn layer_side(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4], back: u32) -> Vec3 {
-    let (mut best, mut hit, mut normal) = (1e30f32, Vec3::ZERO, Vec3::ZERO);
-    for &t in cand {
-        if t == u32::MAX {
-            break;
-        }
-        if t >> 31 != back {
-            continue;
-        }
-        let f = faces[(t & 0x7fff_ffff) as usize];
-        let (a, b, c) = (work[f[0] as usize].xyz(), work[f[1] as usize].xyz(), work[f[2] as usize].xyz());
-        let q = closest_on_triangle(x, [a, b, c]);
-        let d2 = (x - q).dot(x - q);
-        let n = (b - a).cross(c - a);
-        if d2 < best && n.dot(n) > 0.0 {
-            best = d2;
-            hit = q;
-            normal = n.normalize();
-        }
-    }
-    if best >= 1e30 {
+    let hit = nearest_face(x, work, faces, cand);
+    if hit.dist2 >= 1e30 {
         return x;
     }
-    if back == 1 {
-        normal = -normal;
-    }
-    let depth = (x - hit).dot(normal);
+    let depth = (x - hit.point).dot(hit.normal);
     if depth >= p.layer_gap {
         return x;
     }
-    let mut y = x + normal * (p.layer_gap - depth);
+    let mut y = x + hit.normal * (p.layer_gap - depth);
     if depth < 0.0 {
-        y = hit + normal * p.layer_gap;
+        y = hit.point + hit.normal * p.layer_gap;
     }
     let step = y - x;
     let (len, most) = (step.length(), 2.0 * p.layer_gap);
