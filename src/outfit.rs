@@ -1,6 +1,7 @@
-//! Stage 2 (paper §3.2) joined to the body: garment templates on a body in
-//! its rest pose, ready for the solver. Built so far: templates. Shaping,
-//! cuts to length, resizing, sewing and outfit sampling are not built yet.
+//! Stage 2 (paper §3.2) joined to the body: an outfit's sampled parameters
+//! applied to the templates (shaping, cuts, necklines, resizing), placed on
+//! the body and sewn into a jumpsuit or dress where asked, ready for the
+//! solver.
 
 use std::path::Path;
 
@@ -145,7 +146,11 @@ pub fn build(
             };
             t = cut_to(&t, part, x)?;
         }
-        let mut t = resize(&t, &mean.vertices, &sized.vertices);
+        t = c3d_garment::cut_neckline(&t, g.neckline, g.neck_depth)?;
+        if g.open_front {
+            t = c3d_garment::open_front(&t)?;
+        }
+        let mut t = resize(&t, &mean.vertices, &sized.vertices, &model.faces);
         for p in &mut t.mesh.positions {
             *p += shift;
         }
@@ -233,11 +238,42 @@ pub struct OutfitFile {
     /// The garments' shape, β + γ.
     pub garment_shape: Vec<f32>,
     pub outfit: c3d_garment::outfit::OutfitParams,
+    /// The physical values of each garment's fabric, as the solver uses
+    /// them (informational: rebuilding reads the names in `outfit`).
+    #[serde(default)]
+    pub fabrics: Vec<c3d_sim::Fabric>,
+}
+
+/// A garment's colour in previews: its texture's colour, or a fixed grey
+/// blue for a pattern.
+pub fn preview_colour(texture: &c3d_garment::outfit::Texture) -> [f32; 3] {
+    match texture {
+        c3d_garment::outfit::Texture::Color(c) => *c,
+        c3d_garment::outfit::Texture::Pattern => [0.35, 0.45, 0.7],
+    }
+}
+
+/// A front, side and back view of `body` in grey with `garments` over it.
+pub fn preview(
+    model: &BodyModel,
+    body: &[Vec3],
+    garments: &[(&c3d_core::TriMesh, [f32; 3])],
+) -> c3d_io::preview::Image {
+    use c3d_io::preview::{render, Layer, View};
+    let mut layers = vec![Layer { positions: body, faces: &model.faces, colour: [0.6, 0.6, 0.6] }];
+    for (m, colour) in garments {
+        layers.push(Layer { positions: &m.positions, faces: &m.faces, colour: *colour });
+    }
+    render(
+        &layers,
+        &[View::Front, View::Side, View::Back],
+        std::env::var("C3D_PREVIEW_SIZE").ok().and_then(|s| s.parse().ok()).unwrap_or(256),
+    )
 }
 
 /// Samples an outfit for `seed` on `model` (of `gender`) with shape
 /// `betas`, builds it on the body at β + γ in the rest pose, and writes
-/// `<dir>/<Garment>.obj` and `outfit.json` atomically.
+/// `<dir>/<Garment>.obj`, `outfit.json` and `preview.png` atomically.
 pub fn sample_to(
     dir: &Path,
     model: &BodyModel,
@@ -248,16 +284,26 @@ pub fn sample_to(
 ) -> Result<(OutfitFile, Vec<Built>), c3d_io::Error> {
     let male = gender == c3d_core::body::Gender::Male;
     let params = c3d_garment::outfit::sample(seed, male, tightness);
-    let garment_shape = c3d_garment::garment_betas(betas, params.tightness, male);
+    let garment_shape = c3d_garment::garment_betas(betas, params.tightness, model.beta_grows(0));
     let fail = |e: String| c3d_io::Error::new(dir, c3d_io::ErrorKind::Format(e));
     let body = model.pose(&garment_shape, &rest_pose(), Vec3::ZERO).map_err(|e| fail(e.to_string()))?;
     let built = build(model, &garment_shape, &params, &body.vertices).map_err(|e| fail(e.to_string()))?;
+    let fabrics = params
+        .garments
+        .iter()
+        .map(|g| c3d_sim::Fabric::preset(&g.fabric).map_err(|e| fail(e.to_string())))
+        .collect::<Result<_, _>>()?;
+    let colours: Vec<[f32; 3]> = match params.whole {
+        Some(_) => vec![preview_colour(&params.garments[0].texture)],
+        None => params.garments.iter().map(|g| preview_colour(&g.texture)).collect(),
+    };
     let file = OutfitFile {
         c3d_version: env!("CARGO_PKG_VERSION").into(),
         gender: gender.name().into(),
         shape: betas.to_vec(),
         garment_shape,
         outfit: params,
+        fabrics,
     };
     let io = |e: std::io::Error| c3d_io::Error::new(dir, e);
     if dir.exists() && std::fs::read_dir(dir).map_err(io)?.next().is_some() {
@@ -274,6 +320,8 @@ pub fn sample_to(
     }
     let json = serde_json::to_string_pretty(&file).map_err(|e| fail(e.to_string()))?;
     std::fs::write(tmp.path().join("outfit.json"), json).map_err(io)?;
+    let shown: Vec<_> = built.iter().map(|b| &b.mesh).zip(colours).collect();
+    c3d_io::preview::write_png(tmp.path().join("preview.png"), &preview(model, &body.vertices, &shown))?;
     if dir.exists() {
         std::fs::remove_dir(dir).map_err(io)?;
     }

@@ -151,7 +151,7 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
     }
     let motion = motion.expect("a motion without a collider");
     let (from, shape_frames) = match &req.outfit {
-        Some(o) => (garment_shape(req, o), c3d_core::motion::SHAPE_TRANSITION_FRAMES),
+        Some(o) => (garment_shape(req, &model, o), c3d_core::motion::SHAPE_TRANSITION_FRAMES),
         None => (req.shape.to_vec(), 0),
     };
     let sched = Schedule::new(motion, &from, req.shape, shape_frames, POSE_TRANSITION_FRAMES);
@@ -164,8 +164,8 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
 }
 
 /// The shape an outfit's garments are made for: β + γ.
-fn garment_shape(req: &Request, o: &c3d_garment::outfit::OutfitParams) -> Vec<f32> {
-    c3d_garment::garment_betas(req.shape, o.tightness, req.gender == Gender::Male)
+fn garment_shape(req: &Request, model: &BodyModel, o: &c3d_garment::outfit::OutfitParams) -> Vec<f32> {
+    c3d_garment::garment_betas(req.shape, o.tightness, model.beta_grows(0))
 }
 
 /// Runs the simulation and writes `<out>/{<Garment>.obj, <Garment>.pc16,
@@ -184,7 +184,7 @@ pub fn simulate(
         let Some(model) = &body.model else {
             return Err(SimulateError::Input("--outfit needs the body model, not --collider-obj".into()));
         };
-        let built = crate::outfit::build(model, &garment_shape(req, o), o, &body.frames[0])
+        let built = crate::outfit::build(model, &garment_shape(req, model, o), o, &body.frames[0])
             .map_err(|e| SimulateError::Input(format!("outfit: {e}")))?;
         for b in built {
             let fabric = Fabric::preset(&b.fabric).map_err(|e| SimulateError::Input(e.to_string()))?;

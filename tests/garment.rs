@@ -57,10 +57,65 @@ fn templates_are_manifold_named_and_outside_the_body() {
                 let signed = (*x - q).dot((b - a).cross(d - a).normalize());
                 closest = closest.min(signed);
             }
-            eprintln!("{what}: {} vertices, mean edge {:.4} m, nearest to the body {closest:.4} m", p.len(), mean);
+            let mut sorted = edges.clone();
+            sorted.sort_by(f32::total_cmp);
+            let (shortest, longest) = (sorted[sorted.len() / 100], sorted[sorted.len() - 1 - sorted.len() / 100]);
+            let folds = folded_edges(&t.mesh);
+            eprintln!(
+                "{what}: {} vertices, edges mean {mean:.4} m, 1st–99th percentile {shortest:.4}–{longest:.4} m, \
+                 {folds} folded edges, nearest to the body {closest:.4} m",
+                p.len()
+            );
+            // The trousers keep a crease of two edges at the crotch, where
+            // both thighs push the same vertices (noted in issue 5).
+            assert!(folds <= 4, "{what}: {folds} folded edges");
             assert!(closest >= 0.002, "{what}: a vertex {closest} m from the body");
         }
     }
+}
+
+/// Whether `x` is inside the closed mesh: its winding number (the solid
+/// angle the triangles subtend, over 4π) is 1 inside and 0 outside.
+fn inside(vertices: &[Vec3], faces: &[[u32; 3]], x: Vec3) -> bool {
+    let w: f64 = faces
+        .iter()
+        .map(|f| {
+            let [a, b, c] = f.map(|v| vertices[v as usize] - x);
+            let (la, lb, lc) = (a.length(), b.length(), c.length());
+            let num = a.dot(b.cross(c));
+            let den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+            2.0 * (num as f64).atan2(den as f64)
+        })
+        .sum();
+    w / (4.0 * std::f64::consts::PI) > 0.5
+}
+
+/// Interior edges whose two triangles face more than 90° apart: creases
+/// folded back on themselves.
+fn folded_edges(m: &c3d::TriMesh) -> usize {
+    let p = &m.positions;
+    let normal = |f: &[u32; 3]| {
+        let [a, b, c] = f.map(|v| p[v as usize]);
+        (b - a).cross(c - a).normalize_or_zero()
+    };
+    let mut by_edge = std::collections::HashMap::new();
+    for f in &m.faces {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            by_edge.entry((a.min(b), a.max(b))).or_insert_with(Vec::new).push(normal(f));
+        }
+    }
+    if std::env::var("C3D_DEBUG_FOLDS").is_ok() {
+        let bl: std::collections::HashSet<u32> =
+            c3d::garment::cut::boundary_loops(&m.faces).into_iter().flatten().collect();
+        for ((a, b), n) in &by_edge {
+            if n.len() == 2 && n[0].dot(n[1]) < 0.0 {
+                let mid = 0.5 * (p[*a as usize] + p[*b as usize]);
+                eprintln!("fold at {mid:.3} boundary {} {}", bl.contains(a), bl.contains(b));
+            }
+        }
+    }
+    by_edge.values().filter(|n| n.len() == 2 && n[0].dot(n[1]) < 0.0).count()
 }
 
 fn tshirt() -> c3d::garment::Template {
@@ -134,8 +189,8 @@ fn a_sleeve_cut_removes_exactly_what_is_beyond() {
 }
 
 /// Resizing to the shape it was made on changes nothing; a larger β1 gives
-/// a larger garment; over 40 random shapes (β uniform in [−3, 3]) no
-/// garment vertex ends up inside the body.
+/// a larger garment; over 200 random shapes (β uniform in [−3, 3]), both
+/// genders and every template, no garment vertex ends up inside the body.
 #[test]
 fn resizing_follows_the_body() {
     use c3d::garment::resize;
@@ -144,33 +199,58 @@ fn resizing_follows_the_body() {
     let pose = |b: &[f32]| m.pose(b, &rest_pose(), Vec3::ZERO).unwrap();
     let mean = pose(&[]);
     let t = template(Kind::Tshirt, &mean.vertices, &m.faces, &m.parts, &mean.joints).unwrap();
-    let same = resize(&t, &mean.vertices, &mean.vertices);
-    assert_eq!(same.mesh.positions, t.mesh.positions, "resizing to β = 0 is the identity");
+    let same = resize(&t, &mean.vertices, &mean.vertices, &m.faces);
+    // Up to the clearing pass, which may finish a push the template's
+    // last pass left short.
+    let moved = same.mesh.positions.iter().zip(&t.mesh.positions).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+    eprintln!("resizing to β = 0 moves a vertex by at most {moved:.2e} m");
+    assert!(moved < 5e-4, "resizing to β = 0 moved a vertex by {moved} m");
     let girth = |t: &c3d::garment::Template| mean_radius(t, Region::Torso, 0.3);
     let big = pose(&[2.0]);
     let g0 = girth(&t);
-    let g1 = girth(&resize(&t, &mean.vertices, &big.vertices));
+    let g1 = girth(&resize(&t, &mean.vertices, &big.vertices, &m.faces));
     eprintln!("torso radius at x = 0.3: {g0:.4} m at β1 = 0, {g1:.4} m at β1 = 2");
     let body_g = |v: &[Vec3]| v.iter().map(|p| p.x.abs()).fold(0.0, f32::max);
     assert_eq!(g1 > g0, body_g(&big.vertices) > body_g(&mean.vertices), "the garment grows with the body");
+    // 200 random shapes (β uniform in [−3, 3]), 100 per gender, cycling
+    // through the four templates.
     let mut rng = rand::rngs::StdRng::seed_from_u64(7);
     let mut worst = f32::MAX;
-    for _ in 0..40 {
-        let betas: Vec<f32> = (0..10).map(|_| rng.random_range(-3.0..3.0)).collect();
-        let body = pose(&betas);
-        let r = resize(&t, &mean.vertices, &body.vertices);
-        let bvh = c3d::sim::proximity::BodyBvh::new(&body.vertices, &m.faces);
-        let near = bvh.candidates(&r.mesh.positions, 0.05);
-        for (x, c) in r.mesh.positions.iter().zip(&near) {
-            if c[0] == u32::MAX {
-                continue;
+    for gender in [Gender::Female, Gender::Male] {
+        let m = default_model(gender);
+        let mean = m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
+        let templates: Vec<_> =
+            Kind::ALL.iter().map(|&k| template(k, &mean.vertices, &m.faces, &m.parts, &mean.joints).unwrap()).collect();
+        for i in 0..100 {
+            let t = &templates[i % templates.len()];
+            let betas: Vec<f32> = (0..10).map(|_| rng.random_range(-3.0..3.0)).collect();
+            let body = m.pose(&betas, &rest_pose(), Vec3::ZERO).unwrap();
+            let r = resize(t, &mean.vertices, &body.vertices, &m.faces);
+            let bvh = c3d::sim::proximity::BodyBvh::new(&body.vertices, &m.faces);
+            let near = bvh.candidates(&r.mesh.positions, 0.05);
+            for (x, c) in r.mesh.positions.iter().zip(&near) {
+                if c[0] == u32::MAX {
+                    continue;
+                }
+                let [a, b, d] = m.faces[c[0] as usize].map(|i| body.vertices[i as usize]);
+                let q = c3d::sim::cpu::solver::closest_on_triangle(*x, [a, b, d]);
+                let mut signed = (*x - q).dot((b - a).cross(d - a).normalize());
+                // Behind the nearest triangle's plane is not yet inside: at
+                // a concave crease (the crotch) the nearest point is on an
+                // edge. The winding number decides.
+                if signed <= 0.0 {
+                    assert!(
+                        !inside(&body.vertices, &m.faces, *x),
+                        "{gender:?} {:?} at β = {betas:?}: {x} inside",
+                        t.kind
+                    );
+                    signed = x.distance(q);
+                }
+                worst = worst.min(signed);
             }
-            let [a, b, d] = m.faces[c[0] as usize].map(|i| body.vertices[i as usize]);
-            let q = c3d::sim::cpu::solver::closest_on_triangle(*x, [a, b, d]);
-            worst = worst.min((*x - q).dot((b - a).cross(d - a).normalize()));
         }
     }
-    eprintln!("nearest resized t-shirt vertex to the body over 40 shapes: {worst:.4} m");
+    eprintln!("nearest resized garment vertex to the body over 200 shapes: {worst:.4} m");
     assert!(worst > 0.0, "a resized garment vertex is {worst} m inside the body");
 }
 
@@ -182,7 +262,7 @@ fn a_sewn_dress_is_manifold_and_holds_both_parts() {
     let m = default_model(Gender::Female);
     let seed = (0..100).find(|&s| sample(s, false, None).whole == Some(Whole::Dress)).expect("a dress in 100 seeds");
     let params = sample(seed, false, None);
-    let shape = c3d::garment::garment_betas(&[], params.tightness, false);
+    let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
     let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
     let built = c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap();
     assert_eq!(built.len(), 1);
@@ -240,11 +320,23 @@ fn every_garment_type_simulates_cleanly() {
         let built = c3d::outfit::build(m, &[], &params, first).unwrap();
         check(format!("{whole:?}"), &built[0].mesh, &built[0].spec);
     }
+    // The variant cuts: an open t-shirt with a V neck.
+    let seed = (0..200).find(|&s| sample(s, false, None).whole.is_none()).unwrap();
+    let mut params = sample(seed, false, Some([0.0, 0.0]));
+    let upper = &mut params.garments[0];
+    upper.kind = Kind::Tshirt;
+    upper.shaping.clear();
+    upper.cuts = vec![(c3d::garment::CutPart::Sleeves, 0.3)];
+    (upper.neckline, upper.neck_depth, upper.open_front) = (c3d::garment::Neckline::V, 0.12, true);
+    let built = c3d::outfit::build(m, &[], &params, first).unwrap();
+    assert!(built[0].mesh.positions.len() > 5000);
+    check("open V-neck Tshirt".into(), &built[0].mesh, &built[0].spec);
 }
 
 /// Tightness: positive γ1 gives a smaller garment, for each gender (the
-/// sign rule (−1)^(g+1) on β1 assumes SMPL's gender-flipped first
-/// component; this checks what it does on the body in use).
+/// paper's sign rule (−1)^(g+1) on β1 assumes SMPL's gender-flipped first
+/// component; `garment_betas` takes the sign from the model instead, and
+/// this checks what it does on the open body).
 #[test]
 fn positive_tightness_gives_a_smaller_garment() {
     use c3d::garment::{garment_betas, resize};
@@ -253,12 +345,77 @@ fn positive_tightness_gives_a_smaller_garment() {
         let pose = |b: &[f32]| m.pose(b, &rest_pose(), Vec3::ZERO).unwrap();
         let mean = pose(&[]);
         let t = template(Kind::Tshirt, &mean.vertices, &m.faces, &m.parts, &mean.joints).unwrap();
-        let girth = |g: f32| {
-            let b = garment_betas(&[], [g, 0.0], gender == Gender::Male);
-            mean_radius(&resize(&t, &mean.vertices, &pose(&b).vertices), Region::Torso, 0.3)
+        // Size as cloth area: on the open body β1 is mostly stature, so the
+        // torso's girth alone hardly moves with it.
+        let area = |g: f32| {
+            let b = garment_betas(&[], [g, 0.0], m.beta_grows(0));
+            let r = resize(&t, &mean.vertices, &pose(&b).vertices, &m.faces);
+            let p = &r.mesh.positions;
+            r.mesh
+                .faces
+                .iter()
+                .map(|f| {
+                    0.5 * (p[f[1] as usize] - p[f[0] as usize]).cross(p[f[2] as usize] - p[f[0] as usize]).length()
+                })
+                .sum::<f32>()
         };
-        let (tight, loose) = (girth(0.5), girth(-1.5));
-        eprintln!("{gender:?}: torso radius {tight:.4} m at γ1 = 0.5, {loose:.4} m at γ1 = -1.5");
+        let (tight, loose) = (area(0.5), area(-1.5));
+        eprintln!("{gender:?}: t-shirt area {tight:.4} m² at γ1 = 0.5, {loose:.4} m² at γ1 = -1.5");
         assert!(tight < loose, "{gender:?}: positive tightness should give the smaller garment");
+    }
+}
+
+/// Neckline variants: each stays an oriented manifold with one neck loop,
+/// which reaches `depth` below the crew neck at the front's midline; an
+/// open front joins the neck and the hem into one `Opening` loop and
+/// leaves no cloth on the front's midline.
+#[test]
+fn necklines_and_open_fronts_cut_cleanly() {
+    use c3d::garment::{cut_neckline, open_front, Neckline, NECK_DEPTH, OPENING_HALF_WIDTH};
+    let m = default_model(Gender::Female);
+    let body = m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
+    for kind in [Kind::Tshirt, Kind::Top] {
+        let t = template(kind, &body.vertices, &m.faces, &m.parts, &body.joints).unwrap();
+        let neck = |t: &c3d::garment::Template| t.loops.iter().find(|l| l.0 == LoopName::Neck).unwrap().1.clone();
+        let crew = neck(&t);
+        let top_z = crew.iter().map(|&v| t.mesh.positions[v as usize].z).sum::<f32>() / crew.len() as f32;
+        let cx = crew.iter().map(|&v| t.mesh.positions[v as usize].x).sum::<f32>() / crew.len() as f32;
+        for (shape, (_, hi)) in NECK_DEPTH {
+            if shape == Neckline::Crew {
+                continue;
+            }
+            let c = cut_neckline(&t, shape, hi).unwrap_or_else(|e| panic!("{kind:?} {shape:?}: {e}"));
+            assert!(is_oriented_manifold(&c.mesh.faces), "{kind:?} {shape:?}: not an oriented manifold");
+            let names: Vec<LoopName> = c.loops.iter().map(|l| l.0).collect();
+            assert_eq!(names, t.loops.iter().map(|l| l.0).collect::<Vec<_>>(), "{kind:?} {shape:?}: loops");
+            // The neck loop's lowest point near the front midline.
+            let p = &c.mesh.positions;
+            let low = neck(&c)
+                .iter()
+                .map(|&v| p[v as usize])
+                .filter(|q| (q.x - cx).abs() < 0.03)
+                .map(|q| top_z - q.z)
+                .fold(0.0, f32::max);
+            eprintln!("{kind:?} {shape:?} at depth {hi}: the neck reaches {low:.3} m below the crew neck");
+            assert!(low > 0.6 * hi && low < hi + 0.03, "{kind:?} {shape:?}: {low} m deep, asked {hi}");
+            assert!(c.mesh.positions.len() < t.mesh.positions.len());
+        }
+        let o = open_front(&t).unwrap();
+        assert!(is_oriented_manifold(&o.mesh.faces), "{kind:?} open: not an oriented manifold");
+        let names: Vec<LoopName> = o.loops.iter().map(|l| l.0).collect();
+        assert_eq!(names, vec![LoopName::LeftCuff, LoopName::RightCuff, LoopName::Opening], "{kind:?} open");
+        let centre_y = crew.iter().map(|&v| t.mesh.positions[v as usize].y).sum::<f32>() / crew.len() as f32;
+        let on_midline = o
+            .mesh
+            .positions
+            .iter()
+            .filter(|q| q.y < centre_y && (q.x - cx).abs() < OPENING_HALF_WIDTH - 0.0021)
+            .count();
+        assert_eq!(on_midline, 0, "{kind:?} open: cloth left on the front's midline");
+        let opening = &o.loops.iter().find(|l| l.0 == LoopName::Opening).unwrap().1;
+        let zs: Vec<f32> = opening.iter().map(|&v| o.mesh.positions[v as usize].z).collect();
+        let span =
+            zs.iter().cloned().fold(f32::NEG_INFINITY, f32::max) - zs.iter().cloned().fold(f32::INFINITY, f32::min);
+        assert!(span > 0.25, "{kind:?} open: the opening spans {span} m, not neck to hem");
     }
 }

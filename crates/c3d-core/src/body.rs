@@ -194,6 +194,24 @@ impl BodyModel {
     }
 
     /// The rest-pose body of shape β (missing coefficients are 0).
+    /// Whether a positive β_k (0-based `k`) enlarges the body: its shape
+    /// direction points away from the mean body's centroid on the whole.
+    /// SMPL's first component grows one gender and shrinks the other; the
+    /// open body's grows both. Tightness needs to know which.
+    pub fn beta_grows(&self, k: usize) -> bool {
+        if k >= self.num_betas || self.template.is_empty() {
+            return true;
+        }
+        let centre = self.template.iter().sum::<Vec3>() / self.template.len() as f32;
+        let spread: f32 = self
+            .template
+            .iter()
+            .enumerate()
+            .map(|(v, &t)| self.shapedirs[v * self.num_betas + k].dot(t - centre))
+            .sum();
+        spread >= 0.0
+    }
+
     pub fn shape(&self, betas: &[f32]) -> Result<Shaped, BodyError> {
         if betas.len() > self.num_betas {
             return Err(BodyError::TooManyBetas { got: betas.len(), max: self.num_betas });

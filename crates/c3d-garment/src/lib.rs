@@ -1,8 +1,12 @@
 //! c3d's garment stage (paper §3.2): templates, Eq. 1 shaping, cuts,
 //! resizing with tightness, sewing, outfit sampling.
 //!
-//! Built so far: plane cuts with clean boundary loops (`cut`). Templates,
-//! shaping, resizing, sewing and outfit sampling are not built yet.
+//! Templates are built on the open body's mean shape ([`template`]); the
+//! generation steps each take a template and their sampled parameters:
+//! [`shape`] (Eq. 1), [`cut_to`], [`cut_neckline`], [`open_front`],
+//! [`resize`]. Outfit sampling ([`outfit::sample`]) draws those parameters;
+//! sewing into a jumpsuit or dress happens where the garments meet the
+//! solver (`c3d::outfit::build`), as sewing springs.
 
 pub mod cut;
 pub mod outfit;
@@ -11,5 +15,5 @@ pub mod shape;
 pub mod template;
 
 pub use resize::{garment_betas, resize};
-pub use shape::{cut_to, shape, CutPart, Shaping};
+pub use shape::{cut_neckline, cut_to, open_front, shape, CutPart, Neckline, Shaping, NECK_DEPTH, OPENING_HALF_WIDTH};
 pub use template::{axis, template, Axis, Kind, LoopName, Region, Template, TemplateError};

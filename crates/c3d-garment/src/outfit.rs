@@ -12,7 +12,7 @@
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-use crate::shape::{CutPart, Shaping};
+use crate::shape::{CutPart, Neckline, Shaping, NECK_DEPTH};
 use crate::template::Kind;
 
 /// Fabrics by garment position (the rule).
@@ -25,6 +25,11 @@ pub const OTHER_FABRICS: [&str; 4] = ["cotton", "silk", "denim", "leather"];
 pub const ALPHA1_NARROW: (f32, f32) = (-0.15, -0.02);
 pub const ALPHA2_FLARE: (f32, f32) = (0.05, 0.4);
 pub const ALPHA1_SKIRT: (f32, f32) = (0.05, 0.6);
+
+/// The chance of an open front on the upper garment of a two-piece outfit
+/// (a jumpsuit's or dress's upper half is sewn along its hem, so it stays
+/// closed).
+pub const OPEN_FRONT: f64 = 0.25;
 
 /// Tightness γ range for both components (paper).
 pub const TIGHTNESS: (f32, f32) = (-1.5, 0.5);
@@ -56,6 +61,14 @@ pub struct GarmentParams {
     /// Elastic at the sleeve ends (upper) or leg ends (trousers).
     pub elastic_ends: bool,
     pub texture: Texture,
+    /// Upper garments: the neckline's shape and depth (m; see `NECK_DEPTH`).
+    #[serde(default)]
+    pub neckline: Neckline,
+    #[serde(default)]
+    pub neck_depth: f32,
+    /// Upper garments of two-piece outfits: an open front (open shirt).
+    #[serde(default)]
+    pub open_front: bool,
 }
 
 /// A whole outfit's draw.
@@ -76,7 +89,7 @@ fn uniform(rng: &mut StdRng, (lo, hi): (f32, f32)) -> f32 {
     rng.random_range(lo..=hi)
 }
 
-fn garment(rng: &mut StdRng, kind: Kind, upper_fabric: bool) -> GarmentParams {
+fn garment(rng: &mut StdRng, kind: Kind, upper_fabric: bool, may_open: bool) -> GarmentParams {
     let narrow = |rng: &mut StdRng, length: f32| Shaping {
         alpha1: uniform(rng, ALPHA1_NARROW),
         alpha2: uniform(rng, ALPHA2_FLARE),
@@ -103,7 +116,15 @@ fn garment(rng: &mut StdRng, kind: Kind, upper_fabric: bool) -> GarmentParams {
     } else {
         Texture::Pattern
     };
-    GarmentParams { kind, shaping, cuts, fabric, elastic_ends: rng.random_bool(0.5), texture }
+    let elastic_ends = rng.random_bool(0.5);
+    let (mut neckline, mut neck_depth, mut open_front) = (Neckline::Crew, 0.0, false);
+    if matches!(kind, Kind::Tshirt | Kind::Top) {
+        let (shape, range) = NECK_DEPTH[rng.random_range(0..NECK_DEPTH.len())];
+        neckline = shape;
+        neck_depth = uniform(rng, range);
+        open_front = may_open && rng.random_bool(OPEN_FRONT);
+    }
+    GarmentParams { kind, shaping, cuts, fabric, elastic_ends, texture, neckline, neck_depth, open_front }
 }
 
 /// Draws an outfit for `seed`; `male` excludes skirts and dresses;
@@ -116,7 +137,8 @@ pub fn sample(seed: u64, male: bool, tightness: Option<[f32; 2]>) -> OutfitParam
     let whole = whole_outfit.then(|| if lower == Kind::Skirt { Whole::Dress } else { Whole::Jumpsuit });
     // A full-body garment is one piece of cloth: the lower half takes the
     // upper half's fabric, which must then suit both (cotton or silk).
-    let mut garments = vec![garment(&mut rng, upper, true), garment(&mut rng, lower, whole.is_some())];
+    let mut garments =
+        vec![garment(&mut rng, upper, true, whole.is_none()), garment(&mut rng, lower, whole.is_some(), false)];
     if whole.is_some() {
         let (f, t) = (garments[0].fabric.clone(), garments[0].texture.clone());
         garments[1].fabric = f;
@@ -133,7 +155,7 @@ mod tests {
 
     #[test]
     fn sampling_is_deterministic_and_obeys_the_rules() {
-        let mut whole = 0;
+        let (mut whole, mut open, mut necklines) = (0, 0, [0; 4]);
         for seed in 0..1000u64 {
             for male in [false, true] {
                 let a = sample(seed, male, None);
@@ -160,9 +182,17 @@ mod tests {
                         assert!(c.iter().all(|v| (0.0..=1.0).contains(v)));
                     }
                 }
+                assert!(!upper.open_front || a.whole.is_none(), "a full-body garment's front stays closed");
+                let (_, (lo, hi)) = NECK_DEPTH.iter().find(|n| n.0 == upper.neckline).unwrap();
+                assert!((*lo..=*hi).contains(&upper.neck_depth), "{:?} at {}", upper.neckline, upper.neck_depth);
+                open += usize::from(upper.open_front);
+                necklines[upper.neckline as usize] += 1;
                 whole += usize::from(a.whole.is_some());
             }
         }
+        assert!(necklines.iter().all(|&n| n > 400), "necklines drawn {necklines:?} in 2000");
+        // A quarter of the two-piece outfits, give or take.
+        assert!((250..420).contains(&open), "{open} open fronts in 2000");
         // A third of 2000 draws, give or take.
         assert!((580..750).contains(&whole), "{whole} full-body outfits in 2000");
     }

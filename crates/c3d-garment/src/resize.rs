@@ -12,8 +12,11 @@ pub const SMOOTHING: usize = 10;
 
 /// `t` moved from the body `from` (the one it was made on) to `to` (the
 /// same body, same pose, another shape): vertex displacement = its body
-/// vertex's, smoothed. `from` and `to` are vertex positions of one mesh.
-pub fn resize(t: &Template, from: &[Vec3], to: &[Vec3]) -> Template {
+/// vertex's, smoothed. `from` and `to` are vertex positions of one mesh
+/// with triangles `faces`. Smoothing lets a garment dip into the new body
+/// where it curves sharply (an extreme shape's thighs), so vertices are
+/// then cleared of it as the template was, by `MIN_CLEARANCE`.
+pub fn resize(t: &Template, from: &[Vec3], to: &[Vec3], faces: &[[u32; 3]]) -> Template {
     let mut disp: Vec<Vec3> = t.body_vertex.iter().map(|&b| to[b as usize] - from[b as usize]).collect();
     let nbrs = crate::cut::neighbours(t.mesh.positions.len(), &t.mesh.faces);
     for _ in 0..SMOOTHING {
@@ -29,16 +32,21 @@ pub fn resize(t: &Template, from: &[Vec3], to: &[Vec3]) -> Template {
     for (p, d) in out.mesh.positions.iter_mut().zip(&disp) {
         *p += *d;
     }
+    crate::template::push_out(&mut out.mesh, to, faces);
     out
 }
 
 /// The shape a garment is made for: the body's β with tightness γ added to
-/// β1 and β2, the first with sign (−1)^(g+1) (g = 0 female, 1 male), as
-/// the paper writes it for SMPL.
-pub fn garment_betas(betas: &[f32], gamma: [f32; 2], male: bool) -> Vec<f32> {
+/// β1 and β2, so that positive γ1 gives a smaller garment. The paper
+/// writes the sign as (−1)^(g+1) (g = 0 female, 1 male) because SMPL's
+/// female β1 grows the body and its male β1 shrinks it; the sign here is
+/// taken from the model (`beta1_grows`, from `BodyModel::beta_grows(0)`),
+/// which gives the paper's rule on SMPL and the intended one on the open
+/// body, whose β1 grows both genders.
+pub fn garment_betas(betas: &[f32], gamma: [f32; 2], beta1_grows: bool) -> Vec<f32> {
     let mut b = betas.to_vec();
     b.resize(b.len().max(2), 0.0);
-    let sign = if male { 1.0 } else { -1.0 };
+    let sign = if beta1_grows { -1.0 } else { 1.0 };
     b[0] += sign * gamma[0];
     b[1] += gamma[1];
     b

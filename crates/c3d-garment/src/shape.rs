@@ -3,7 +3,7 @@
 use c3d_core::glam::Vec3;
 
 use crate::cut::{cut, cylinder_uvs, neighbours, Piece};
-use crate::template::{axis, name_loops, Region, Template, TemplateError};
+use crate::template::{axis, name_loops, LoopName, Region, Template, TemplateError};
 
 /// Eq. 1's parameters for one region: the width along the region's axis
 /// becomes W(x) = α1·x + α2·max(0, x − x_offset) + W0, W0 the template's.
@@ -80,9 +80,7 @@ pub fn cut_to(t: &Template, part: CutPart, x: f32) -> Result<Template, TemplateE
         CutPart::Legs => &[Region::LeftLeg, Region::RightLeg],
         CutPart::Skirt => &[Region::Skirt],
     };
-    let mut piece = Piece { mesh: t.mesh.clone(), source: (0..t.mesh.positions.len() as u32).collect() };
-    piece.mesh.uvs.clear();
-    piece.mesh.uv_faces.clear();
+    let mut piece = whole_piece(t);
     for &r in regions {
         let a = axis(r, j);
         let left_side = a.origin.x * j[16].x.signum() > 0.0;
@@ -97,6 +95,21 @@ pub fn cut_to(t: &Template, part: CutPart, x: f32) -> Result<Template, TemplateE
             }
         });
     }
+    rebuild(t, piece)
+}
+
+fn whole_piece(t: &Template) -> Piece {
+    let mut piece = Piece { mesh: t.mesh.clone(), source: (0..t.mesh.positions.len() as u32).collect() };
+    piece.mesh.uvs.clear();
+    piece.mesh.uv_faces.clear();
+    piece
+}
+
+/// A template from a cut `piece` of `t`: regions, axis coordinates and body
+/// vertices follow each kept vertex's source; loops are named afresh; UVs
+/// are recomputed.
+fn rebuild(t: &Template, piece: Piece) -> Result<Template, TemplateError> {
+    let j = &t.joints;
     let source = piece.source.clone();
     let region: Vec<Region> = source.iter().map(|&v| t.region[v as usize]).collect();
     let mut mesh = piece.mesh;
@@ -114,4 +127,91 @@ pub fn cut_to(t: &Template, part: CutPart, x: f32) -> Result<Template, TemplateE
         body_vertex: source.iter().map(|&v| t.body_vertex[v as usize]).collect(),
         joints: *j,
     })
+}
+
+/// Neckline shapes for upper garments (the variant cuts). `Crew` is
+/// the template's own neck.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Neckline {
+    #[default]
+    Crew,
+    /// A round, deeper front: an ellipsoid scooped out of the front.
+    Scoop,
+    /// A V to a point on the front's midline.
+    V,
+    /// Wide and shallow, toward the shoulders, front and back alike.
+    Boat,
+}
+
+/// Neck depth ranges (m below the neck opening, at the front's midline) per
+/// shape; `depth` is drawn uniformly in them by outfit sampling.
+pub const NECK_DEPTH: [(Neckline, (f32, f32)); 4] = [
+    (Neckline::Crew, (0.0, 0.0)),
+    (Neckline::Scoop, (0.04, 0.12)),
+    (Neckline::V, (0.06, 0.16)),
+    (Neckline::Boat, (0.015, 0.04)),
+];
+
+/// The centre of an upper garment's neck opening (the world faces −Y).
+fn neck_opening(t: &Template) -> Option<Vec3> {
+    let (_, l) = t.loops.iter().find(|(n, _)| *n == LoopName::Neck)?;
+    Some(l.iter().map(|&v| t.mesh.positions[v as usize]).sum::<Vec3>() / l.len() as f32)
+}
+
+/// Cuts a neckline of `shape`, `depth` m below the opening at the front.
+/// The removed region is a smooth solid around the front of the neck, so
+/// the new neck is one clean loop, still named `Neck`.
+pub fn cut_neckline(t: &Template, shape: Neckline, depth: f32) -> Result<Template, TemplateError> {
+    if shape == Neckline::Crew || depth <= 0.0 {
+        return Ok(t.clone());
+    }
+    let Some(c) = neck_opening(t) else {
+        return Err(TemplateError::NoLoop { kind: t.kind, name: LoopName::Neck });
+    };
+    let piece = whole_piece(t);
+    // Each field is > 0 inside the solid cut away. Scoop and V: a region of
+    // the front view (1 − a norm of the offset from the neck's centre,
+    // scaled by half-sizes) in front of the neck's centre, the `min` of the
+    // two; the 5 cm scale keeps the front term comparable near the neck.
+    let front = |q: Vec3| (c.y - q.y) / 0.05;
+    let piece = match shape {
+        Neckline::Crew => piece,
+        Neckline::Scoop => {
+            let (a, c2) = (0.085, depth);
+            cut(&piece, |q| {
+                let d = q - c;
+                front(q).min(1.0 - (d.x / a).powi(2) - (d.z / c2).powi(2))
+            })
+        }
+        Neckline::V => {
+            // A diamond in the front view: its lower tip is the V's point.
+            let (a, c2) = (0.11, depth);
+            cut(&piece, |q| {
+                let d = q - c;
+                front(q).min(1.0 - (d.x / a).abs() - (d.z / c2).abs())
+            })
+        }
+        Neckline::Boat => {
+            let (centre, half) = (Vec3::new(c.x, c.y, c.z), Vec3::new(0.13, 0.2, depth));
+            cut(&piece, |q| 1.0 - ((q - centre) / half).length_squared())
+        }
+    };
+    rebuild(t, piece)
+}
+
+/// Half the gap between an open shirt's two front edges, m.
+pub const OPENING_HALF_WIDTH: f32 = 0.015;
+
+/// Opens the front of an upper garment (an open shirt): a strip along the
+/// front's midline is cut from the neck to the hem, so the neck, the two
+/// front edges and the hem become one loop, named `Opening`. The strip is
+/// wider than the longest edge, so no triangle bridges it.
+pub fn open_front(t: &Template) -> Result<Template, TemplateError> {
+    let Some(c) = neck_opening(t) else {
+        return Err(TemplateError::NoLoop { kind: t.kind, name: LoopName::Neck });
+    };
+    // The front half only: behind the neck's centre the field is negative.
+    let piece = cut(&whole_piece(t), |q| if q.y < c.y { OPENING_HALF_WIDTH - (q.x - c.x).abs() } else { -1.0 });
+    rebuild(t, piece)
 }

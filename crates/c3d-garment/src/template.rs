@@ -14,6 +14,10 @@ use crate::cut::{boundary_loops, cut, cylinder_uvs, Piece};
 
 /// Distance a template sits outside the body, m.
 pub const EASE: f32 = 0.015;
+/// Laplacian passes over the body's surface before it is offset.
+const PRE_SMOOTH: usize = 8;
+/// Rounds of smooth, relax, clear the body.
+const FIT_ROUNDS: usize = 4;
 
 /// The garment types with templates (paper §3.2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -59,6 +63,8 @@ pub enum LoopName {
     RightCuff,
     LeftAnkle,
     RightAnkle,
+    /// An open shirt's neck, front edges and hem: one loop.
+    Opening,
 }
 
 /// A garment template in the body's rest pose.
@@ -120,6 +126,8 @@ pub fn axis(region: Region, j: &[Vec3; 24]) -> Axis {
 pub enum TemplateError {
     #[error("the {kind:?} template came out with {got} boundary loops, expected {want}")]
     Loops { kind: Kind, got: usize, want: usize },
+    #[error("the {kind:?} garment has no {name:?} loop")]
+    NoLoop { kind: Kind, name: LoopName },
     #[error("the body has {got} part labels for {vertices} vertices")]
     Parts { got: usize, vertices: usize },
     #[error("the body can't be posed: {0}")]
@@ -193,13 +201,22 @@ pub fn template(
         }
     };
     let piece = if kind == Kind::Skirt { skirt_tube(&piece, j) } else { subdivide(&piece) };
-    let normals = vertex_normals(&piece.mesh.positions, &piece.mesh.faces);
     let mut mesh = piece.mesh.clone();
+    // The body's small details (nipples, navel, ears of bone) would fold
+    // an offset surface over itself: smooth them away first.
+    smooth(&mut mesh, PRE_SMOOTH);
+    let normals = vertex_normals(&mesh.positions, &mesh.faces);
     for (p, n) in mesh.positions.iter_mut().zip(&normals) {
         *p += *n * EASE;
     }
-    smooth(&mut mesh, 4);
-    push_out(&mut mesh.positions, vertices, faces);
+    // Alternate: smoothing and evening out the edges, then clearing the
+    // body again, so the shell ends smooth and outside.
+    for _ in 0..FIT_ROUNDS {
+        smooth(&mut mesh, 3);
+        relax(&mut mesh, 3);
+        push_out(&mut mesh, vertices, faces);
+    }
+    unfold(&mut mesh, vertices, faces);
     let side = |v: u32, left: fn(u8) -> bool, right: fn(u8) -> bool, l: Region, r: Region, mid: Region| {
         let part = parts[v as usize];
         if left(part) {
@@ -309,19 +326,36 @@ fn skirt_tube(trousers: &Piece, j: &[Vec3; 24]) -> Piece {
 /// [`MIN_CLEARANCE`] above the tangent plane of every body vertex within
 /// 2.5 cm that faces it. A uniform grid finds those vertices (a BVH would do
 /// too, but this stage depends on c3d-core only and the body is small).
-fn push_out(garment: &mut [Vec3], vertices: &[Vec3], faces: &[[u32; 3]]) {
+pub(crate) fn push_out(mesh: &mut TriMesh, vertices: &[Vec3], faces: &[[u32; 3]]) {
     const CELL: f32 = 0.025;
-    let normals = vertex_normals(vertices, faces);
+    const NEAR: f32 = 0.015;
+    // The body's normals, smoothed: they turn sharply at small details
+    // (nipples, navel), and pushes along them would fold the garment.
+    let mut normals = vertex_normals(vertices, faces);
+    let nbrs = crate::cut::neighbours(vertices.len(), faces);
+    for _ in 0..NORMAL_SMOOTHING {
+        let n0 = normals.clone();
+        for (v, n) in normals.iter_mut().enumerate() {
+            *n = nbrs[v].iter().fold(n0[v], |s, &u| s + n0[u as usize]).normalize_or_zero();
+        }
+    }
     let key = |p: Vec3| ((p / CELL).floor()).as_ivec3();
     let mut grid: std::collections::HashMap<c3d_core::glam::IVec3, Vec<u32>> = Default::default();
     for (v, p) in vertices.iter().enumerate() {
         grid.entry(key(*p)).or_default().push(v as u32);
     }
+    let mut incident = vec![Vec::new(); vertices.len()];
+    for (f, t) in faces.iter().enumerate() {
+        for &v in t {
+            incident[v as usize].push(f as u32);
+        }
+    }
     for _ in 0..3 {
-        for g in garment.iter_mut() {
+        for g in mesh.positions.iter_mut() {
             let k = key(*g);
             let mut push = Vec3::ZERO;
             let mut worst = 0.0f32;
+            let mut close: Vec<u32> = Vec::new();
             for dx in -1..=1 {
                 for dy in -1..=1 {
                     for dz in -1..=1 {
@@ -329,6 +363,9 @@ fn push_out(garment: &mut [Vec3], vertices: &[Vec3], faces: &[[u32; 3]]) {
                         for &v in list {
                             let (b, n) = (vertices[v as usize], normals[v as usize]);
                             let d = *g - b;
+                            if d.length_squared() < NEAR * NEAR {
+                                close.push(v);
+                            }
                             // Only vertices the garment point is over, not beside.
                             if d.length() > CELL || d.dot(n) < -0.5 * d.length() && d.length() > 0.02 {
                                 continue;
@@ -343,9 +380,32 @@ fn push_out(garment: &mut [Vec3], vertices: &[Vec3], faces: &[[u32; 3]]) {
                 }
             }
             *g += push;
+            // Where the tangent planes disagree (a crotch, between two
+            // thighs), the nearest triangle decides, among those around the
+            // body vertices within `NEAR`.
+            {
+                let hit = close
+                    .iter()
+                    .flat_map(|&v| incident[v as usize].iter())
+                    .map(|&f| {
+                        let t = faces[f as usize].map(|v| vertices[v as usize]);
+                        let q = c3d_core::geometry::closest_on_triangle(*g, t);
+                        (g.distance_squared(q), q, (t[1] - t[0]).cross(t[2] - t[0]).normalize_or_zero())
+                    })
+                    .min_by(|a, b| a.0.total_cmp(&b.0));
+                if let Some((_, q, n)) = hit {
+                    let short = MIN_CLEARANCE - (*g - q).dot(n);
+                    if short > 0.0 {
+                        *g += n * short;
+                    }
+                }
+            }
         }
     }
 }
+
+/// Passes of neighbour averaging over the body's normals in `push_out`.
+const NORMAL_SMOOTHING: usize = 12;
 
 /// The least clearance `push_out` leaves between a template and the body.
 pub const MIN_CLEARANCE: f32 = 0.004;
@@ -373,17 +433,98 @@ fn subdivide(piece: &Piece) -> Piece {
 }
 
 /// Laplacian smoothing of interior vertices (boundary loops stay).
-fn smooth(mesh: &mut TriMesh, iterations: usize) {
-    let n = mesh.positions.len();
-    let boundary: std::collections::HashSet<u32> = boundary_loops(&mesh.faces).into_iter().flatten().collect();
-    let nbrs = crate::cut::neighbours(n, &mesh.faces);
+/// Tangential relaxation: each interior vertex moves toward its
+/// neighbours' mean within its tangent plane, so edges even out (the body
+/// mesh has sub-millimetre edges that would make stiff, noisy springs)
+/// without the surface shrinking.
+fn relax(mesh: &mut TriMesh, iterations: usize) {
+    let nbrs = smoothing_neighbours(mesh);
     for _ in 0..iterations {
         let p = mesh.positions.clone();
-        for v in 0..n {
-            if boundary.contains(&(v as u32)) || nbrs[v].is_empty() {
+        let normals = vertex_normals(&p, &mesh.faces);
+        for (v, n) in nbrs.iter().enumerate() {
+            if n.is_empty() {
                 continue;
             }
-            let mean = nbrs[v].iter().map(|&u| p[u as usize]).sum::<Vec3>() / nbrs[v].len() as f32;
+            let mean = n.iter().map(|&u| p[u as usize]).sum::<Vec3>() / n.len() as f32;
+            let d = mean - p[v];
+            mesh.positions[v] = p[v] + 0.5 * (d - normals[v] * d.dot(normals[v]));
+        }
+    }
+}
+
+/// Vertices on interior edges whose two triangles face more than 90° apart.
+pub(crate) fn folded_vertices(mesh: &TriMesh) -> Vec<u32> {
+    let p = &mesh.positions;
+    let normal = |f: &[u32; 3]| {
+        let [a, b, c] = f.map(|v| p[v as usize]);
+        (b - a).cross(c - a).normalize_or_zero()
+    };
+    let mut by_edge: std::collections::HashMap<(u32, u32), Vec<Vec3>> = Default::default();
+    for f in &mesh.faces {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            by_edge.entry((a.min(b), a.max(b))).or_default().push(normal(f));
+        }
+    }
+    let mut out: Vec<u32> =
+        by_edge.iter().filter(|(_, n)| n.len() == 2 && n[0].dot(n[1]) < 0.0).flat_map(|(e, _)| [e.0, e.1]).collect();
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Where a concave place (the gluteal cleft under a hem) still leaves a
+/// crease folded over itself, smooths the crease's two-ring and clears
+/// the body again, a few times at most.
+fn unfold(mesh: &mut TriMesh, vertices: &[Vec3], faces: &[[u32; 3]]) {
+    let nbrs = smoothing_neighbours(mesh);
+    for _ in 0..16 {
+        let folded = folded_vertices(mesh);
+        if folded.is_empty() {
+            return;
+        }
+        let mut near: std::collections::HashSet<u32> = folded.iter().copied().collect();
+        for _ in 0..3 {
+            let ring: Vec<u32> = near.iter().flat_map(|&v| nbrs[v as usize].iter().copied()).collect();
+            near.extend(ring);
+        }
+        for _ in 0..4 {
+            let p = mesh.positions.clone();
+            for &v in &near {
+                let n = &nbrs[v as usize];
+                if !n.is_empty() {
+                    let mean = n.iter().map(|&u| p[u as usize]).sum::<Vec3>() / n.len() as f32;
+                    mesh.positions[v as usize] = p[v as usize].lerp(mean, 0.5);
+                }
+            }
+        }
+        push_out(mesh, vertices, faces);
+    }
+}
+
+/// Each vertex's neighbours for smoothing: all of them inside the mesh;
+/// on a boundary, its two neighbours along the loop, so a loop on a cut's
+/// plane stays on it while it smooths.
+fn smoothing_neighbours(mesh: &TriMesh) -> Vec<Vec<u32>> {
+    let mut nbrs = crate::cut::neighbours(mesh.positions.len(), &mesh.faces);
+    for l in boundary_loops(&mesh.faces) {
+        for (k, &v) in l.iter().enumerate() {
+            nbrs[v as usize] = vec![l[(k + l.len() - 1) % l.len()], l[(k + 1) % l.len()]];
+        }
+    }
+    nbrs
+}
+
+fn smooth(mesh: &mut TriMesh, iterations: usize) {
+    let nbrs = smoothing_neighbours(mesh);
+    for _ in 0..iterations {
+        let p = mesh.positions.clone();
+        for (v, n) in nbrs.iter().enumerate() {
+            if n.is_empty() {
+                continue;
+            }
+            let mean = n.iter().map(|&u| p[u as usize]).sum::<Vec3>() / n.len() as f32;
             mesh.positions[v] = p[v].lerp(mean, 0.5);
         }
     }
@@ -396,16 +537,24 @@ pub(crate) fn name_loops(
     j: &[Vec3; 24],
 ) -> Result<Vec<(LoopName, Vec<u32>)>, TemplateError> {
     let loops = boundary_loops(&mesh.faces);
-    let want = match kind {
-        Kind::Tshirt | Kind::Top => 4,
-        Kind::Trousers => 3,
-        Kind::Skirt => 2,
+    // Upper garments: two cuffs (or armholes), then a neck and a hem, or
+    // one opening where the front is open.
+    let want: &[usize] = match kind {
+        Kind::Tshirt | Kind::Top => &[3, 4],
+        Kind::Trousers => &[3],
+        Kind::Skirt => &[2],
     };
-    if loops.len() != want {
-        return Err(TemplateError::Loops { kind, got: loops.len(), want });
+    if !want.contains(&loops.len()) {
+        return Err(TemplateError::Loops { kind, got: loops.len(), want: *want.last().expect("non-empty") });
     }
     let centroid = |l: &[u32]| l.iter().map(|&v| mesh.positions[v as usize]).sum::<Vec3>() / l.len() as f32;
     let left_x = j[L_SHOULDER].x.signum();
+    let torso_loops = loops.iter().filter(|l| (centroid(l).x - j[NECK].x).abs() <= 0.12).count();
+    let top_z = loops
+        .iter()
+        .filter(|l| (centroid(l).x - j[NECK].x).abs() <= 0.12)
+        .map(|l| centroid(l).z)
+        .fold(f32::NEG_INFINITY, f32::max);
     let mut named: Vec<(LoopName, Vec<u32>)> = loops
         .into_iter()
         .map(|l| {
@@ -418,7 +567,9 @@ pub(crate) fn name_loops(
                         } else {
                             LoopName::RightCuff
                         }
-                    } else if c.z > j[NECK].z - 0.1 {
+                    } else if torso_loops == 1 {
+                        LoopName::Opening
+                    } else if c.z == top_z {
                         LoopName::Neck
                     } else {
                         LoopName::Hem
@@ -444,6 +595,12 @@ pub(crate) fn name_loops(
             (name, l)
         })
         .collect();
+    let mut names: Vec<LoopName> = named.iter().map(|n| n.0).collect();
+    names.sort_by_key(|n| *n as u8);
+    names.dedup();
+    if names.len() != named.len() {
+        return Err(TemplateError::Loops { kind, got: named.len(), want: names.len() });
+    }
     named.sort_by_key(|(n, _)| *n as u8);
     Ok(named)
 }

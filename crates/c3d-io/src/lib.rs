@@ -10,6 +10,7 @@ pub mod error;
 pub mod npz;
 pub mod obj;
 pub mod pointcache;
+pub mod preview;
 pub mod smpl;
 pub mod stats;
 
