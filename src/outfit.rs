@@ -249,18 +249,22 @@ pub struct OutfitFile {
 pub fn preview_colour(texture: &c3d_garment::outfit::Texture) -> [f32; 3] {
     match texture {
         c3d_garment::outfit::Texture::Color(c) => *c,
-        c3d_garment::outfit::Texture::Pattern => [0.35, 0.45, 0.7],
+        c3d_garment::outfit::Texture::Pattern => PALETTE[0],
     }
 }
 
-/// A front, side and back view of `body` in grey with `garments` over it.
+/// Garment colours in previews where no texture gives one, inner to outer.
+pub const PALETTE: [[f32; 3]; 3] = [[0.35, 0.45, 0.7], [0.75, 0.45, 0.3], [0.4, 0.65, 0.4]];
+
+/// A front, side and back view of a body (`faces` over `body`) in grey with
+/// `garments` over it.
 pub fn preview(
-    model: &BodyModel,
+    faces: &[[u32; 3]],
     body: &[Vec3],
     garments: &[(&c3d_core::TriMesh, [f32; 3])],
 ) -> c3d_io::preview::Image {
     use c3d_io::preview::{render, Layer, View};
-    let mut layers = vec![Layer { positions: body, faces: &model.faces, colour: [0.6, 0.6, 0.6] }];
+    let mut layers = vec![Layer { positions: body, faces, colour: [0.6, 0.6, 0.6] }];
     for (m, colour) in garments {
         layers.push(Layer { positions: &m.positions, faces: &m.faces, colour: *colour });
     }
@@ -321,7 +325,7 @@ pub fn sample_to(
     let json = serde_json::to_string_pretty(&file).map_err(|e| fail(e.to_string()))?;
     std::fs::write(tmp.path().join("outfit.json"), json).map_err(io)?;
     let shown: Vec<_> = built.iter().map(|b| &b.mesh).zip(colours).collect();
-    c3d_io::preview::write_png(tmp.path().join("preview.png"), &preview(model, &body.vertices, &shown))?;
+    c3d_io::preview::write_png(tmp.path().join("preview.png"), &preview(&model.faces, &body.vertices, &shown))?;
     if dir.exists() {
         std::fs::remove_dir(dir).map_err(io)?;
     }

@@ -169,7 +169,7 @@ fn garment_shape(req: &Request, model: &BodyModel, o: &c3d_garment::outfit::Outf
 }
 
 /// Runs the simulation and writes `<out>/{<Garment>.obj, <Garment>.pc16,
-/// Body.obj, Body.pc16, quality.json}` atomically (a temporary folder renamed
+/// Body.obj, Body.pc16, quality.json, preview.png}` atomically (a temporary folder renamed
 /// into place). `progress(done, total)` is called after each frame.
 pub fn simulate(
     req: &Request,
@@ -323,6 +323,17 @@ fn write_sample(
     let body_mesh = TriMesh { positions: body.frames[0].clone(), faces: body.faces.clone(), ..Default::default() };
     c3d_io::write_obj(dir.join("Body.obj"), &body_mesh)?;
     body_cache.write(dir.join("Body.pc16"))?;
+    // A preview of the last recorded frame.
+    let last = |c: &c3d_io::PointCache| c.frame(c.samples().saturating_sub(1)).map(|f| f.to_vec()).unwrap_or_default();
+    let shown: Vec<TriMesh> = garments
+        .iter()
+        .zip(caches)
+        .map(|(g, c)| TriMesh { positions: last(c), faces: g.mesh.faces.clone(), ..Default::default() })
+        .collect();
+    let layers: Vec<(&TriMesh, [f32; 3])> =
+        shown.iter().enumerate().map(|(k, m)| (m, crate::outfit::PALETTE[k % crate::outfit::PALETTE.len()])).collect();
+    let image = crate::outfit::preview(&body.faces, &last(body_cache), &layers);
+    c3d_io::preview::write_png(dir.join("preview.png"), &image)?;
     let json = serde_json::to_string_pretty(report).map_err(|e| SimulateError::Input(e.to_string()))?;
     std::fs::write(dir.join("quality.json"), json).map_err(io)?;
     if out.exists() {

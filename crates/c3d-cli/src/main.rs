@@ -45,7 +45,7 @@ enum Command {
     },
     /// Simulate a garment on a moving body and write a CLOTH3D-style sample.
     #[command(after_help = "Writes <Garment>.obj (rest), <Garment>.pc16 and Body.pc16 (relative to the root joint), \
-        Body.obj and quality.json.\nFor Blender: c3d pc16 convert Skirt.pc16 Skirt.pc2, import Skirt.obj, add a Mesh Cache modifier.\n\n\
+        Body.obj, quality.json and preview.png.\nFor Blender: c3d pc16 convert Skirt.pc16 Skirt.pc2, import Skirt.obj, add a Mesh Cache modifier.\n\n\
         Examples:\n  c3d simulate --fabric denim\n  c3d simulate --fabric silk --motion dance --frames 90 --out out/silk\n  \
         c3d simulate --garment-obj shirt.obj --collider-obj char.obj --collider-cache char.pc2 --out out/mine")]
     Simulate(simulate::SimulateArgs),

@@ -160,6 +160,6 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         strain * 100.0
     )?;
     let files: Vec<String> = report.garments.iter().map(|g| format!("{0}.obj, {0}.pc16, ", g.name)).collect();
-    writeln!(w, "wrote {}/{{{}Body.obj, Body.pc16, quality.json}}", a.out.display(), files.concat())?;
+    writeln!(w, "wrote {}/{{{}Body.obj, Body.pc16, quality.json, preview.png}}", a.out.display(), files.concat())?;
     Ok(Outcome::Success)
 }
