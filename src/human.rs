@@ -15,11 +15,14 @@ pub struct MotionRequest<'a> {
     pub params: procedural::Params,
     /// Metres per BVH unit.
     pub bvh_scale: f32,
+    /// A motion already in memory (a chunk of a longer one); `source` then
+    /// only names it.
+    pub loaded: Option<Motion>,
 }
 
 impl<'a> MotionRequest<'a> {
     pub fn new(source: &'a str) -> Self {
-        MotionRequest { source, params: Default::default(), bvh_scale: c3d_io::CMU_SCALE }
+        MotionRequest { source, params: Default::default(), bvh_scale: c3d_io::CMU_SCALE, loaded: None }
     }
 }
 
@@ -36,6 +39,7 @@ pub fn load_motion(req: &MotionRequest) -> Result<Motion, HumanError> {
     let path = Path::new(req.source);
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let motion = match ext.as_deref() {
+        _ if req.loaded.is_some() => req.loaded.clone().expect("checked"),
         Some("npz") => c3d_io::read_amass(path)?.motion,
         Some("bvh") => c3d_io::read_bvh(path, req.bvh_scale)?,
         _ => procedural::generate(req.source, &req.params)?,

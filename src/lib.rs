@@ -1,13 +1,17 @@
 //! c3d: CLOTH3D-style data of clothed 3D humans.
 //!
 //! This facade joins the stage crates into one dependency for embedding
-//! users. Shared types (meshes, glam) sit at the root; each stage is a module:
+//! users. Shared types and the body stage (meshes, glam, the body model,
+//! motions, self-collision) sit at the root, from `c3d-core`; each other
+//! stage is a module:
 //!
-//! - [`io`]: PC2/PC16 point caches and OBJ meshes;
-//! - [`sim`]: the GPU device and cloth kernels with their CPU twins;
-//! - [`garment`]: the garment stage (templates and cuts so far);
+//! - [`io`]: PC2/PC16 point caches, OBJ, MAT, previews;
+//! - [`sim`]: the GPU device and cloth solver with its CPU twin;
+//! - [`garment`]: templates, shaping, cuts, resizing, outfit sampling;
 //!
-//! The body stage will live in `c3d-core`, beside the shared types.
+//! and the pipeline joins them: [`human`] (body and motion),
+//! [`outfit`] (garments on a body), [`simulate`] (one simulation),
+//! [`dataset`] (many, in CLOTH3D's layout).
 
 pub use c3d_core::*;
 
@@ -15,6 +19,7 @@ pub use c3d_garment as garment;
 pub use c3d_io as io;
 pub use c3d_sim as sim;
 
+pub mod dataset;
 pub mod demo;
 pub mod human;
 pub mod outfit;

@@ -63,7 +63,34 @@ pub struct Request<'a> {
     /// Vertex spacing of the built-in skirt, m.
     pub skirt_spacing: f32,
     pub config: Config,
+    /// Solve body self-collisions on every frame (unsolvable: `Rejected`).
+    pub self_collision: bool,
+    /// Checked on each recorded frame with the garments' vertex counts: a
+    /// reason stops the run as `Rejected` (a dataset's thresholds).
+    pub stop_if: Option<StopIf<'a>>,
     pub out: &'a Path,
+}
+
+/// See [`Request::stop_if`].
+pub type StopIf<'a> = &'a (dyn Fn(&FrameQualityRecord, &[usize]) -> Option<String> + Sync);
+
+/// A finished simulation, in memory.
+pub struct Simulated {
+    /// The garments as simulated, in the body's rest pose (their OBJs).
+    pub garments: Vec<Garment>,
+    /// Per garment: the recorded frames relative to the root joint.
+    pub caches: Vec<c3d_io::PointCache>,
+    pub body_faces: Vec<[u32; 3]>,
+    /// The body at the first simulated frame, and its root joint.
+    pub body_rest: Vec<Vec3>,
+    pub body_rest_root: Vec3,
+    /// The body's recorded frames relative to the root joint.
+    pub body_cache: c3d_io::PointCache,
+    /// θ and the root joint's position per recorded frame (empty θ for a
+    /// collider).
+    pub poses: Vec<c3d_core::body::Theta>,
+    pub roots: Vec<Vec3>,
+    pub report: Report,
 }
 
 /// What was done.
@@ -109,6 +136,10 @@ pub enum SimulateError {
     Sim(#[from] SimError),
     #[error("{0}")]
     Input(String),
+    /// The sample can't be made physically plausible (a dataset draws
+    /// another).
+    #[error("rejected: {0}")]
+    Rejected(String),
 }
 
 /// The body's frames: vertex positions per frame, faces, root path, and the
@@ -117,6 +148,8 @@ struct BodyFrames {
     faces: Vec<[u32; 3]>,
     frames: Vec<Vec<Vec3>>,
     roots: Vec<Vec3>,
+    /// θ per frame (empty for a collider).
+    poses: Vec<c3d_core::body::Theta>,
     recorded_from: usize,
     model: Option<BodyModel>,
 }
@@ -139,7 +172,7 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
         }
         let frames: Vec<Vec<Vec3>> = pc.frames().map(<[Vec3]>::to_vec).collect();
         let roots = vec![Vec3::ZERO; frames.len()];
-        return Ok(BodyFrames { faces: mesh.faces, frames, roots, recorded_from: 0, model: None });
+        return Ok(BodyFrames { faces: mesh.faces, frames, roots, poses: Vec::new(), recorded_from: 0, model: None });
     }
     let model = human::body_model(req.gender, req.body_model)?.into_owned();
     if req.shape.len() > model.num_betas {
@@ -157,10 +190,23 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
     let sched = Schedule::new(motion, &from, req.shape, shape_frames, POSE_TRANSITION_FRAMES);
     let all = Motion::new(motion.name.clone(), motion.fps, sched.poses.clone(), sched.trans.clone())
         .map_err(HumanError::from)?;
-    let posed = model.pose_motion(req.shape, &all).map_err(|e| SimulateError::Input(e.to_string()))?;
+    let mut posed = model.pose_motion(req.shape, &all).map_err(|e| SimulateError::Input(e.to_string()))?;
+    if req.self_collision {
+        let (_, report) = c3d_core::selfcollision::SelfCollision::new(&model).solve_frames(&mut posed.frames);
+        if let Some((frame, reason)) = report.first_unsolvable {
+            return Err(SimulateError::Rejected(format!("body self-collision unsolvable at frame {frame}: {reason}")));
+        }
+    }
     let roots = posed.frames.iter().map(|f| f.joints[0]).collect();
     let frames = posed.frames.into_iter().map(|f| f.vertices).collect();
-    Ok(BodyFrames { faces: model.faces.clone(), frames, roots, recorded_from: sched.recorded_from, model: Some(model) })
+    Ok(BodyFrames {
+        faces: model.faces.clone(),
+        frames,
+        roots,
+        poses: all.poses,
+        recorded_from: sched.recorded_from,
+        model: Some(model),
+    })
 }
 
 /// The shape an outfit's garments are made for: β + γ.
@@ -176,6 +222,17 @@ pub fn simulate(
     gpu: Option<&Gpu>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Report, SimulateError> {
+    let s = run(req, gpu, progress)?;
+    write_sample(req.out, &s)?;
+    Ok(s.report)
+}
+
+/// Runs the simulation; nothing is written.
+pub fn run(
+    req: &Request,
+    gpu: Option<&Gpu>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Simulated, SimulateError> {
     let start = Instant::now();
     let motion = if req.collider.is_none() { Some(human::load_motion(&req.motion)?) } else { None };
     let body = body_frames(req, motion.as_ref())?;
@@ -242,6 +299,7 @@ pub fn simulate(
     let mut caches: Vec<c3d_io::PointCache> = ranges.iter().map(|r| c3d_io::PointCache::new(r.len())).collect();
     let mut body_cache = c3d_io::PointCache::new(body_vertices);
     let mut quality = Vec::with_capacity(recorded);
+    let counts: Vec<usize> = ranges.iter().map(|r| r.len()).collect();
     let rel = |v: &[Vec3], root: Vec3| v.iter().map(|p| *p - root).collect::<Vec<Vec3>>();
     let timing = std::env::var_os("C3D_TIMING").is_some();
     let (mut t_step, mut t_quality) = (0.0f64, 0.0f64);
@@ -259,7 +317,11 @@ pub fn simulate(
         if f >= body.recorded_from {
             let p = solver.positions();
             let q = solver.quality();
-            quality.push(FrameQualityRecord { frame: f - body.recorded_from, q });
+            let record = FrameQualityRecord { frame: f - body.recorded_from, q };
+            if let Some(reason) = req.stop_if.and_then(|stop| stop(&record, &counts)) {
+                return Err(SimulateError::Rejected(reason));
+            }
+            quality.push(record);
             let root = body.roots[f];
             for (cache, r) in caches.iter_mut().zip(&ranges) {
                 cache.push_frames(&rel(&p[r.clone()], root)).map_err(|e| c3d_io::Error::new(req.out, e))?;
@@ -293,18 +355,37 @@ pub fn simulate(
         fabric: req.fabric.clone(),
         quality,
     };
-    write_sample(req.out, &garments, &caches, &body, &body_cache, &report)?;
-    Ok(report)
+    let recorded_frames = body.recorded_from..body.recorded_from + recorded;
+    Ok(Simulated {
+        garments,
+        caches,
+        body_rest: body.frames[0].clone(),
+        body_rest_root: body.roots[0],
+        body_cache,
+        poses: body.poses.get(recorded_frames.clone()).map(<[_]>::to_vec).unwrap_or_default(),
+        roots: body.roots[recorded_frames].to_vec(),
+        body_faces: body.faces,
+        report,
+    })
 }
 
-fn write_sample(
-    out: &Path,
-    garments: &[Garment],
-    caches: &[c3d_io::PointCache],
-    body: &BodyFrames,
-    body_cache: &c3d_io::PointCache,
-    report: &Report,
-) -> Result<(), SimulateError> {
+/// The last recorded frame of each garment over the body, front, side and
+/// back.
+pub fn preview(s: &Simulated) -> c3d_io::preview::Image {
+    let last = |c: &c3d_io::PointCache| c.frame(c.samples().saturating_sub(1)).map(|f| f.to_vec()).unwrap_or_default();
+    let shown: Vec<TriMesh> = s
+        .garments
+        .iter()
+        .zip(&s.caches)
+        .map(|(g, c)| TriMesh { positions: last(c), faces: g.mesh.faces.clone(), ..Default::default() })
+        .collect();
+    let layers: Vec<(&TriMesh, [f32; 3])> =
+        shown.iter().enumerate().map(|(k, m)| (m, crate::outfit::PALETTE[k % crate::outfit::PALETTE.len()])).collect();
+    crate::outfit::preview(&s.body_faces, &last(&s.body_cache), &layers)
+}
+
+fn write_sample(out: &Path, s: &Simulated) -> Result<(), SimulateError> {
+    let (garments, caches, body_cache, report) = (&s.garments, &s.caches, &s.body_cache, &s.report);
     let io = |e: std::io::Error| SimulateError::File(c3d_io::Error::new(out, e));
     if out.exists() && std::fs::read_dir(out).map_err(io)?.next().is_some() {
         return Err(SimulateError::Input(format!("{}: the output folder exists and is not empty", out.display())));
@@ -320,19 +401,10 @@ fn write_sample(
         c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &g.mesh)?;
         cache.write(dir.join(format!("{}.pc16", g.name)))?;
     }
-    let body_mesh = TriMesh { positions: body.frames[0].clone(), faces: body.faces.clone(), ..Default::default() };
+    let body_mesh = TriMesh { positions: s.body_rest.clone(), faces: s.body_faces.clone(), ..Default::default() };
     c3d_io::write_obj(dir.join("Body.obj"), &body_mesh)?;
     body_cache.write(dir.join("Body.pc16"))?;
-    // A preview of the last recorded frame.
-    let last = |c: &c3d_io::PointCache| c.frame(c.samples().saturating_sub(1)).map(|f| f.to_vec()).unwrap_or_default();
-    let shown: Vec<TriMesh> = garments
-        .iter()
-        .zip(caches)
-        .map(|(g, c)| TriMesh { positions: last(c), faces: g.mesh.faces.clone(), ..Default::default() })
-        .collect();
-    let layers: Vec<(&TriMesh, [f32; 3])> =
-        shown.iter().enumerate().map(|(k, m)| (m, crate::outfit::PALETTE[k % crate::outfit::PALETTE.len()])).collect();
-    let image = crate::outfit::preview(&body.faces, &last(body_cache), &layers);
+    let image = preview(s);
     c3d_io::preview::write_png(dir.join("preview.png"), &image)?;
     let json = serde_json::to_string_pretty(report).map_err(|e| SimulateError::Input(e.to_string()))?;
     std::fs::write(dir.join("quality.json"), json).map_err(io)?;

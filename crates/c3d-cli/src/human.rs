@@ -52,7 +52,7 @@ impl MotionArgs {
     pub fn request<'a>(&self, source: &'a str) -> MotionRequest<'a> {
         let params =
             procedural::Params { speed: self.speed, amplitude: self.amplitude, seed: self.seed, seconds: self.seconds };
-        MotionRequest { source, params, bvh_scale: self.bvh_scale }
+        MotionRequest { source, params, bvh_scale: self.bvh_scale, loaded: None }
     }
 }
 

@@ -2,6 +2,7 @@
 //! library, and prints. Errors print once as `error: <path>: <reason>` and
 //! exit 1; usage errors exit 2 (clap); a closed pipe exits 0.
 
+mod dataset;
 mod human;
 mod outfit;
 mod pc16;
@@ -49,9 +50,12 @@ enum Command {
         Examples:\n  c3d simulate --fabric denim\n  c3d simulate --fabric silk --motion dance --frames 90 --out out/silk\n  \
         c3d simulate --garment-obj shirt.obj --collider-obj char.obj --collider-cache char.pc2 --out out/mine")]
     Simulate(simulate::SimulateArgs),
-    /// Garments: templates (shaping, cuts and outfit sampling are not built yet).
+    /// Garments: raw templates, and sampled outfits (shaped, cut, resized, sewn).
     #[command(subcommand)]
     Outfit(outfit::OutfitCmd),
+    /// Generate, verify and merge datasets in CLOTH3D's layout.
+    #[command(subcommand)]
+    Dataset(dataset::DatasetCmd),
     /// List, show and export motions.
     #[command(subcommand)]
     Motion(human::MotionCmd),
@@ -83,6 +87,7 @@ fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {
         Command::Motion(cmd) => human::motion(cmd, out),
         Command::Simulate(args) => simulate::run(args, out),
         Command::Outfit(cmd) => outfit::run(cmd, out),
+        Command::Dataset(cmd) => dataset::run(cmd, out),
         Command::Device { json } => {
             let gpu = c3d::sim::Gpu::new()?;
             let a = &gpu.adapter;

@@ -81,12 +81,10 @@ fn spacing(s: &str) -> Result<f32, String> {
     }
 }
 
-pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
-    let fabric = match &a.fabric_file {
-        Some(f) => Fabric::from_toml_file(f)?,
-        None => Fabric::preset(&a.fabric)?,
-    };
-    let gpu = match a.backend {
+/// The GPU for `backend` (`auto`: the CPU twin when there is none), named
+/// on `w`.
+pub fn device(backend: BackendArg, w: &mut dyn Write) -> anyhow::Result<Option<Gpu>> {
+    let gpu = match backend {
         BackendArg::Gpu => Some(Gpu::new()?),
         BackendArg::Cpu => None,
         BackendArg::Auto => match Gpu::new() {
@@ -101,6 +99,15 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         Some(g) => writeln!(w, "adapter: {}", g.adapter)?,
         None => writeln!(w, "backend: cpu (the solver's CPU twin)")?,
     }
+    Ok(gpu)
+}
+
+pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
+    let fabric = match &a.fabric_file {
+        Some(f) => Fabric::from_toml_file(f)?,
+        None => Fabric::preset(&a.fabric)?,
+    };
+    let gpu = device(a.backend, w)?;
     let outfit = a.outfit.as_deref().map(c3d::outfit::read_outfit).transpose()?;
     let (gender, shape) = match &outfit {
         Some(o) => (o.gender.parse::<c3d::Gender>()?, o.shape.clone()),
@@ -109,6 +116,8 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let garments =
         a.garment_obj.iter().map(|p| c3d::simulate::Garment::from_obj(p, &fabric)).collect::<Result<Vec<_>, _>>()?;
     let req = c3d::simulate::Request {
+        self_collision: false,
+        stop_if: None,
         fabric,
         garments,
         generated: a.garment.iter().map(|&k| k.into()).collect(),

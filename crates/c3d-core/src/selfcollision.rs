@@ -31,7 +31,7 @@ pub const SEPARATION: f32 = 0.004;
 /// Deepest penetration still solved, m.
 pub const MAX_DEPTH: f32 = 0.04;
 /// Separation passes before a frame is declared unsolvable.
-pub const PASSES: usize = 6;
+pub const PASSES: usize = 16;
 /// Grid cell size for the edge-face search, m.
 const CELL: f32 = 0.03;
 /// How far around the intersection points vertices are examined, m.

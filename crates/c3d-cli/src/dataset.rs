@@ -1,0 +1,214 @@
+//! `c3d dataset generate | verify | merge`.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::Context;
+use c3d::dataset::{Event, Options, Plan, Thresholds};
+use c3d::sim::Config;
+use clap::{Args, Subcommand};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::simulate::BackendArg;
+use crate::Outcome;
+
+#[derive(Subcommand)]
+pub enum DatasetCmd {
+    /// Generate samples in CLOTH3D's layout: <out>/{train,test}/<sample>/{info.mat, info.json,
+    /// <Garment>.obj, <Garment>.pc16, quality.json, preview.png}, plus manifest.jsonl.
+    #[command(after_help = "Examples:\n  c3d dataset generate --out samples --sequences 2\n  \
+        c3d dataset generate --out big --sequences 1000 --seed 7 --jobs 2\n  \
+        c3d dataset generate --out part3 --sequences 1000 --shard 3/8   # one of 8 machines\n  \
+        c3d dataset generate --out mine --sequences 50 --motions ~/amass/CMU/01 --frames 120\n  \
+        c3d dataset generate --out big --sequences 1000 --resume         # after a crash")]
+    Generate(GenerateArgs),
+    /// Check every sample of a dataset: PC16 headers and sizes, point counts against the OBJs,
+    /// frame counts against info.mat, finite values within [-2, 2] m, info.mat's fields, a
+    /// disjoint split, the manifest. Exits 1 on any problem.
+    #[command(after_help = "Example:\n  c3d dataset verify samples")]
+    Verify { dir: PathBuf },
+    /// Join the folders of `generate --shard i/n` runs (every i once) into one dataset.
+    #[command(after_help = "Example:\n  c3d dataset merge part0 part1 --out full")]
+    Merge {
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Args)]
+pub struct GenerateArgs {
+    /// Output folder (must be empty, or pass --resume).
+    #[arg(long, default_value = "samples")]
+    out: PathBuf,
+    /// Samples to make (rejected draws are replaced).
+    #[arg(long, default_value_t = 2)]
+    sequences: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Recorded frames per sample, at most (CLOTH3D: 300).
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    frames: u64,
+    /// A folder of AMASS .npz / CMU .bvh motions (default: built-in motions).
+    #[arg(long, value_name = "DIR")]
+    motions: Option<PathBuf>,
+    /// Samples simulated at once (CPU stages in parallel, one shared GPU).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
+    jobs: u64,
+    /// i/n: make only the slots s with s mod n = i (n machines, each one i).
+    #[arg(long, default_value = "0/1", value_parser = parse_shard)]
+    shard: (usize, usize),
+    /// Continue a run in --out (same settings), skipping finished samples.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bars, only the summary.
+    #[arg(long)]
+    quiet: bool,
+    #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    steps_per_frame: u32,
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: BackendArg,
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("{s:?} is not i/n with 0 <= i < n");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let (i, n) = (i.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
+}
+
+pub fn run(cmd: DatasetCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
+    match cmd {
+        DatasetCmd::Generate(a) => generate(a, w),
+        DatasetCmd::Verify { dir } => {
+            let v = c3d::dataset::verify(&dir)?;
+            for p in &v.problems {
+                writeln!(w, "problem: {p}")?;
+            }
+            writeln!(
+                w,
+                "{}: {} samples, {} garments, {} frames; {} problems",
+                dir.display(),
+                v.samples,
+                v.garments,
+                v.frames,
+                v.problems.len()
+            )?;
+            Ok(if v.problems.is_empty() {
+                Outcome::Success
+            } else {
+                Outcome::Failed { path: dir, reason: format!("{} problems", v.problems.len()) }
+            })
+        }
+        DatasetCmd::Merge { parts, out } => {
+            let n = c3d::dataset::merge(&parts, &out)?;
+            writeln!(w, "merged {} parts: {n} samples in {}", parts.len(), out.display())?;
+            Ok(Outcome::Success)
+        }
+    }
+}
+
+fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
+    let gpu = crate::simulate::device(a.backend, w)?;
+    let opts = Options {
+        out: &a.out,
+        plan: Plan {
+            seed: a.seed,
+            sequences: a.sequences,
+            frames: a.frames as usize,
+            motions: a.motions.clone(),
+            substeps: a.steps_per_frame,
+        },
+        shard: a.shard,
+        jobs: a.jobs as usize,
+        resume: a.resume,
+        thresholds: Thresholds::default(),
+    };
+    let bars = MultiProgress::with_draw_target(if a.quiet {
+        ProgressDrawTarget::hidden()
+    } else {
+        ProgressDrawTarget::stderr()
+    });
+    let total = bars.add(ProgressBar::new(0));
+    total.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} samples  {msg}  eta {eta}").context("progress template")?,
+    );
+    let frames_style = ProgressStyle::with_template("  {prefix} {bar:30} {pos}/{len} frames  {per_sec}")
+        .context("progress template")?;
+    let per_slot: Mutex<std::collections::HashMap<usize, ProgressBar>> = Mutex::default();
+    let start = Instant::now();
+    let (done, rejected) = (Mutex::new(0usize), Mutex::new(0usize));
+    let on = |e: Event| match e {
+        Event::Planned { todo, done: before } => {
+            total.set_length((todo + before) as u64);
+            total.set_position(before as u64);
+        }
+        Event::Frame { slot, done, total: n } => {
+            let mut map = per_slot.lock().unwrap_or_else(|p| p.into_inner());
+            let bar = map.entry(slot).or_insert_with(|| {
+                let b = bars.insert_from_back(0, ProgressBar::new(n as u64));
+                b.set_style(frames_style.clone());
+                b.set_prefix(format!("slot {slot}"));
+                b
+            });
+            bar.set_length(n as u64);
+            bar.set_position(done as u64);
+        }
+        Event::Done { slot, sample, .. } => {
+            if let Some(b) = per_slot.lock().unwrap_or_else(|p| p.into_inner()).remove(&slot) {
+                b.finish_and_clear();
+            }
+            let n = {
+                let mut d = done.lock().unwrap_or_else(|p| p.into_inner());
+                *d += 1;
+                *d
+            };
+            total.inc(1);
+            let hours = start.elapsed().as_secs_f64() / 3600.0;
+            total.set_message(format!("{:.1} samples/hour, last {sample}", n as f64 / hours.max(1e-9)));
+        }
+        Event::Rejected { slot, attempt, reason } => {
+            *rejected.lock().unwrap_or_else(|p| p.into_inner()) += 1;
+            if let Some(b) = per_slot.lock().unwrap_or_else(|p| p.into_inner()).remove(&slot) {
+                b.finish_and_clear();
+            }
+            let _ = bars.println(format!("slot {slot} attempt {attempt} rejected: {reason}"));
+        }
+        Event::Skipped { file, reason } => {
+            let _ = bars.println(format!("skipped {}: {reason}", file.display()));
+        }
+    };
+    let added = c3d::dataset::generate(&opts, gpu.as_ref(), &on);
+    total.finish_and_clear();
+    let added = added?;
+    let failed = added.iter().filter(|e| e.status == "failed").count();
+    let done = done.into_inner().unwrap_or_else(|p| p.into_inner());
+    let rejected = rejected.into_inner().unwrap_or_else(|p| p.into_inner());
+    let secs = start.elapsed().as_secs_f64();
+    writeln!(
+        w,
+        "made {done} samples in {secs:.1} s ({:.1} samples/hour), {rejected} draws rejected and replaced",
+        done as f64 * 3600.0 / secs.max(1e-9)
+    )?;
+    writeln!(
+        w,
+        "look at {}/train and {}/test (preview.png in each sample), {}/manifest.jsonl",
+        a.out.display(),
+        a.out.display(),
+        a.out.display()
+    )?;
+    writeln!(w, "check with: c3d dataset verify {}", a.out.display())?;
+    if failed > 0 {
+        return Ok(Outcome::Failed {
+            path: a.out.join("manifest.jsonl"),
+            reason: format!("{failed} slots had every draw rejected"),
+        });
+    }
+    Ok(Outcome::Success)
+}

@@ -1,0 +1,1038 @@
+//! `c3d dataset`: the paper's generation algorithm (supplementary §7.1,
+//! HUMAN → OUTFIT → SIMULATION) over many sequences, written in CLOTH3D's
+//! layout (`shared/reference/formats.md`).
+//!
+//! **Slots and attempts.** A dataset of N sequences has slots 0..N. Slot s,
+//! attempt a draws everything from one seed, `mix(seed, s, a)`: gender
+//! (female:male 2:1), β uniform in [−3, 3]¹⁰, zrot uniform in [0, 2π), a
+//! motion, an outfit. A rejected attempt is followed by attempt a + 1, so
+//! N slots give N samples; the same seed gives the same samples, in any
+//! order, on any number of machines (`--shard i/n` takes the slots with
+//! s mod n = i).
+//!
+//! **Motions.** Without `--motions`, a built-in motion with random tempo,
+//! amplitude and variation seed, `frames` long; its sequence is named
+//! `<motion><slot>`. With `--motions DIR`, every `.npz` (AMASS) and `.bvh`
+//! (CMU) file there, in name order, is resampled to 30 fps and split into
+//! 300-frame chunks (`<file>_s<k>`); slot s takes chunk s mod (chunks), and
+//! a repeat of a chunk gets `_v<r>`. A file that can't be read is skipped
+//! and the manifest says why.
+//!
+//! **Splits.** 80/20 train/test by source sequence (a hash of its name), so
+//! no sequence appears in both.
+//!
+//! **Rejection** (see [`Thresholds`]): an unsolvable body self-collision, an
+//! unstable solver, or a quality report past the thresholds on any recorded
+//! frame.
+//!
+//! **Crash safety.** Each sample is written to `<out>/.tmp-*` and renamed
+//! into `<out>/<split>/<sample>`; then a line is appended to
+//! `<out>/manifest.jsonl`. A killed run leaves only whole samples and
+//! temporary folders, which `--resume` removes.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use c3d_core::body::{Gender, Theta};
+use c3d_core::glam::{Mat3, Vec3};
+use c3d_core::motion::{procedural, Motion, CHUNK_FRAMES, FPS};
+use c3d_core::TriMesh;
+use c3d_garment::outfit::{OutfitParams, Texture};
+use c3d_io::mat::MatValue;
+use c3d_sim::solver::Config;
+use c3d_sim::{Fabric, Gpu};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+use crate::human::MotionRequest;
+use crate::simulate::{Request, SimulateError, Simulated};
+
+/// Quality thresholds: a sample is rejected if any recorded frame passes
+/// one. Chosen from the garment tests and `c3d simulate` runs on the walk:
+/// clean garments keep at most a few vertices inside the body (0.01–0.1 %)
+/// and a mean edge strain of 2–6 %.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Thresholds {
+    /// Share of garment vertices inside the body.
+    pub inside_body: f32,
+    /// The deepest a vertex may be inside the body, m.
+    pub deepest_inside: f32,
+    /// Share of outer-garment vertices behind the garment inside them.
+    pub inside_inner: f32,
+    /// Mean edge strain (length over rest length, minus 1).
+    pub mean_strain: f32,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds { inside_body: 0.005, deepest_inside: 0.02, inside_inner: 0.02, mean_strain: 0.2 }
+    }
+}
+
+/// Attempts per slot before it is given up.
+pub const MAX_ATTEMPTS: u32 = 8;
+
+/// What to generate.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct Plan {
+    pub seed: u64,
+    pub sequences: usize,
+    /// Recorded frames per sample, at most.
+    pub frames: usize,
+    /// `--motions DIR`.
+    pub motions: Option<PathBuf>,
+    pub substeps: u32,
+}
+
+/// How to run it.
+pub struct Options<'a> {
+    pub out: &'a Path,
+    pub plan: Plan,
+    /// `(i, n)`: this run makes the slots with s mod n = i.
+    pub shard: (usize, usize),
+    pub jobs: usize,
+    pub resume: bool,
+    pub thresholds: Thresholds,
+}
+
+/// Progress, for the CLI's bars.
+pub enum Event<'a> {
+    /// How many slots this run has to do, and how many are done already.
+    Planned {
+        todo: usize,
+        done: usize,
+    },
+    Frame {
+        slot: usize,
+        done: usize,
+        total: usize,
+    },
+    Done {
+        slot: usize,
+        sample: &'a str,
+        seconds: f64,
+    },
+    Rejected {
+        slot: usize,
+        attempt: u32,
+        reason: &'a str,
+    },
+    Skipped {
+        file: &'a Path,
+        reason: &'a str,
+    },
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error(transparent)]
+    File(#[from] c3d_io::Error),
+    #[error("{0}")]
+    Input(String),
+    #[error(transparent)]
+    Simulate(#[from] SimulateError),
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> DatasetError + '_ {
+    move |e| DatasetError::File(c3d_io::Error::new(path, e))
+}
+
+/// One line of `manifest.jsonl`.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct Entry {
+    pub slot: Option<usize>,
+    pub attempt: Option<u32>,
+    /// `done`, `rejected`, `failed` (every attempt rejected) or `skipped`
+    /// (an unreadable motion file).
+    pub status: String,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub sample: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub split: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub sequence: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub file: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub reason: Option<String>,
+}
+
+/// SplitMix64: a well-mixed 64-bit seed from (seed, slot, attempt).
+/// (Written out: it is four lines, and the seeds must never change with a
+/// dependency's version.)
+pub fn mix(seed: u64, slot: usize, attempt: u32) -> u64 {
+    let mut z = seed ^ (slot as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((attempt as u64) << 48);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// FNV-1a of a name: stable across platforms and Rust versions, unlike
+/// std's hasher.
+fn fnv1a(s: &str) -> u64 {
+    s.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+/// The split of a source sequence: one in five goes to test.
+pub fn split_of(sequence: &str) -> &'static str {
+    if fnv1a(sequence).is_multiple_of(5) {
+        "test"
+    } else {
+        "train"
+    }
+}
+
+/// A user motion chunk.
+#[derive(Clone)]
+struct Chunk {
+    file: PathBuf,
+    /// `<stem>`, the source sequence.
+    sequence: String,
+    index: usize,
+    motion: Motion,
+}
+
+/// Reads `--motions DIR`: its chunks, and the files skipped with why.
+/// Files that could not be read, and why.
+type Skipped = Vec<(PathBuf, String)>;
+
+fn read_motions(dir: &Path) -> Result<(Vec<Chunk>, Skipped), DatasetError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(io_err(dir))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("npz") || e.eq_ignore_ascii_case("bvh"))
+        })
+        .collect();
+    files.sort();
+    let (mut chunks, mut skipped) = (Vec::new(), Vec::new());
+    for file in files {
+        let source = file.to_string_lossy().into_owned();
+        match crate::human::load_motion(&MotionRequest::new(&source)) {
+            Ok(m) => {
+                let sequence = file.file_stem().map_or("motion".into(), |s| sanitize(&s.to_string_lossy()));
+                let m = Motion { name: sequence.clone(), ..m };
+                for (index, motion) in m.chunks(CHUNK_FRAMES).into_iter().enumerate() {
+                    chunks.push(Chunk { file: file.clone(), sequence: sequence.clone(), index, motion });
+                }
+            }
+            Err(e) => skipped.push((file, e.to_string())),
+        }
+    }
+    Ok((chunks, skipped))
+}
+
+/// A name safe as a folder and MAT text: ASCII letters, digits, `_`, `-`.
+fn sanitize(s: &str) -> String {
+    s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+}
+
+/// Everything one attempt draws.
+#[derive(Clone, Debug)]
+pub struct Draw {
+    pub slot: usize,
+    pub attempt: u32,
+    pub seed: u64,
+    pub gender: Gender,
+    pub shape: Vec<f32>,
+    pub zrot: f32,
+    /// Built-in: name and parameters; user: file and chunk.
+    pub motion: MotionSource,
+    pub outfit: OutfitParams,
+    pub sequence: String,
+    pub sample: String,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum MotionSource {
+    Builtin { name: String, speed: f32, amplitude: f32, seed: u64, seconds: f32 },
+    File { file: String, chunk: usize },
+}
+
+fn draw(plan: &Plan, chunks: &[Chunk], slot: usize, attempt: u32) -> (Draw, Option<Motion>) {
+    let seed = mix(plan.seed, slot, attempt);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let gender = if rng.random_bool(2.0 / 3.0) { Gender::Female } else { Gender::Male };
+    let shape: Vec<f32> = (0..10).map(|_| rng.random_range(-3.0..=3.0)).collect();
+    let zrot = rng.random_range(0.0..std::f32::consts::TAU);
+    let (motion, loaded, sequence, sample) = if chunks.is_empty() {
+        let names = procedural::names();
+        let name = names[rng.random_range(0..names.len())].to_string();
+        let (speed, amplitude) = (rng.random_range(0.8..=1.2), rng.random_range(0.8..=1.2));
+        let mseed = rng.random::<u64>();
+        let seconds = plan.frames as f32 / FPS + 0.1;
+        let sequence = format!("{name}{slot:05}");
+        let sample = format!("{sequence}_s0");
+        (MotionSource::Builtin { name, speed, amplitude, seed: mseed, seconds }, None, sequence, sample)
+    } else {
+        let c = &chunks[slot % chunks.len()];
+        let repeat = slot / chunks.len();
+        let sample = if repeat == 0 {
+            format!("{}_s{}", c.sequence, c.index)
+        } else {
+            format!("{}_s{}_v{repeat}", c.sequence, c.index)
+        };
+        let file = MotionSource::File { file: c.file.to_string_lossy().into_owned(), chunk: c.index };
+        (file, Some(c.motion.clone()), c.sequence.clone(), sample)
+    };
+    let outfit = c3d_garment::outfit::sample(rng.random(), gender == Gender::Male, None);
+    (Draw { slot, attempt, seed, gender, shape, zrot, motion, outfit, sequence, sample }, loaded)
+}
+
+/// Why a recorded frame fails the thresholds, if it does; `counts` are the
+/// garments' vertex counts, inner to outer.
+pub fn frame_problem(q: &crate::simulate::FrameQualityRecord, counts: &[usize], t: &Thresholds) -> Option<String> {
+    let n = counts.iter().sum::<usize>().max(1) as f32;
+    let outer: usize = counts.iter().skip(1).sum();
+    let f = q.frame;
+    let q = &q.q;
+    if q.inside_body as f32 > t.inside_body * n {
+        return Some(format!("frame {f}: {} of {n} garment vertices inside the body", q.inside_body));
+    }
+    if q.deepest_inside > t.deepest_inside {
+        return Some(format!("frame {f}: a vertex {:.1} mm inside the body", q.deepest_inside * 1000.0));
+    }
+    if outer > 0 && q.inside_inner as f32 > t.inside_inner * outer as f32 {
+        return Some(format!("frame {f}: {} of {outer} outer vertices through the inner garment", q.inside_inner));
+    }
+    // NaN strain fails too.
+    if q.mean_strain.is_nan() || q.mean_strain > t.mean_strain {
+        return Some(format!("frame {f}: mean strain {:.1}%", q.mean_strain * 100.0));
+    }
+    None
+}
+
+fn rz(zrot: f32) -> Mat3 {
+    Mat3::from_rotation_z(zrot)
+}
+
+/// `info.mat`'s variables.
+fn info_mat(d: &Draw, s: &Simulated, names: &[String]) -> Vec<(&'static str, MatValue)> {
+    let n = s.roots.len();
+    let poses: Vec<f64> =
+        s.poses.iter().flat_map(|t: &Theta| t.iter().flat_map(|j| j.to_array())).map(f64::from).collect();
+    let trans: Vec<f64> = s.roots.iter().flat_map(|r| r.to_array()).map(f64::from).collect();
+    let texture = |t: &Texture| match t {
+        Texture::Color(c) => MatValue::Struct(vec![
+            ("type".into(), MatValue::Char("color".into())),
+            ("data".into(), MatValue::row(&c.map(f64::from))),
+        ]),
+        Texture::Pattern => MatValue::Struct(vec![
+            ("type".into(), MatValue::Char("pattern".into())),
+            ("data".into(), MatValue::Double { dims: vec![0, 0], data: vec![] }),
+        ]),
+    };
+    let garments: Vec<(String, MatValue)> = names
+        .iter()
+        .zip(&d.outfit.garments)
+        .map(|(name, g)| {
+            (
+                name.clone(),
+                MatValue::Struct(vec![
+                    ("fabric".into(), MatValue::Char(g.fabric.clone())),
+                    ("texture".into(), texture(&g.texture)),
+                ]),
+            )
+        })
+        .collect();
+    // A camera 4 m in front of the body (it faces −Y before zrot), at chest
+    // height, and a sun from above and behind it, as CLOTH3D's renders had.
+    let root = s.roots.first().copied().unwrap_or(Vec3::ZERO);
+    let cam = rz(d.zrot) * (root + Vec3::new(0.0, -4.0, 0.3));
+    vec![
+        ("poses", MatValue::matrix(72, n, poses)),
+        ("shape", MatValue::row(&d.shape.iter().map(|&b| b as f64).collect::<Vec<_>>())),
+        ("gender", MatValue::scalar(if d.gender == Gender::Male { 1.0 } else { 0.0 })),
+        ("trans", MatValue::matrix(3, n, trans)),
+        ("zrot", MatValue::scalar(d.zrot as f64)),
+        ("tightness", MatValue::row(&d.outfit.tightness.map(f64::from))),
+        ("outfit", MatValue::Struct(garments)),
+        ("camLoc", MatValue::row(&cam.to_array().map(f64::from))),
+        (
+            "lights",
+            MatValue::Struct(vec![
+                ("type".into(), MatValue::Char("sun".into())),
+                (
+                    "data".into(),
+                    MatValue::Struct(vec![
+                        ("pwr".into(), MatValue::scalar(3.0)),
+                        ("rot".into(), MatValue::row(&[0.6, 0.0, d.zrot as f64 + 0.8])),
+                    ]),
+                ),
+            ]),
+        ),
+    ]
+}
+
+/// `info.json`: info.mat's content and c3d's own fields.
+#[derive(serde::Serialize)]
+struct InfoJson<'a> {
+    c3d_version: &'static str,
+    sample: &'a str,
+    sequence: &'a str,
+    split: &'a str,
+    dataset_seed: u64,
+    slot: usize,
+    attempt: u32,
+    seed: u64,
+    body_model: &'static str,
+    gender: u8,
+    shape: &'a [f32],
+    zrot: f32,
+    tightness: [f32; 2],
+    /// β + γ, the garments' shape.
+    garment_shape: Vec<f32>,
+    motion: &'a MotionSource,
+    frames: usize,
+    /// θ per frame (N × 72) and the root joint per frame (N × 3).
+    poses: Vec<Vec<f32>>,
+    trans: Vec<[f32; 3]>,
+    outfit: BTreeMap<String, GarmentInfo<'a>>,
+    sampled: &'a OutfitParams,
+    conventions: &'static str,
+    thresholds: &'a Thresholds,
+    substeps: u32,
+}
+
+#[derive(serde::Serialize)]
+struct GarmentInfo<'a> {
+    fabric: &'a str,
+    texture: &'a Texture,
+    physical: &'a Fabric,
+    vertices: usize,
+}
+
+const CONVENTIONS: &str = "Z up. <Garment>.pc16 frame f holds positions relative to the root joint, before zrot: \
+world = Rz(zrot) (pc16[f] + trans[:, f]). <Garment>.obj is the rest-pose garment, fitted to the garments' shape \
+(shape + tightness), relative to the root joint of the first simulated frame and rotated by zrot. poses and shape are \
+in the open body model's spaces (SMPL layout), not SMPL's.";
+
+/// Writes one accepted sample into `<out>/<split>/<sample>` atomically.
+fn write_sample(out: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds) -> Result<PathBuf, DatasetError> {
+    let split = split_of(&d.sequence);
+    let dest = out.join(split).join(&d.sample);
+    std::fs::create_dir_all(out.join(split)).map_err(io_err(out))?;
+    let tmp = tempfile::Builder::new().prefix(".tmp-").tempdir_in(out).map_err(io_err(out))?;
+    let dir = tmp.path();
+    let names: Vec<String> = s.garments.iter().map(|g| g.name.clone()).collect();
+    let r = rz(d.zrot);
+    let root0 = s.body_rest_root;
+    for (g, cache) in s.garments.iter().zip(&s.caches) {
+        let mesh = TriMesh { positions: g.mesh.positions.iter().map(|p| r * (*p - root0)).collect(), ..g.mesh.clone() };
+        c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &mesh)?;
+        cache.write(dir.join(format!("{}.pc16", g.name)))?;
+    }
+    let vars = info_mat(d, s, &names);
+    c3d_io::mat::write_mat(dir.join("info.mat"), &vars)?;
+    let garment_shape =
+        c3d_garment::garment_betas(&d.shape, d.outfit.tightness, c3d_io::default_model(d.gender).beta_grows(0));
+    let outfit = s
+        .garments
+        .iter()
+        .zip(&d.outfit.garments)
+        .map(|(g, p)| {
+            (
+                g.name.clone(),
+                GarmentInfo {
+                    fabric: &p.fabric,
+                    texture: &p.texture,
+                    physical: &g.fabric,
+                    vertices: g.mesh.positions.len(),
+                },
+            )
+        })
+        .collect();
+    let info = InfoJson {
+        c3d_version: env!("CARGO_PKG_VERSION"),
+        sample: &d.sample,
+        sequence: &d.sequence,
+        split,
+        dataset_seed: plan.seed,
+        slot: d.slot,
+        attempt: d.attempt,
+        seed: d.seed,
+        body_model: if d.gender == Gender::Male { "c3d-open-male" } else { "c3d-open-female" },
+        gender: u8::from(d.gender == Gender::Male),
+        shape: &d.shape,
+        zrot: d.zrot,
+        tightness: d.outfit.tightness,
+        garment_shape,
+        motion: &d.motion,
+        frames: s.roots.len(),
+        poses: s.poses.iter().map(|t| t.iter().flat_map(|j| j.to_array()).collect()).collect(),
+        trans: s.roots.iter().map(|r| r.to_array()).collect(),
+        outfit,
+        sampled: &d.outfit,
+        conventions: CONVENTIONS,
+        thresholds: t,
+        substeps: plan.substeps,
+    };
+    let json = serde_json::to_string_pretty(&info).map_err(|e| DatasetError::Input(e.to_string()))?;
+    std::fs::write(dir.join("info.json"), json).map_err(io_err(dir))?;
+    let quality =
+        serde_json::to_string_pretty(&QualityJson { quality: &s.report.quality, garments: &s.report.garments })
+            .map_err(|e| DatasetError::Input(e.to_string()))?;
+    std::fs::write(dir.join("quality.json"), quality).map_err(io_err(dir))?;
+    c3d_io::preview::write_png(dir.join("preview.png"), &crate::simulate::preview(s))?;
+    if dest.exists() {
+        // A whole sample from a run killed before its manifest line.
+        std::fs::remove_dir_all(&dest).map_err(io_err(&dest))?;
+    }
+    std::fs::rename(tmp.keep(), &dest).map_err(io_err(&dest))?;
+    Ok(dest)
+}
+
+/// quality.json: the per-frame report, no timings (the bytes are
+/// deterministic).
+#[derive(serde::Serialize)]
+struct QualityJson<'a> {
+    garments: &'a [crate::simulate::GarmentReport],
+    quality: &'a [crate::simulate::FrameQualityRecord],
+}
+
+fn read_manifest(path: &Path) -> Result<Vec<Entry>, DatasetError> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+    let mut out = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str(line) {
+            Ok(e) => out.push(e),
+            // A line cut by a kill is the last one; anything else is damage.
+            Err(_) if k + 1 == text.lines().count() => break,
+            Err(e) => {
+                return Err(DatasetError::Input(format!("{}: line {}: {e}", path.display(), k + 1)));
+            }
+        }
+    }
+    Ok(out)
+}
+
+struct Manifest {
+    file: Mutex<std::fs::File>,
+    path: PathBuf,
+}
+
+impl Manifest {
+    fn append(&self, e: &Entry) -> Result<(), DatasetError> {
+        let mut line = serde_json::to_string(e).map_err(|e| DatasetError::Input(e.to_string()))?;
+        line.push('\n');
+        let mut f = self.file.lock().unwrap_or_else(|p| p.into_inner());
+        // One write per line, on a file opened for appending.
+        f.write_all(line.as_bytes()).and_then(|_| f.sync_data()).map_err(io_err(&self.path))
+    }
+}
+
+/// The dataset's own record (`dataset.json`), checked on `--resume`.
+#[derive(serde::Serialize, serde::Deserialize, PartialEq, Debug)]
+struct DatasetJson {
+    c3d_version: String,
+    plan: Plan,
+    shard: [usize; 2],
+}
+
+/// Runs `opts`; returns the manifest entries this run added.
+pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) -> Result<Vec<Entry>, DatasetError> {
+    let out = opts.out;
+    let (i, n) = opts.shard;
+    if n == 0 || i >= n {
+        return Err(DatasetError::Input(format!("--shard {i}/{n}: want i/n with i < n")));
+    }
+    if opts.plan.frames == 0 {
+        return Err(DatasetError::Input("--frames must be at least 1".into()));
+    }
+    let record = DatasetJson { c3d_version: env!("CARGO_PKG_VERSION").into(), plan: opts.plan.clone(), shard: [i, n] };
+    let record_path = out.join("dataset.json");
+    let non_empty = out.exists() && std::fs::read_dir(out).map_err(io_err(out))?.next().is_some();
+    if non_empty && !opts.resume {
+        return Err(DatasetError::Input(format!(
+            "{}: the output folder is not empty; pass --resume to continue the run in it",
+            out.display()
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    if non_empty {
+        let text = std::fs::read_to_string(&record_path).map_err(io_err(&record_path))?;
+        let old: DatasetJson =
+            serde_json::from_str(&text).map_err(|e| DatasetError::Input(format!("{}: {e}", record_path.display())))?;
+        if old.plan != record.plan || old.shard != record.shard {
+            return Err(DatasetError::Input(format!(
+                "{}: made with other settings ({:?}, shard {:?}); --resume needs the same ones",
+                record_path.display(),
+                old.plan,
+                old.shard
+            )));
+        }
+        // Temporary folders of a killed run.
+        for e in std::fs::read_dir(out).map_err(io_err(out))?.flatten() {
+            if e.file_name().to_string_lossy().starts_with(".tmp-") {
+                std::fs::remove_dir_all(e.path()).map_err(io_err(&e.path()))?;
+            }
+        }
+    } else {
+        let json = serde_json::to_string_pretty(&record).map_err(|e| DatasetError::Input(e.to_string()))?;
+        std::fs::write(&record_path, json).map_err(io_err(&record_path))?;
+    }
+    let manifest_path = out.join("manifest.jsonl");
+    let previous = read_manifest(&manifest_path)?;
+    let file =
+        std::fs::OpenOptions::new().create(true).append(true).open(&manifest_path).map_err(io_err(&manifest_path))?;
+    let manifest = Manifest { file: Mutex::new(file), path: manifest_path.clone() };
+    let (chunks, skipped) = match &opts.plan.motions {
+        Some(dir) => read_motions(dir)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    let mut added = Vec::new();
+    for (file, reason) in &skipped {
+        on(Event::Skipped { file, reason });
+        let e = Entry {
+            slot: None,
+            attempt: None,
+            status: "skipped".into(),
+            sample: None,
+            split: None,
+            sequence: None,
+            file: Some(file.to_string_lossy().into_owned()),
+            reason: Some(reason.clone()),
+        };
+        if !previous.contains(&e) {
+            manifest.append(&e)?;
+            added.push(e);
+        }
+    }
+    if let (Some(dir), true) = (&opts.plan.motions, chunks.is_empty()) {
+        return Err(DatasetError::Input(format!(
+            "{}: no readable .npz or .bvh motion (see {})",
+            dir.display(),
+            manifest_path.display()
+        )));
+    }
+    let slots: Vec<usize> = (0..opts.plan.sequences).filter(|s| s % n == i).collect();
+    let finished =
+        |s: usize| previous.iter().any(|e| e.slot == Some(s) && (e.status == "done" || e.status == "failed"));
+    let todo: Vec<usize> = slots.iter().copied().filter(|&s| !finished(s)).collect();
+    on(Event::Planned { todo: todo.len(), done: slots.len() - todo.len() });
+    let added = Mutex::new(added);
+    let first_error: Mutex<Option<DatasetError>> = Mutex::new(None);
+    let run_slot = |slot: usize| -> Result<(), DatasetError> {
+        let rejected_before =
+            previous.iter().filter(|e| e.slot == Some(slot) && e.status == "rejected").filter_map(|e| e.attempt).max();
+        let start = rejected_before.map_or(0, |a| a + 1);
+        for attempt in start..MAX_ATTEMPTS {
+            let (d, loaded) = draw(&opts.plan, &chunks, slot, attempt);
+            let t0 = Instant::now();
+            let result = simulate_draw(&d, loaded, &opts.plan, &opts.thresholds, out, gpu, &mut |done, total| {
+                on(Event::Frame { slot, done, total })
+            });
+            let reason = match result {
+                Ok(s) => {
+                    write_sample(out, &d, &s, &opts.plan, &opts.thresholds)?;
+                    let e = Entry {
+                        slot: Some(slot),
+                        attempt: Some(attempt),
+                        status: "done".into(),
+                        sample: Some(d.sample.clone()),
+                        split: Some(split_of(&d.sequence).into()),
+                        sequence: Some(d.sequence.clone()),
+                        file: None,
+                        reason: None,
+                    };
+                    manifest.append(&e)?;
+                    on(Event::Done { slot, sample: &d.sample, seconds: t0.elapsed().as_secs_f64() });
+                    added.lock().unwrap_or_else(|p| p.into_inner()).push(e);
+                    return Ok(());
+                }
+                Err(SimulateError::Rejected(r)) => r,
+                Err(SimulateError::Sim(e)) => format!("solver: {e}"),
+                Err(e) => return Err(e.into()),
+            };
+            on(Event::Rejected { slot, attempt, reason: &reason });
+            let e = Entry {
+                slot: Some(slot),
+                attempt: Some(attempt),
+                status: "rejected".into(),
+                sample: Some(d.sample.clone()),
+                split: None,
+                sequence: Some(d.sequence.clone()),
+                file: None,
+                reason: Some(reason),
+            };
+            manifest.append(&e)?;
+            added.lock().unwrap_or_else(|p| p.into_inner()).push(e);
+        }
+        let e = Entry {
+            slot: Some(slot),
+            attempt: None,
+            status: "failed".into(),
+            sample: None,
+            split: None,
+            sequence: None,
+            file: None,
+            reason: Some(format!("all {MAX_ATTEMPTS} attempts rejected")),
+        };
+        manifest.append(&e)?;
+        added.lock().unwrap_or_else(|p| p.into_inner()).push(e);
+        Ok(())
+    };
+    // `jobs` workers take the slots in order; each sample's CPU stages use
+    // rayon inside, and all share the one GPU.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.max(1).min(todo.len().max(1)) {
+            scope.spawn(|| loop {
+                if first_error.lock().unwrap_or_else(|p| p.into_inner()).is_some() {
+                    return;
+                }
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let Some(&slot) = todo.get(k) else { return };
+                if let Err(e) = run_slot(slot) {
+                    first_error.lock().unwrap_or_else(|p| p.into_inner()).get_or_insert(e);
+                }
+            });
+        }
+    });
+    if let Some(e) = first_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
+    Ok(added.into_inner().unwrap_or_else(|p| p.into_inner()))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn simulate_draw(
+    d: &Draw,
+    loaded: Option<Motion>,
+    plan: &Plan,
+    thresholds: &Thresholds,
+    out: &Path,
+    gpu: Option<&Gpu>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Simulated, SimulateError> {
+    let (source, params) = match &d.motion {
+        MotionSource::Builtin { name, speed, amplitude, seed, seconds } => {
+            (name.clone(), procedural::Params { speed: *speed, amplitude: *amplitude, seed: *seed, seconds: *seconds })
+        }
+        MotionSource::File { file, .. } => (file.clone(), procedural::Params::default()),
+    };
+    let mut motion = MotionRequest::new(&source);
+    motion.params = params;
+    motion.loaded = loaded;
+    let req = Request {
+        fabric: Fabric::preset("cotton").map_err(|e| SimulateError::Input(e.to_string()))?,
+        garments: Vec::new(),
+        generated: Vec::new(),
+        outfit: Some(d.outfit.clone()),
+        motion,
+        gender: d.gender,
+        shape: &d.shape,
+        body_model: None,
+        collider: None,
+        frames: Some(plan.frames),
+        skirt_spacing: 0.01,
+        config: Config { substeps: plan.substeps, ..Default::default() },
+        self_collision: true,
+        stop_if: Some(&|q, counts| frame_problem(q, counts, thresholds)),
+        out,
+    };
+    crate::simulate::run(&req, gpu, progress)
+}
+
+/// One thing `verify` found wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    pub path: PathBuf,
+    pub what: String,
+}
+
+impl std::fmt::Display for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.path.display(), self.what)
+    }
+}
+
+/// What `verify` looked at.
+#[derive(Debug, Default)]
+pub struct Verified {
+    pub samples: usize,
+    pub frames: usize,
+    pub garments: usize,
+    pub problems: Vec<Problem>,
+}
+
+/// The sample folders of a dataset: (split, name, path), sorted.
+fn samples_of(dir: &Path) -> Result<Vec<(String, String, PathBuf)>, DatasetError> {
+    let mut out = Vec::new();
+    for split in ["train", "test"] {
+        let d = dir.join(split);
+        if !d.exists() {
+            continue;
+        }
+        for e in std::fs::read_dir(&d).map_err(io_err(&d))?.flatten() {
+            if e.path().is_dir() {
+                out.push((split.to_string(), e.file_name().to_string_lossy().into_owned(), e.path()));
+            }
+        }
+    }
+    out.sort();
+    Ok(out)
+}
+
+fn mat_dims(v: Option<&MatValue>) -> Option<(Vec<usize>, &[f64])> {
+    match v {
+        Some(MatValue::Double { dims, data }) => Some((dims.clone(), data.as_slice())),
+        _ => None,
+    }
+}
+
+/// Checks one sample folder; returns its sequence name and frame count.
+fn verify_sample(dir: &Path, v: &mut Verified) -> Option<(String, usize)> {
+    let mut problem = |path: &Path, what: String| v.problems.push(Problem { path: path.to_path_buf(), what });
+    let mat_path = dir.join("info.mat");
+    let vars = match c3d_io::mat::read_mat(&mat_path) {
+        Ok(vars) => vars,
+        Err(e) => {
+            problem(&e.path, format!("does not parse: {}", e.kind));
+            return None;
+        }
+    };
+    let get = |name: &str| vars.iter().find(|(n, _)| n == name).map(|(_, v)| v);
+    let frames = match mat_dims(get("poses")) {
+        Some((dims, _)) if dims.len() == 2 && dims[0] == 72 => dims[1],
+        other => {
+            problem(&mat_path, format!("poses is {:?}, not 72 × N", other.map(|o| o.0)));
+            return None;
+        }
+    };
+    for (name, want) in [("shape", 10usize), ("tightness", 2), ("gender", 1), ("zrot", 1), ("camLoc", 3)] {
+        match mat_dims(get(name)) {
+            Some((dims, data)) if data.len() == want && data.iter().all(|x| x.is_finite()) => {
+                let _ = dims;
+            }
+            _ => problem(&mat_path, format!("{name} is missing or not {want} finite values")),
+        }
+    }
+    match mat_dims(get("trans")) {
+        Some((dims, data)) if dims == [3, frames] && data.iter().all(|x| x.is_finite()) => {}
+        other => problem(&mat_path, format!("trans is {:?}, not 3 × {frames} finite values", other.map(|o| o.0))),
+    }
+    if !matches!(get("lights"), Some(MatValue::Struct(_))) {
+        problem(&mat_path, "lights is missing or not a struct".into());
+    }
+    let Some(MatValue::Struct(outfit)) = get("outfit") else {
+        problem(&mat_path, "outfit is missing or not a struct".into());
+        return None;
+    };
+    for (garment, g) in outfit {
+        if !matches!(g.field("fabric"), Some(MatValue::Char(f)) if ["cotton", "silk", "denim", "leather"].contains(&f.as_str()))
+        {
+            problem(&mat_path, format!("outfit.{garment}.fabric is not cotton, silk, denim or leather"));
+        }
+        if !matches!(g.field("texture").and_then(|t| t.field("type")), Some(MatValue::Char(t)) if t == "color" || t == "pattern")
+        {
+            problem(&mat_path, format!("outfit.{garment}.texture.type is not color or pattern"));
+        }
+        v.garments += 1;
+        let (obj_path, pc_path) = (dir.join(format!("{garment}.obj")), dir.join(format!("{garment}.pc16")));
+        let mesh = match c3d_io::read_obj(&obj_path) {
+            Ok(m) => m,
+            Err(e) => {
+                problem(&e.path, e.kind.to_string());
+                continue;
+            }
+        };
+        let cache = match c3d_io::PointCache::read(&pc_path) {
+            Ok(c) => c,
+            Err(e) => {
+                problem(&e.path, e.kind.to_string());
+                continue;
+            }
+        };
+        if cache.points() != mesh.positions.len() {
+            problem(
+                &pc_path,
+                format!("{} points, but {} has {} vertices", cache.points(), obj_path.display(), mesh.positions.len()),
+            );
+        }
+        if cache.samples() != frames {
+            problem(&pc_path, format!("{} frames, but info.mat's poses has {frames} columns", cache.samples()));
+        }
+        if let Some((k, p)) = cache.positions().iter().enumerate().find(|(_, p)| !p.is_finite()) {
+            problem(
+                &pc_path,
+                format!(
+                    "a non-finite value {p} at frame {}, vertex {}",
+                    k / cache.points().max(1),
+                    k % cache.points().max(1)
+                ),
+            );
+        }
+        let far = cache.positions().iter().map(|p| p.abs().max_element()).fold(0.0f32, f32::max);
+        if far > 2.0 {
+            problem(&pc_path, format!("a value of {far:.2} m, outside [-2, 2] where f16 keeps 1 mm precision"));
+        }
+    }
+    let sequence = std::fs::read_to_string(dir.join("info.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|j| j.get("sequence").and_then(|s| s.as_str()).map(str::to_string))
+        .unwrap_or_else(|| {
+            let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            name.rsplit_once("_s").map_or(name.clone(), |(a, _)| a.to_string())
+        });
+    Some((sequence, frames))
+}
+
+/// Checks every sample of the dataset at `dir` (see `c3d dataset verify`).
+pub fn verify(dir: &Path) -> Result<Verified, DatasetError> {
+    if !dir.is_dir() {
+        return Err(DatasetError::Input(format!("{}: not a folder", dir.display())));
+    }
+    let mut v = Verified::default();
+    let samples = samples_of(dir)?;
+    if samples.is_empty() {
+        v.problems.push(Problem { path: dir.to_path_buf(), what: "no samples under train/ or test/".into() });
+    }
+    let mut by_split: BTreeMap<String, std::collections::BTreeSet<String>> = BTreeMap::new();
+    for (split, _, path) in &samples {
+        if let Some((sequence, frames)) = verify_sample(path, &mut v) {
+            v.samples += 1;
+            v.frames += frames;
+            by_split.entry(split.clone()).or_default().insert(sequence);
+        }
+    }
+    if let (Some(train), Some(test)) = (by_split.get("train"), by_split.get("test")) {
+        for s in train.intersection(test) {
+            v.problems
+                .push(Problem { path: dir.to_path_buf(), what: format!("sequence {s} is in both train and test") });
+        }
+    }
+    for e in std::fs::read_dir(dir).map_err(io_err(dir))?.flatten() {
+        if e.file_name().to_string_lossy().starts_with(".tmp-") {
+            v.problems
+                .push(Problem { path: e.path(), what: "an unfinished sample (run with --resume to clean up)".into() });
+        }
+    }
+    let manifest = dir.join("manifest.jsonl");
+    if manifest.exists() {
+        let entries = read_manifest(&manifest)?;
+        let done: Vec<(String, String)> = entries
+            .iter()
+            .filter(|e| e.status == "done")
+            .filter_map(|e| Some((e.split.clone()?, e.sample.clone()?)))
+            .collect();
+        for (split, sample) in &done {
+            if !samples.iter().any(|(sp, n, _)| sp == split && n == sample) {
+                v.problems
+                    .push(Problem { path: manifest.clone(), what: format!("{split}/{sample} is done but missing") });
+            }
+        }
+        for (split, name, path) in &samples {
+            let count = done.iter().filter(|(sp, n)| sp == split && n == name).count();
+            if count != 1 {
+                v.problems.push(Problem {
+                    path: path.clone(),
+                    what: format!("listed as done {count} times in the manifest"),
+                });
+            }
+        }
+    }
+    Ok(v)
+}
+
+/// Joins shard runs (`--shard i/n` for every i) into one dataset at `out`:
+/// their samples, their manifests (sorted by slot) and one dataset.json.
+pub fn merge(parts: &[PathBuf], out: &Path) -> Result<usize, DatasetError> {
+    if out.exists() && std::fs::read_dir(out).map_err(io_err(out))?.next().is_some() {
+        return Err(DatasetError::Input(format!("{}: the output folder is not empty", out.display())));
+    }
+    let mut plan: Option<Plan> = None;
+    let mut shards = Vec::new();
+    for p in parts {
+        let path = p.join("dataset.json");
+        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        let rec: DatasetJson =
+            serde_json::from_str(&text).map_err(|e| DatasetError::Input(format!("{}: {e}", path.display())))?;
+        match &plan {
+            Some(pl) if *pl != rec.plan => {
+                return Err(DatasetError::Input(format!(
+                    "{}: made with other settings than {}",
+                    path.display(),
+                    parts[0].display()
+                )))
+            }
+            _ => plan = Some(rec.plan.clone()),
+        }
+        shards.push(rec.shard);
+    }
+    let Some(plan) = plan else {
+        return Err(DatasetError::Input("nothing to merge".into()));
+    };
+    let n = shards[0][1];
+    let mut have: Vec<usize> = shards.iter().filter(|s| s[1] == n).map(|s| s[0]).collect();
+    have.sort_unstable();
+    if have != (0..n).collect::<Vec<_>>() || shards.len() != n {
+        return Err(DatasetError::Input(format!(
+            "shards {shards:?} are not 0/{n} … {}/{n}, each once",
+            n.saturating_sub(1)
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let mut entries = Vec::new();
+    let mut count = 0;
+    for p in parts {
+        for (split, name, path) in samples_of(p)? {
+            let dest = out.join(&split).join(&name);
+            if dest.exists() {
+                return Err(DatasetError::Input(format!("{}: {split}/{name} is in two parts", path.display())));
+            }
+            std::fs::create_dir_all(&dest).map_err(io_err(&dest))?;
+            for f in std::fs::read_dir(&path).map_err(io_err(&path))?.flatten() {
+                let to = dest.join(f.file_name());
+                // A hard link where the parts share a file system; a copy
+                // otherwise.
+                if std::fs::hard_link(f.path(), &to).is_err() {
+                    std::fs::copy(f.path(), &to).map_err(io_err(&to))?;
+                }
+            }
+            count += 1;
+        }
+        for e in read_manifest(&p.join("manifest.jsonl"))? {
+            if !entries.contains(&e) {
+                entries.push(e);
+            }
+        }
+    }
+    sort_entries(&mut entries);
+    let mut text = String::new();
+    for e in &entries {
+        text.push_str(&serde_json::to_string(e).map_err(|e| DatasetError::Input(e.to_string()))?);
+        text.push('\n');
+    }
+    std::fs::write(out.join("manifest.jsonl"), text).map_err(io_err(out))?;
+    let rec = DatasetJson { c3d_version: env!("CARGO_PKG_VERSION").into(), plan, shard: [0, 1] };
+    let json = serde_json::to_string_pretty(&rec).map_err(|e| DatasetError::Input(e.to_string()))?;
+    std::fs::write(out.join("dataset.json"), json).map_err(io_err(out))?;
+    Ok(count)
+}
+
+/// Manifest order independent of which job finished first: skipped files,
+/// then by slot and attempt.
+pub fn sort_entries(entries: &mut [Entry]) {
+    entries.sort_by(|a, b| {
+        (a.slot, a.attempt.map_or(u32::MAX, |x| x), &a.file).cmp(&(b.slot, b.attempt.map_or(u32::MAX, |x| x), &b.file))
+    });
+}
+
+/// Reads a dataset's manifest.
+pub fn manifest(dir: &Path) -> Result<Vec<Entry>, DatasetError> {
+    read_manifest(&dir.join("manifest.jsonl"))
+}
