@@ -1,0 +1,160 @@
+//! `c3d dataset` end to end, through the binary on lavapipe: generate,
+//! verify, refuse a full folder, shards merged equal the unsharded run
+//! (which is also the determinism check: separate processes, same seed,
+//! identical bytes), and a SIGKILLed run resumed to the same dataset.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+
+fn c3d() -> Command {
+    Command::cargo_bin("c3d").unwrap()
+}
+
+/// A few frames at the default substeps: small, and still converged
+/// enough to pass the quality thresholds.
+const ARGS: [&str; 7] = ["--sequences", "3", "--frames", "2", "--seed", "5", "--quiet"];
+
+fn generate(out: &Path, extra: &[&str]) -> assert_cmd::assert::Assert {
+    c3d().args(["dataset", "generate", "--out"]).arg(out).args(ARGS).args(extra).assert()
+}
+
+/// Every file under `dir`'s train/ and test/, by relative path, with its
+/// bytes.
+fn samples(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    for split in ["train", "test"] {
+        let Ok(entries) = std::fs::read_dir(dir.join(split)) else { continue };
+        for s in entries.flatten() {
+            for f in std::fs::read_dir(s.path()).unwrap().flatten() {
+                let rel = f.path().strip_prefix(dir).unwrap().to_path_buf();
+                out.insert(rel, std::fs::read(f.path()).unwrap());
+            }
+        }
+    }
+    out
+}
+
+/// The manifest's lines, sorted (jobs finish in any order).
+fn manifest(dir: &Path) -> Vec<String> {
+    let mut lines: Vec<String> =
+        std::fs::read_to_string(dir.join("manifest.jsonl")).unwrap().lines().map(str::to_string).collect();
+    lines.sort();
+    lines
+}
+
+fn same_dataset(a: &Path, b: &Path) {
+    let (sa, sb) = (samples(a), samples(b));
+    assert_eq!(sa.keys().collect::<Vec<_>>(), sb.keys().collect::<Vec<_>>(), "{} vs {}", a.display(), b.display());
+    for (k, v) in &sa {
+        assert!(sb[k] == *v, "{} differs between {} and {}", k.display(), a.display(), b.display());
+    }
+    assert_eq!(manifest(a), manifest(b));
+}
+
+#[test]
+fn generate_verify_shard_merge_and_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    generate(&whole, &[])
+        .success()
+        .stdout(predicate::str::contains("made 3 samples").and(predicate::str::contains("c3d dataset verify")));
+    let files = samples(&whole);
+    let objs = files.keys().filter(|k| k.extension().is_some_and(|e| e == "obj")).count();
+    let mats = files.keys().filter(|k| k.file_name().is_some_and(|n| n == "info.mat")).count();
+    assert_eq!(mats, 3, "one info.mat per sample: {:?}", files.keys().collect::<Vec<_>>());
+    assert!(objs >= 3, "garments: {objs}");
+    for name in ["info.json", "quality.json", "preview.png"] {
+        assert_eq!(files.keys().filter(|k| k.file_name().is_some_and(|n| n == name)).count(), 3, "{name}");
+    }
+    c3d().args(["dataset", "verify"]).arg(&whole).assert().success().stdout(predicate::str::contains("3 samples"));
+
+    // A full folder without --resume is refused, and nothing changes.
+    generate(&whole, &[]).failure().stderr(predicate::str::contains("not empty; pass --resume"));
+    assert_eq!(samples(&whole), files);
+
+    // Shards 0/2 and 1/2, merged, equal the unsharded run byte for byte.
+    let (p0, p1, merged) = (tmp.path().join("p0"), tmp.path().join("p1"), tmp.path().join("merged"));
+    generate(&p0, &["--shard", "0/2"]).success();
+    generate(&p1, &["--shard", "1/2", "--jobs", "2"]).success();
+    c3d().args(["dataset", "merge"]).arg(&p0).arg(&p1).arg("--out").arg(&merged).assert().success();
+    c3d().args(["dataset", "verify"]).arg(&merged).assert().success();
+    same_dataset(&whole, &merged);
+    // Merging an incomplete set of shards is refused.
+    c3d()
+        .args(["dataset", "merge"])
+        .arg(&p0)
+        .arg("--out")
+        .arg(tmp.path().join("half"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("are not 0/2"));
+
+    // SIGKILL after the first finished sample, then --resume.
+    let killed = tmp.path().join("killed");
+    let bin = assert_cmd::cargo::cargo_bin("c3d");
+    let mut child = std::process::Command::new(&bin)
+        .args(["dataset", "generate", "--out"])
+        .arg(&killed)
+        .args(ARGS)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    loop {
+        let done = std::fs::read_to_string(killed.join("manifest.jsonl"))
+            .map(|t| t.lines().filter(|l| l.contains("\"done\"")).count())
+            .unwrap_or(0);
+        if done >= 1 {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(900), "no sample finished in 15 minutes");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    let partial = samples(&killed);
+    assert!(partial.len() < files.len(), "killed before the end");
+    for (k, v) in &partial {
+        assert!(files.get(k) == Some(v), "{} is a partial or different file after the kill", k.display());
+    }
+    generate(&killed, &["--resume"]).success();
+    c3d().args(["dataset", "verify"]).arg(&killed).assert().success();
+    same_dataset(&whole, &killed);
+}
+
+#[test]
+fn unreadable_motions_are_skipped_and_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let motions = tmp.path().join("motions");
+    std::fs::create_dir_all(&motions).unwrap();
+    let bad = motions.join("broken.bvh");
+    std::fs::write(&bad, "HIERARCHY\nROOT Hips\n{\n  CHANNELS 1 Wobble\n").unwrap();
+    // Only unreadable motions: refused, naming the folder; the manifest
+    // names the file and why.
+    let out = tmp.path().join("out");
+    c3d()
+        .args(["dataset", "generate", "--out"])
+        .arg(&out)
+        .arg("--motions")
+        .arg(&motions)
+        .args(["--sequences", "1", "--frames", "2", "--quiet"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("no readable .npz or .bvh motion"));
+    let text = std::fs::read_to_string(out.join("manifest.jsonl")).unwrap();
+    let line: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    assert_eq!(line["status"], "skipped");
+    assert_eq!(line["file"], bad.to_str().unwrap());
+    assert!(line["reason"].as_str().unwrap().contains("unknown channel"), "{line}");
+    // verify on a folder with no samples fails.
+    c3d().args(["dataset", "verify"]).arg(&out).assert().failure().stdout(predicate::str::contains("no samples"));
+    // Bad flags are usage errors.
+    c3d().args(["dataset", "generate", "--shard", "2/2"]).assert().code(2);
+}
