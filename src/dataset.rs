@@ -110,15 +110,20 @@ pub enum Event<'a> {
         done: usize,
         total: usize,
     },
+    /// A sample written: its wall time, by stage, and the writing's.
     Done {
         slot: usize,
         sample: &'a str,
         seconds: f64,
+        timings: crate::simulate::Timings,
+        write: f64,
     },
+    /// A draw rejected after `seconds` of work.
     Rejected {
         slot: usize,
         attempt: u32,
         reason: &'a str,
+        seconds: f64,
     },
     Skipped {
         file: &'a Path,
@@ -636,7 +641,9 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
             });
             let reason = match result {
                 Ok(s) => {
+                    let t1 = Instant::now();
                     write_sample(out, &d, &s, &opts.plan, &opts.thresholds)?;
+                    let write = t1.elapsed().as_secs_f64();
                     let e = Entry {
                         slot: Some(slot),
                         attempt: Some(attempt),
@@ -648,7 +655,8 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
                         reason: None,
                     };
                     manifest.append(&e)?;
-                    on(Event::Done { slot, sample: &d.sample, seconds: t0.elapsed().as_secs_f64() });
+                    let seconds = t0.elapsed().as_secs_f64();
+                    on(Event::Done { slot, sample: &d.sample, seconds, timings: s.timings, write });
                     added.lock().unwrap_or_else(|p| p.into_inner()).push(e);
                     return Ok(());
                 }
@@ -656,7 +664,7 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
                 Err(SimulateError::Sim(e)) => format!("solver: {e}"),
                 Err(e) => return Err(e.into()),
             };
-            on(Event::Rejected { slot, attempt, reason: &reason });
+            on(Event::Rejected { slot, attempt, reason: &reason, seconds: t0.elapsed().as_secs_f64() });
             let e = Entry {
                 slot: Some(slot),
                 attempt: Some(attempt),

@@ -21,6 +21,7 @@ pub use c3d_sim as sim;
 
 pub mod dataset;
 pub mod demo;
+pub mod export;
 pub mod human;
 pub mod outfit;
 pub mod simulate;

@@ -91,6 +91,32 @@ pub struct Simulated {
     pub poses: Vec<c3d_core::body::Theta>,
     pub roots: Vec<Vec3>,
     pub report: Report,
+    /// Where the time went (wall seconds; not in any output file).
+    pub timings: Timings,
+}
+
+/// Wall seconds by stage of one simulation.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Timings {
+    /// Motion, posing and body self-collision.
+    pub body: f64,
+    /// Building the outfit on the body.
+    pub outfit: f64,
+    /// Solver steps, including the body proximity queries below.
+    pub solver: f64,
+    pub proximity: f64,
+    /// The quality report and recording frames.
+    pub record: f64,
+}
+
+impl std::ops::AddAssign for Timings {
+    fn add_assign(&mut self, o: Timings) {
+        self.body += o.body;
+        self.outfit += o.outfit;
+        self.solver += o.solver;
+        self.proximity += o.proximity;
+        self.record += o.record;
+    }
 }
 
 /// What was done.
@@ -236,6 +262,7 @@ pub fn run(
     let start = Instant::now();
     let motion = if req.collider.is_none() { Some(human::load_motion(&req.motion)?) } else { None };
     let body = body_frames(req, motion.as_ref())?;
+    let t_body = start.elapsed().as_secs_f64();
     let mut generated = Vec::new();
     if let Some(o) = &req.outfit {
         let Some(model) = &body.model else {
@@ -303,6 +330,7 @@ pub fn run(
     let rel = |v: &[Vec3], root: Vec3| v.iter().map(|p| *p - root).collect::<Vec<Vec3>>();
     let timing = std::env::var_os("C3D_TIMING").is_some();
     let (mut t_step, mut t_quality) = (0.0f64, 0.0f64);
+    let t_outfit = start.elapsed().as_secs_f64() - t_body;
     for f in 0..total {
         let t0 = Instant::now();
         // Frame f moves the body from frame f-1 to f (the first frame starts at rest).
@@ -366,6 +394,13 @@ pub fn run(
         roots: body.roots[recorded_frames].to_vec(),
         body_faces: body.faces,
         report,
+        timings: Timings {
+            body: t_body,
+            outfit: t_outfit,
+            solver: t_step,
+            proximity: solver.prox_seconds,
+            record: t_quality,
+        },
     })
 }
 

@@ -144,6 +144,8 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let per_slot: Mutex<std::collections::HashMap<usize, ProgressBar>> = Mutex::default();
     let start = Instant::now();
     let (done, rejected) = (Mutex::new(0usize), Mutex::new(0usize));
+    // Stage totals over the accepted samples, and the time rejected draws took.
+    let stages = Mutex::new((c3d::simulate::Timings::default(), 0.0f64, 0.0f64));
     let on = |e: Event| match e {
         Event::Planned { todo, done: before } => {
             total.set_length((todo + before) as u64);
@@ -160,7 +162,12 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             bar.set_length(n as u64);
             bar.set_position(done as u64);
         }
-        Event::Done { slot, sample, .. } => {
+        Event::Done { slot, sample, timings, write, .. } => {
+            {
+                let mut st = stages.lock().unwrap_or_else(|p| p.into_inner());
+                st.0 += timings;
+                st.1 += write;
+            }
             if let Some(b) = per_slot.lock().unwrap_or_else(|p| p.into_inner()).remove(&slot) {
                 b.finish_and_clear();
             }
@@ -173,8 +180,9 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             let hours = start.elapsed().as_secs_f64() / 3600.0;
             total.set_message(format!("{:.1} samples/hour, last {sample}", n as f64 / hours.max(1e-9)));
         }
-        Event::Rejected { slot, attempt, reason } => {
+        Event::Rejected { slot, attempt, reason, seconds } => {
             *rejected.lock().unwrap_or_else(|p| p.into_inner()) += 1;
+            stages.lock().unwrap_or_else(|p| p.into_inner()).2 += seconds;
             if let Some(b) = per_slot.lock().unwrap_or_else(|p| p.into_inner()).remove(&slot) {
                 b.finish_and_clear();
             }
@@ -211,4 +219,31 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         });
     }
     Ok(Outcome::Success)
+}
+
+#[derive(Subcommand)]
+pub enum ExportCmd {
+    /// One sample as an animated .glb: the body re-posed from info.mat and each garment from its
+    /// PC16, in world coordinates (frames as morph targets, switched by one animation). Opens
+    /// in Blender (File > Import > glTF 2.0) and three.js (GLTFLoader).
+    #[command(after_help = "Example:\n  c3d export gltf samples/train/walk00000_s0 --out walk.glb")]
+    Gltf {
+        sample: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// The SMPL-layout .npz the sample was made with (default: c3d's open body).
+        #[arg(long, value_name = "FILE")]
+        body_model: Option<PathBuf>,
+    },
+}
+
+pub fn export(cmd: ExportCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
+    match cmd {
+        ExportCmd::Gltf { sample, out, body_model } => {
+            let model = body_model.as_deref().map(c3d::io::read_body_model).transpose()?;
+            let (meshes, frames) = c3d::export::gltf(&sample, &out, model.as_ref())?;
+            writeln!(w, "wrote {} ({meshes} meshes, {frames} frames)", out.display())?;
+            Ok(Outcome::Success)
+        }
+    }
 }

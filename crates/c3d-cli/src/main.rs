@@ -56,6 +56,9 @@ enum Command {
     /// Generate, verify and merge datasets in CLOTH3D's layout.
     #[command(subcommand)]
     Dataset(dataset::DatasetCmd),
+    /// Export a sample for other tools.
+    #[command(subcommand)]
+    Export(dataset::ExportCmd),
     /// List, show and export motions.
     #[command(subcommand)]
     Motion(human::MotionCmd),
@@ -88,6 +91,7 @@ fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {
         Command::Simulate(args) => simulate::run(args, out),
         Command::Outfit(cmd) => outfit::run(cmd, out),
         Command::Dataset(cmd) => dataset::run(cmd, out),
+        Command::Export(cmd) => dataset::export(cmd, out),
         Command::Device { json } => {
             let gpu = c3d::sim::Gpu::new()?;
             let a = &gpu.adapter;

@@ -72,6 +72,7 @@ fn generate_verify_shard_merge_and_resume() {
         assert_eq!(files.keys().filter(|k| k.file_name().is_some_and(|n| n == name)).count(), 3, "{name}");
     }
     c3d().args(["dataset", "verify"]).arg(&whole).assert().success().stdout(predicate::str::contains("3 samples"));
+    exports_as_gltf(&whole, tmp.path());
 
     // A full folder without --resume is refused, and nothing changes.
     generate(&whole, &[]).failure().stderr(predicate::str::contains("not empty; pass --resume"));
@@ -127,6 +128,57 @@ fn generate_verify_shard_merge_and_resume() {
     generate(&killed, &["--resume"]).success();
     c3d().args(["dataset", "verify"]).arg(&killed).assert().success();
     same_dataset(&whole, &killed);
+}
+
+/// `c3d export gltf` on one sample, read back with the `gltf` crate: the
+/// body and every garment, one morph target per frame after the first, an
+/// animation over the frames, and garment positions at frame 0 equal to
+/// formats.md's world = Rz(zrot) (pc16[0] + trans[:, 0]).
+fn exports_as_gltf(dataset: &Path, tmp: &Path) {
+    use c3d::io::mat::MatValue;
+    let sample = ["train", "test"]
+        .iter()
+        .filter_map(|s| std::fs::read_dir(dataset.join(s)).ok())
+        .flatten()
+        .flatten()
+        .next()
+        .expect("a sample")
+        .path();
+    let glb = tmp.join("sample.glb");
+    c3d().args(["export", "gltf"]).arg(&sample).arg("--out").arg(&glb).assert().success();
+    let g = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).expect("a valid glTF");
+    let blob = g.blob.as_deref().expect("a GLB binary chunk");
+    let vars = c3d::io::mat::read_mat(sample.join("info.mat")).unwrap();
+    let get = |n: &str| vars.iter().find(|v| v.0 == n).map(|v| v.1.clone()).unwrap();
+    let MatValue::Struct(outfit) = get("outfit") else { panic!("outfit") };
+    let MatValue::Double { data: trans, dims } = get("trans") else { panic!("trans") };
+    let frames = dims[1];
+    let MatValue::Double { data: zrot, .. } = get("zrot") else { panic!("zrot") };
+    let rz = c3d::glam::Mat3::from_rotation_z(zrot[0] as f32);
+    let names: Vec<String> = g.meshes().map(|m| m.name().unwrap().to_string()).collect();
+    assert_eq!(names[0], "Body");
+    assert_eq!(names[1..], outfit.iter().map(|f| f.0.clone()).collect::<Vec<_>>()[..]);
+    assert_eq!(g.animations().count(), 1);
+    assert_eq!(g.animations().next().unwrap().channels().count(), names.len());
+    for m in g.meshes() {
+        let p = m.primitives().next().unwrap();
+        assert_eq!(p.morph_targets().count(), frames - 1, "{:?}", m.name());
+        if m.name() == Some("Body") {
+            continue;
+        }
+        let name = m.name().unwrap();
+        let cache = c3d::io::PointCache::read(sample.join(format!("{name}.pc16"))).unwrap();
+        let reader = p.reader(|_| Some(blob));
+        let base: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        assert_eq!(base.len(), cache.points());
+        let root = c3d::glam::Vec3::new(trans[0] as f32, trans[1] as f32, trans[2] as f32);
+        let worst = base
+            .iter()
+            .zip(cache.frame(0).unwrap())
+            .map(|(b, q)| c3d::glam::Vec3::from(*b).distance(rz * (*q + root)))
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-5, "{name}: frame 0 is {worst} m off");
+    }
 }
 
 #[test]

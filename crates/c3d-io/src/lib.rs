@@ -7,6 +7,7 @@ pub mod amass;
 pub mod atomic;
 pub mod bvh;
 pub mod error;
+pub mod glb;
 pub mod mat;
 pub mod npz;
 pub mod obj;
