@@ -313,6 +313,12 @@ pub fn frame_problem(q: &crate::simulate::FrameQualityRecord, counts: &[usize], 
     None
 }
 
+/// The sampled parameters of the garment named `name` (a jumpsuit or dress
+/// takes its upper half's fabric and texture).
+fn params_of<'a>(o: &'a OutfitParams, name: &str) -> &'a c3d_garment::outfit::GarmentParams {
+    o.garments.iter().find(|g| g.kind.name() == name).unwrap_or(&o.garments[0])
+}
+
 fn rz(zrot: f32) -> Mat3 {
     Mat3::from_rotation_z(zrot)
 }
@@ -335,7 +341,7 @@ fn info_mat(d: &Draw, s: &Simulated, names: &[String]) -> Vec<(&'static str, Mat
     };
     let garments: Vec<(String, MatValue)> = names
         .iter()
-        .zip(&d.outfit.garments)
+        .map(|name| (name, params_of(&d.outfit, name)))
         .map(|(name, g)| {
             (
                 name.clone(),
@@ -440,7 +446,7 @@ fn write_sample(out: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds
     let outfit = s
         .garments
         .iter()
-        .zip(&d.outfit.garments)
+        .map(|g| (g, params_of(&d.outfit, &g.name)))
         .map(|(g, p)| {
             (
                 g.name.clone(),

@@ -177,7 +177,9 @@ pub fn build(
     };
     match params.whole {
         None => {
-            for (t, g) in made.iter().zip(&params.garments) {
+            // Inner to outer, as the solver layers them: the lower garment
+            // first, so the upper one's hem hangs over its waist.
+            for (t, g) in made.iter().zip(&params.garments).rev() {
                 let mut spec = cloth_spec(t, target);
                 spec.elastic = elastic_of(t, &ends(g));
                 out.push(Built { name: t.kind.name().into(), mesh: t.mesh.clone(), spec, fabric: g.fabric.clone() });

@@ -329,8 +329,10 @@ fn every_garment_type_simulates_cleanly() {
     upper.cuts = vec![(c3d::garment::CutPart::Sleeves, 0.3)];
     (upper.neckline, upper.neck_depth, upper.open_front) = (c3d::garment::Neckline::V, 0.12, true);
     let built = c3d::outfit::build(m, &[], &params, first).unwrap();
-    assert!(built[0].mesh.positions.len() > 5000);
-    check("open V-neck Tshirt".into(), &built[0].mesh, &built[0].spec);
+    assert_eq!(built.len(), 2);
+    let shirt = built.iter().find(|b| b.name == "Tshirt").expect("the t-shirt");
+    assert_eq!(built[1].name, "Tshirt", "the upper garment is the outer layer");
+    check("open V-neck Tshirt".into(), &shirt.mesh, &shirt.spec);
 }
 
 /// Tightness: positive γ1 gives a smaller garment, for each gender (the

@@ -204,6 +204,13 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         "made {done} samples in {secs:.1} s ({:.1} samples/hour), {rejected} draws rejected and replaced",
         done as f64 * 3600.0 / secs.max(1e-9)
     )?;
+    let (t, write, wasted) = stages.into_inner().unwrap_or_else(|p| p.into_inner());
+    writeln!(
+        w,
+        "time by stage (accepted samples): body {:.1} s, outfit {:.1} s, solver {:.1} s (of which body proximity {:.1} s), \
+         quality and recording {:.1} s, writing {write:.1} s; rejected draws {wasted:.1} s",
+        t.body, t.outfit, t.solver, t.proximity, t.record
+    )?;
     writeln!(
         w,
         "look at {}/train and {}/test (preview.png in each sample), {}/manifest.jsonl",
