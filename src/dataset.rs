@@ -64,11 +64,14 @@ pub struct Thresholds {
     pub inside_inner: f32,
     /// Mean edge strain (length over rest length, minus 1).
     pub mean_strain: f32,
+    /// How far a garment's mean height, relative to the root joint, may
+    /// fall below its rest-pose value, m: a garment sliding off the body.
+    pub slide: f32,
 }
 
 impl Default for Thresholds {
     fn default() -> Self {
-        Thresholds { inside_body: 0.005, deepest_inside: 0.02, inside_inner: 0.02, mean_strain: 0.2 }
+        Thresholds { inside_body: 0.005, deepest_inside: 0.02, inside_inner: 0.02, mean_strain: 0.2, slide: 0.12 }
     }
 }
 
@@ -309,6 +312,41 @@ pub fn frame_problem(q: &crate::simulate::FrameQualityRecord, counts: &[usize], 
     // NaN strain fails too.
     if q.mean_strain.is_nan() || q.mean_strain > t.mean_strain {
         return Some(format!("frame {f}: mean strain {:.1}%", q.mean_strain * 100.0));
+    }
+    None
+}
+
+/// Why a finished simulation fails the thresholds that need all frames:
+/// a garment that slid down the body. Each of (up to) 500 garment vertices
+/// is anchored to its nearest body vertex at rest; a frame's slide is the
+/// mean fall of the vertices' heights relative to their anchors', which
+/// the shape transition and the motion leave near zero.
+pub fn slid(s: &Simulated, t: &Thresholds) -> Option<String> {
+    for (g, cache) in s.garments.iter().zip(&s.caches) {
+        let step = (g.mesh.positions.len() / 500).max(1);
+        let anchors: Vec<(usize, usize, f32)> = g
+            .mesh
+            .positions
+            .iter()
+            .enumerate()
+            .step_by(step)
+            .map(|(v, p)| {
+                let (b, q) = s
+                    .body_rest
+                    .iter()
+                    .enumerate()
+                    .min_by(|a, b| a.1.distance_squared(*p).total_cmp(&b.1.distance_squared(*p)))
+                    .expect("a body");
+                (v, b, p.z - q.z)
+            })
+            .collect();
+        for (f, (frame, body)) in cache.frames().zip(s.body_cache.frames()).enumerate() {
+            let fall = anchors.iter().map(|&(v, b, rest)| rest - (frame[v].z - body[b].z)).sum::<f32>()
+                / anchors.len().max(1) as f32;
+            if fall > t.slide {
+                return Some(format!("frame {f}: the {} slid {:.0} cm down the body", g.name, fall * 100.0));
+            }
+        }
     }
     None
 }
@@ -644,6 +682,10 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
             let t0 = Instant::now();
             let result = simulate_draw(&d, loaded, &opts.plan, &opts.thresholds, out, gpu, &mut |done, total| {
                 on(Event::Frame { slot, done, total })
+            });
+            let result = result.and_then(|s| match slid(&s, &opts.thresholds) {
+                Some(r) => Err(SimulateError::Rejected(r)),
+                None => Ok(s),
             });
             let reason = match result {
                 Ok(s) => {

@@ -120,9 +120,13 @@ fn garment(rng: &mut StdRng, kind: Kind, upper_fabric: bool, may_open: bool) -> 
     let (mut neckline, mut neck_depth, mut open_front) = (Neckline::Crew, 0.0, false);
     if matches!(kind, Kind::Tshirt | Kind::Top) {
         let (shape, range) = NECK_DEPTH[rng.random_range(0..NECK_DEPTH.len())];
-        neckline = shape;
-        neck_depth = uniform(rng, range);
         open_front = may_open && rng.random_bool(OPEN_FRONT);
+        // An open shirt keeps its crew neck: opened, a wide neck leaves
+        // nothing on the shoulders and the shirt slides off.
+        if !open_front {
+            neckline = shape;
+            neck_depth = uniform(rng, range);
+        }
     }
     GarmentParams { kind, shaping, cuts, fabric, elastic_ends, texture, neckline, neck_depth, open_front }
 }
@@ -183,6 +187,7 @@ mod tests {
                     }
                 }
                 assert!(!upper.open_front || a.whole.is_none(), "a full-body garment's front stays closed");
+                assert!(!upper.open_front || upper.neckline == Neckline::Crew, "open shirts keep a crew neck");
                 let (_, (lo, hi)) = NECK_DEPTH.iter().find(|n| n.0 == upper.neckline).unwrap();
                 assert!((*lo..=*hi).contains(&upper.neck_depth), "{:?} at {}", upper.neckline, upper.neck_depth);
                 open += usize::from(upper.open_front);
@@ -190,7 +195,7 @@ mod tests {
                 whole += usize::from(a.whole.is_some());
             }
         }
-        assert!(necklines.iter().all(|&n| n > 400), "necklines drawn {necklines:?} in 2000");
+        assert!(necklines.iter().skip(1).all(|&n| n > 350), "necklines drawn {necklines:?} in 2000");
         // A quarter of the two-piece outfits, give or take.
         assert!((250..420).contains(&open), "{open} open fronts in 2000");
         // A third of 2000 draws, give or take.

@@ -178,7 +178,7 @@ pub fn cut_neckline(t: &Template, shape: Neckline, depth: f32) -> Result<Templat
     let piece = match shape {
         Neckline::Crew => piece,
         Neckline::Scoop => {
-            let (a, c2) = (0.085, depth);
+            let (a, c2) = (0.07, depth);
             cut(&piece, |q| {
                 let d = q - c;
                 front(q).min(1.0 - (d.x / a).powi(2) - (d.z / c2).powi(2))
@@ -186,14 +186,14 @@ pub fn cut_neckline(t: &Template, shape: Neckline, depth: f32) -> Result<Templat
         }
         Neckline::V => {
             // A diamond in the front view: its lower tip is the V's point.
-            let (a, c2) = (0.11, depth);
+            let (a, c2) = (0.09, depth);
             cut(&piece, |q| {
                 let d = q - c;
                 front(q).min(1.0 - (d.x / a).abs() - (d.z / c2).abs())
             })
         }
         Neckline::Boat => {
-            let (centre, half) = (Vec3::new(c.x, c.y, c.z), Vec3::new(0.13, 0.2, depth));
+            let (centre, half) = (Vec3::new(c.x, c.y, c.z), Vec3::new(0.115, 0.2, depth));
             cut(&piece, |q| 1.0 - ((q - centre) / half).length_squared())
         }
     };

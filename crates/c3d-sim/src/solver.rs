@@ -565,7 +565,6 @@ impl<'g> Solver<'g> {
             return (Vec::new(), Vec::new());
         }
         let positions = self.positions();
-        let bvh = BodyBvh::new(&positions, &self.cloth.faces);
         let layer = &self.cloth.layer;
         let faces = &self.cloth.faces;
         let face_layer = |t: u32| layer[faces[t as usize][0] as usize];
@@ -573,16 +572,31 @@ impl<'g> Solver<'g> {
         let gap = self.config.layer_gap;
         let vel = &self.vel;
         let layered = if self.cloth.parts.len() > 1 {
+            // Only the garments something lies over go in this BVH (not the
+            // outermost one): a query would otherwise wade through its own
+            // garment's triangles, all nearer than the one beneath, and
+            // reject them one by one.
+            let top = layer.iter().copied().max().unwrap_or(0);
+            let inner: Vec<u32> = (0..faces.len() as u32).filter(|&t| face_layer(t) < top).collect();
+            let inner_faces: Vec<[u32; 3]> = inner.iter().map(|&t| faces[t as usize]).collect();
+            let bvh = BodyBvh::new(&positions, &inner_faces);
             // Both garments move: cover this vertex's motion over the frame
             // and as much again for the inner garment.
             let reach =
                 |i: usize| if layer[i] == 0 { 0.0 } else { 0.01 + gap + 2.0 * (vel[i].xyz().length() * dt).min(0.25) };
-            let seeds = (self.layer_candidates.len() == n).then_some(&self.layer_candidates[..]);
-            bvh.candidates_where(&positions, reach, seeds, |i, t| layer[i] > 0 && face_layer(t) == layer[i] - 1)
+            // Seeds and results are in the inner list's numbering here.
+            let local = |t: u32| inner.binary_search(&t).map_or(NONE, |k| k as u32);
+            let seeds: Option<Vec<[u32; 4]>> = (self.layer_candidates.len() == n)
+                .then(|| self.layer_candidates.iter().map(|c| c.map(|t| if t == NONE { NONE } else { local(t) })).collect());
+            let found = bvh.candidates_where(&positions, reach, seeds.as_deref(), |i, t| {
+                layer[i] > 0 && face_layer(inner[t as usize]) == layer[i] - 1
+            });
+            found.into_iter().map(|c| c.map(|t| if t == NONE { NONE } else { inner[t as usize] })).collect()
         } else {
             Vec::new()
         };
         let own = if self.config.self_contact {
+            let bvh = BodyBvh::new(&positions, &self.cloth.faces);
             let (ring, offsets) = (&self.ring2, &self.ring2_offsets);
             let pos = &self.pos;
             let reach = |i: usize| {
