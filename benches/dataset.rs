@@ -20,8 +20,14 @@ fn dataset(c: &mut Criterion) {
     let gpu = Gpu::new().ok();
     let plan = Plan { seed: 3, sequences: 1, frames: 30, motions: None, substeps: Config::default().substeps };
     let run = |out: &std::path::Path| {
-        let opts =
-            Options { out, plan: plan.clone(), shard: (0, 1), jobs: 1, resume: false, thresholds: Thresholds::default() };
+        let opts = Options {
+            out,
+            plan: plan.clone(),
+            shard: (0, 1),
+            jobs: 1,
+            resume: false,
+            thresholds: Thresholds::default(),
+        };
         generate(&opts, gpu.as_ref(), &|_| {}).unwrap()
     };
     // Which seed's slot 0 passes on the first draw is checked, not assumed.

@@ -184,6 +184,14 @@ fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     if depth < 0.0 {
         y = hit.point + hit.normal * p.layer_gap;
     }
+    // Only a vertex over or under the face, not beside it: past the inner
+    // garment's edge (a shirt above a skirt's waistband) the nearest point
+    // is on that edge, and pulling the vertex onto it drags the outer
+    // garment down the body. The weight ramps from none at 60° between the
+    // offset and the normal to all at 45°: a smooth ramp, not a cut, so
+    // that roundings can't flip the decision between GPU and CPU.
+    let cos2 = depth * depth / max(hit.dist2, 1e-20);
+    y = x + (y - x) * clamp((cos2 - 0.25) * 4.0, 0.0, 1.0);
     // A vertex found far through the inner garment (tangled cloth) comes
     // back over several substeps: at most two gaps per substep, so the
     // correction cannot turn into a burst of speed.

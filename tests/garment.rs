@@ -74,6 +74,23 @@ fn templates_are_manifold_named_and_outside_the_body() {
     }
 }
 
+fn short_edges(m: &c3d::TriMesh, below: f32) -> usize {
+    let p = &m.positions;
+    m.faces
+        .iter()
+        .flat_map(|f| (0..3).map(move |k| p[f[k] as usize].distance(p[f[(k + 1) % 3] as usize])))
+        .filter(|&l| l < below)
+        .count()
+}
+
+fn shortest_edge(m: &c3d::TriMesh) -> f32 {
+    let p = &m.positions;
+    m.faces
+        .iter()
+        .flat_map(|f| (0..3).map(move |k| p[f[k] as usize].distance(p[f[(k + 1) % 3] as usize])))
+        .fold(f32::MAX, f32::min)
+}
+
 /// Whether `x` is inside the closed mesh: its winding number (the solid
 /// angle the triangles subtend, over 4π) is 1 inside and 0 outside.
 fn inside(vertices: &[Vec3], faces: &[[u32; 3]], x: Vec3) -> bool {
@@ -378,6 +395,11 @@ fn necklines_and_open_fronts_cut_cleanly() {
     let body = m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
     for kind in [Kind::Tshirt, Kind::Top] {
         let t = template(kind, &body.vertices, &m.faces, &m.parts, &body.joints).unwrap();
+        eprintln!(
+            "{kind:?} template: shortest edge {:.5} m, {} under 1 mm",
+            shortest_edge(&t.mesh),
+            short_edges(&t.mesh, 1e-3)
+        );
         let neck = |t: &c3d::garment::Template| t.loops.iter().find(|l| l.0 == LoopName::Neck).unwrap().1.clone();
         let crew = neck(&t);
         let top_z = crew.iter().map(|&v| t.mesh.positions[v as usize].z).sum::<f32>() / crew.len() as f32;
@@ -401,8 +423,13 @@ fn necklines_and_open_fronts_cut_cleanly() {
             eprintln!("{kind:?} {shape:?} at depth {hi}: the neck reaches {low:.3} m below the crew neck");
             assert!(low > 0.6 * hi && low < hi + 0.03, "{kind:?} {shape:?}: {low} m deep, asked {hi}");
             assert!(c.mesh.positions.len() < t.mesh.positions.len());
+            // No slivers from the cut (the template's own few stay).
+            let short = short_edges(&c.mesh, 1e-3);
+            assert!(short <= short_edges(&t.mesh, 1e-3), "{kind:?} {shape:?}: {short} edges under 1 mm");
         }
         let o = open_front(&t).unwrap();
+        let short = short_edges(&o.mesh, 1e-3);
+        assert!(short <= short_edges(&t.mesh, 1e-3), "{kind:?} open: {short} edges under 1 mm");
         assert!(is_oriented_manifold(&o.mesh.faces), "{kind:?} open: not an oriented manifold");
         let names: Vec<LoopName> = o.loops.iter().map(|l| l.0).collect();
         assert_eq!(names, vec![LoopName::LeftCuff, LoopName::RightCuff, LoopName::Opening], "{kind:?} open");

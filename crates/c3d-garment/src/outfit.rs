@@ -26,9 +26,9 @@ pub const ALPHA1_NARROW: (f32, f32) = (-0.15, -0.02);
 pub const ALPHA2_FLARE: (f32, f32) = (0.05, 0.4);
 pub const ALPHA1_SKIRT: (f32, f32) = (0.05, 0.6);
 
-/// The chance of an open front on the upper garment of a two-piece outfit
-/// (a jumpsuit's or dress's upper half is sewn along its hem, so it stays
-/// closed).
+/// The chance of an open front on the t-shirt of a two-piece outfit (a
+/// jumpsuit's or dress's upper half is sewn along its hem, so it stays
+/// closed; a top has no sleeves to hold it on).
 pub const OPEN_FRONT: f64 = 0.25;
 
 /// Tightness γ range for both components (paper).
@@ -120,7 +120,9 @@ fn garment(rng: &mut StdRng, kind: Kind, upper_fabric: bool, may_open: bool) -> 
     let (mut neckline, mut neck_depth, mut open_front) = (Neckline::Crew, 0.0, false);
     if matches!(kind, Kind::Tshirt | Kind::Top) {
         let (shape, range) = NECK_DEPTH[rng.random_range(0..NECK_DEPTH.len())];
-        open_front = may_open && rng.random_bool(OPEN_FRONT);
+        // Open fronts on t-shirts only: a sleeveless top opened at the
+        // front has only its straps to hang on, and slides off.
+        open_front = may_open && kind == Kind::Tshirt && rng.random_bool(OPEN_FRONT);
         // An open shirt keeps its crew neck: opened, a wide neck leaves
         // nothing on the shoulders and the shirt slides off.
         if !open_front {
@@ -188,6 +190,7 @@ mod tests {
                 }
                 assert!(!upper.open_front || a.whole.is_none(), "a full-body garment's front stays closed");
                 assert!(!upper.open_front || upper.neckline == Neckline::Crew, "open shirts keep a crew neck");
+                assert!(!upper.open_front || upper.kind == Kind::Tshirt, "only t-shirts open");
                 let (_, (lo, hi)) = NECK_DEPTH.iter().find(|n| n.0 == upper.neckline).unwrap();
                 assert!((*lo..=*hi).contains(&upper.neck_depth), "{:?} at {}", upper.neckline, upper.neck_depth);
                 open += usize::from(upper.open_front);
@@ -196,8 +199,8 @@ mod tests {
             }
         }
         assert!(necklines.iter().skip(1).all(|&n| n > 350), "necklines drawn {necklines:?} in 2000");
-        // A quarter of the two-piece outfits, give or take.
-        assert!((250..420).contains(&open), "{open} open fronts in 2000");
+        // A quarter of the two-piece outfits' t-shirts, give or take.
+        assert!((110..230).contains(&open), "{open} open fronts in 2000");
         // A third of 2000 draws, give or take.
         assert!((580..750).contains(&whole), "{whole} full-body outfits in 2000");
     }

@@ -170,18 +170,20 @@ pub fn cut_neckline(t: &Template, shape: Neckline, depth: f32) -> Result<Templat
         return Err(TemplateError::NoLoop { kind: t.kind, name: LoopName::Neck });
     };
     let piece = whole_piece(t);
-    // Each field is > 0 inside the solid cut away. Scoop and V: a region of
-    // the front view (1 − a norm of the offset from the neck's centre,
-    // scaled by half-sizes) in front of the neck's centre, the `min` of the
-    // two; the 5 cm scale keeps the front term comparable near the neck.
-    let front = |q: Vec3| (c.y - q.y) / 0.05;
+    // Each field is > 0 inside the solid cut away, and about a distance in
+    // metres near its zero level, so the cut's 2 mm snap means 2 mm (a
+    // unitless field would leave sub-millimetre slivers). Scoop and V: a
+    // region of the front view (1 − a norm of the offset from the neck's
+    // centre, scaled by half-sizes, times the smaller half-size) in front
+    // of the neck's centre, the `min` of the two.
+    let front = |q: Vec3| c.y - q.y;
     let piece = match shape {
         Neckline::Crew => piece,
         Neckline::Scoop => {
             let (a, c2) = (0.07, depth);
             cut(&piece, |q| {
                 let d = q - c;
-                front(q).min(1.0 - (d.x / a).powi(2) - (d.z / c2).powi(2))
+                front(q).min((1.0 - (d.x / a).powi(2) - (d.z / c2).powi(2)) * 0.5 * a.min(c2))
             })
         }
         Neckline::V => {
@@ -189,12 +191,12 @@ pub fn cut_neckline(t: &Template, shape: Neckline, depth: f32) -> Result<Templat
             let (a, c2) = (0.09, depth);
             cut(&piece, |q| {
                 let d = q - c;
-                front(q).min(1.0 - (d.x / a).abs() - (d.z / c2).abs())
+                front(q).min((1.0 - (d.x / a).abs() - (d.z / c2).abs()) * a.min(c2))
             })
         }
         Neckline::Boat => {
             let (centre, half) = (Vec3::new(c.x, c.y, c.z), Vec3::new(0.115, 0.2, depth));
-            cut(&piece, |q| 1.0 - ((q - centre) / half).length_squared())
+            cut(&piece, |q| (1.0 - ((q - centre) / half).length_squared()) * 0.5 * depth)
         }
     };
     rebuild(t, piece)
@@ -212,6 +214,7 @@ pub fn open_front(t: &Template) -> Result<Template, TemplateError> {
         return Err(TemplateError::NoLoop { kind: t.kind, name: LoopName::Neck });
     };
     // The front half only: behind the neck's centre the field is negative.
-    let piece = cut(&whole_piece(t), |q| if q.y < c.y { OPENING_HALF_WIDTH - (q.x - c.x).abs() } else { -1.0 });
+    // Both terms are distances, so the field is continuous and metric.
+    let piece = cut(&whole_piece(t), |q| (OPENING_HALF_WIDTH - (q.x - c.x).abs()).min(c.y - q.y));
     rebuild(t, piece)
 }

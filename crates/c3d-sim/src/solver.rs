@@ -586,8 +586,9 @@ impl<'g> Solver<'g> {
                 |i: usize| if layer[i] == 0 { 0.0 } else { 0.01 + gap + 2.0 * (vel[i].xyz().length() * dt).min(0.25) };
             // Seeds and results are in the inner list's numbering here.
             let local = |t: u32| inner.binary_search(&t).map_or(NONE, |k| k as u32);
-            let seeds: Option<Vec<[u32; 4]>> = (self.layer_candidates.len() == n)
-                .then(|| self.layer_candidates.iter().map(|c| c.map(|t| if t == NONE { NONE } else { local(t) })).collect());
+            let seeds: Option<Vec<[u32; 4]>> = (self.layer_candidates.len() == n).then(|| {
+                self.layer_candidates.iter().map(|c| c.map(|t| if t == NONE { NONE } else { local(t) })).collect()
+            });
             let found = bvh.candidates_where(&positions, reach, seeds.as_deref(), |i, t| {
                 layer[i] > 0 && face_layer(inner[t as usize]) == layer[i] - 1
             });
@@ -851,7 +852,9 @@ impl<'g> Solver<'g> {
                     best = (d, (x - q).dot(n));
                 }
             }
-            if best.0 < 0.01 * 0.01 && best.1 < 0.0 {
+            // Behind the nearest inner triangle, within 1 cm, and under it
+            // rather than beside its edge (the layering contact's rule).
+            if best.0 < 0.01 * 0.01 && best.1 < 0.0 && best.1 * best.1 >= 0.25 * best.0 {
                 q.inside_inner += 1;
             }
         }

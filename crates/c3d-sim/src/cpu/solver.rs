@@ -245,6 +245,10 @@ fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], can
     if depth < 0.0 {
         y = hit.point + hit.normal * p.layer_gap;
     }
+    // Over or under the face only, not beside it: a weight ramping from 60°
+    // to 45° between the offset and the normal (as the shader).
+    let cos2 = depth * depth / hit.dist2.max(1e-20);
+    y = x + (y - x) * ((cos2 - 0.25) * 4.0).clamp(0.0, 1.0);
     let step = y - x;
     let (len, most) = (step.length(), 2.0 * p.layer_gap);
     if len > most {
