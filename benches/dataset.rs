@@ -1,9 +1,10 @@
 //! One dataset sample end to end through `c3d::dataset::generate`, the real
 //! path: draw, body posing and self-collision, outfit building, the shape
 //! and pose transitions and 30 recorded frames at the default 30 substeps,
-//! and writing the sample. The slot's first draw passes the thresholds, so
-//! each iteration is one accepted sample. On lavapipe, or the GPU the
-//! machine has.
+//! and writing the sample, with whatever draws the thresholds reject
+//! first: each iteration is one accepted sample, as a dataset pays for it.
+//! On lavapipe, or the GPU the machine has. Under `cargo test` (no
+//! `--bench`) it only says so: one iteration takes minutes.
 //!
 //!     cargo bench --bench dataset
 //!
@@ -17,6 +18,10 @@ use c3d::sim::{Config, Gpu};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn dataset(c: &mut Criterion) {
+    if !std::env::args().any(|a| a == "--bench") {
+        eprintln!("dataset bench: skipped outside `cargo bench` (an iteration takes minutes)");
+        return;
+    }
     let gpu = Gpu::new().ok();
     let plan = Plan { seed: 3, sequences: 1, frames: 30, motions: None, substeps: Config::default().substeps };
     let run = |out: &std::path::Path| {
@@ -30,13 +35,10 @@ fn dataset(c: &mut Criterion) {
         };
         generate(&opts, gpu.as_ref(), &|_| {}).unwrap()
     };
-    // Which seed's slot 0 passes on the first draw is checked, not assumed.
     let probe = tempfile::tempdir().unwrap();
     let entries = run(&probe.path().join("d"));
-    assert!(
-        entries.iter().any(|e| e.status == "done" && e.attempt == Some(0)),
-        "slot 0 of seed 3 was rejected on its first draw: {entries:?}"
-    );
+    let rejected = entries.iter().filter(|e| e.status == "rejected").count();
+    eprintln!("seed {}: slot 0 takes {} draws ({rejected} rejected)", plan.seed, rejected + 1);
     let mut group = c.benchmark_group("dataset");
     group.sample_size(10);
     group.bench_function("one_sample_30_frames", |b| {
