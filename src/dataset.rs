@@ -64,8 +64,8 @@ pub struct Thresholds {
     pub inside_inner: f32,
     /// Mean edge strain (length over rest length, minus 1).
     pub mean_strain: f32,
-    /// How far a garment's mean height, relative to the root joint, may
-    /// fall below its rest-pose value, m: a garment sliding off the body.
+    /// How far a garment may fall, on average, relative to the body vertices
+    /// it lay over at rest, m: a garment sliding off the body (see `slid`).
     pub slide: f32,
 }
 
@@ -149,7 +149,7 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> DatasetError + '_ {
 }
 
 /// One line of `manifest.jsonl`.
-#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
 pub struct Entry {
     pub slot: Option<usize>,
     pub attempt: Option<u32>,
@@ -645,14 +645,10 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
     for (file, reason) in &skipped {
         on(Event::Skipped { file, reason });
         let e = Entry {
-            slot: None,
-            attempt: None,
             status: "skipped".into(),
-            sample: None,
-            split: None,
-            sequence: None,
             file: Some(file.to_string_lossy().into_owned()),
             reason: Some(reason.clone()),
+            ..Default::default()
         };
         if !previous.contains(&e) {
             manifest.append(&e)?;
@@ -673,6 +669,11 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
     on(Event::Planned { todo: todo.len(), done: slots.len() - todo.len() });
     let added = Mutex::new(added);
     let first_error: Mutex<Option<DatasetError>> = Mutex::new(None);
+    let record = |e: Entry| -> Result<(), DatasetError> {
+        manifest.append(&e)?;
+        added.lock().unwrap_or_else(|p| p.into_inner()).push(e);
+        Ok(())
+    };
     let run_slot = |slot: usize| -> Result<(), DatasetError> {
         let rejected_before =
             previous.iter().filter(|e| e.slot == Some(slot) && e.status == "rejected").filter_map(|e| e.attempt).max();
@@ -692,20 +693,17 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
                     let t1 = Instant::now();
                     write_sample(out, &d, &s, &opts.plan, &opts.thresholds)?;
                     let write = t1.elapsed().as_secs_f64();
-                    let e = Entry {
+                    record(Entry {
                         slot: Some(slot),
                         attempt: Some(attempt),
                         status: "done".into(),
                         sample: Some(d.sample.clone()),
                         split: Some(split_of(&d.sequence).into()),
                         sequence: Some(d.sequence.clone()),
-                        file: None,
-                        reason: None,
-                    };
-                    manifest.append(&e)?;
+                        ..Default::default()
+                    })?;
                     let seconds = t0.elapsed().as_secs_f64();
                     on(Event::Done { slot, sample: &d.sample, seconds, timings: s.timings, write });
-                    added.lock().unwrap_or_else(|p| p.into_inner()).push(e);
                     return Ok(());
                 }
                 Err(SimulateError::Rejected(r)) => r,
@@ -713,31 +711,22 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
                 Err(e) => return Err(e.into()),
             };
             on(Event::Rejected { slot, attempt, reason: &reason, seconds: t0.elapsed().as_secs_f64() });
-            let e = Entry {
+            record(Entry {
                 slot: Some(slot),
                 attempt: Some(attempt),
                 status: "rejected".into(),
                 sample: Some(d.sample.clone()),
-                split: None,
                 sequence: Some(d.sequence.clone()),
-                file: None,
                 reason: Some(reason),
-            };
-            manifest.append(&e)?;
-            added.lock().unwrap_or_else(|p| p.into_inner()).push(e);
+                ..Default::default()
+            })?;
         }
-        let e = Entry {
+        record(Entry {
             slot: Some(slot),
-            attempt: None,
             status: "failed".into(),
-            sample: None,
-            split: None,
-            sequence: None,
-            file: None,
             reason: Some(format!("all {MAX_ATTEMPTS} attempts rejected")),
-        };
-        manifest.append(&e)?;
-        added.lock().unwrap_or_else(|p| p.into_inner()).push(e);
+            ..Default::default()
+        })?;
         Ok(())
     };
     // `jobs` workers take the slots in order; each sample's CPU stages use
@@ -869,11 +858,8 @@ fn verify_sample(dir: &Path, v: &mut Verified) -> Option<(String, usize)> {
         }
     };
     for (name, want) in [("shape", 10usize), ("tightness", 2), ("gender", 1), ("zrot", 1), ("camLoc", 3)] {
-        match mat_dims(get(name)) {
-            Some((dims, data)) if data.len() == want && data.iter().all(|x| x.is_finite()) => {
-                let _ = dims;
-            }
-            _ => problem(&mat_path, format!("{name} is missing or not {want} finite values")),
+        if !mat_dims(get(name)).is_some_and(|(_, data)| data.len() == want && data.iter().all(|x| x.is_finite())) {
+            problem(&mat_path, format!("{name} is missing or not {want} finite values"));
         }
     }
     match mat_dims(get("trans")) {
