@@ -63,6 +63,9 @@ pub struct SimulateArgs {
     /// Solver substeps per frame.
     #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
     steps_per_frame: u32,
+    /// Solver sweeps (Vertex Block Descent over every vertex colour) per substep.
+    #[arg(long, default_value_t = Config::default().iterations, value_parser = clap::value_parser!(u32).range(1..=100))]
+    iterations: u32,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
     /// Also keep each garment from passing through itself (slow: a
@@ -129,7 +132,12 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
         frames: a.frames,
         skirt_spacing: a.skirt_spacing,
-        config: Config { substeps: a.steps_per_frame, self_contact: a.self_contact, ..Default::default() },
+        config: Config {
+            substeps: a.steps_per_frame,
+            iterations: a.iterations,
+            self_contact: a.self_contact,
+            ..Default::default()
+        },
         out: &a.out,
     };
     let bar = ProgressBar::new(0);
@@ -145,7 +153,9 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let report = report?;
     let worst_inside = report.quality.iter().map(|q| q.q.inside_body).max().unwrap_or(0);
     let deepest = report.quality.iter().map(|q| q.q.deepest_inside).fold(0.0, f32::max);
-    let strain = report.quality.iter().map(|q| q.q.max_strain).fold(0.0, f32::max);
+    let most = |f: fn(&c3d::sim::FrameQuality) -> f32| report.quality.iter().map(|q| f(&q.q)).fold(0.0, f32::max);
+    let (strain, p99, p999, mean) =
+        (most(|q| q.max_strain), most(|q| q.p99_strain), most(|q| q.p999_strain), most(|q| q.mean_strain));
     let layers = report.quality.iter().map(|q| q.q.inside_inner).max().unwrap_or(0);
     let mut names: Vec<&str> = report.garments.iter().map(|g| g.fabric.name.as_str()).collect();
     names.dedup();
@@ -164,8 +174,12 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     )?;
     writeln!(
         w,
-        "quality: at most {worst_inside} vertices inside the body (deepest {:.1} mm), {layers} through an inner garment, max strain {:.1}%",
+        "quality: at most {worst_inside} vertices inside the body (deepest {:.1} mm), {layers} through an inner garment; \
+         edge strain at most: mean {:.1}%, p99 {:.1}%, p99.9 {:.1}%, max {:.1}%",
         deepest * 1000.0,
+        mean * 100.0,
+        p99 * 100.0,
+        p999 * 100.0,
         strain * 100.0
     )?;
     let files: Vec<String> = report.garments.iter().map(|g| format!("{0}.obj, {0}.pc16, ", g.name)).collect();

@@ -22,4 +22,4 @@ pub use cloth::{Cloth, ClothSpec};
 pub use device::{AdapterSummary, DeviceError, Gpu};
 pub use fabric::Fabric;
 pub use kernels::integrate::{IntegrateParams, Integrator, Particles};
-pub use solver::{Backend, Config, SimError, Solver, Stages};
+pub use solver::{Backend, Config, FrameQuality, SimError, Solver, Stages};
