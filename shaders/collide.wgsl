@@ -1,7 +1,11 @@
-// Substep stage 3 of 3: contact, from `work` into `pos` (reading `work`
-// and writing `pos` keeps the neighbours' positions unchanged while they
-// are read): the garment with itself, with the garment inside it, then
-// with the body, which has the last word.
+// Substep stage 3 of 3: bending, then body collision, from `work` into `pos`.
+// Bending springs are one Jacobi pass: each vertex gathers the corrections
+// of its own bending springs from the positions after the stretch sweep.
+// Every spring is evaluated from both ends with the same inputs, so the
+// result is symmetric and deterministic; bending springs are soft next to a
+// vertex's inertia at these substeps (α/dt² ≫ w), so summing without
+// averaging is safe. Reading `work` and writing `pos` keeps the neighbours'
+// positions unchanged while they are read.
 // Body collision: the body moves within the frame, its vertices interpolated
 // between the frame's start and end. Each cloth vertex checks the candidate
 // triangles found for it on the CPU once per frame (nearest first, unused
@@ -14,23 +18,30 @@
 
 @group(0) @binding(0) var<uniform> p: StepParams;
 @group(0) @binding(1) var<storage, read> work: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read_write> pos: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> prev: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read> body_from: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> body_to: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> tris: array<vec4<u32>>;
+// Vertex i's springs are bend[offsets[i] .. offsets[i + 1]], each with i first.
+@group(0) @binding(2) var<storage, read> offsets: array<u32>;
+@group(0) @binding(3) var<storage, read> bend: array<Constraint>;
+@group(0) @binding(4) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> body_from: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read> body_to: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> tris: array<vec4<u32>>;
 // Up to 4 candidate triangles per cloth vertex; 0xffffffff = none.
-@group(0) @binding(7) var<storage, read> candidates: array<vec4<u32>>;
+@group(0) @binding(9) var<storage, read> candidates: array<vec4<u32>>;
 // The body's vertices at this substep (predict.wgsl).
-@group(0) @binding(8) var<storage, read> body_now: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read> body_now: array<vec4<f32>>;
 // The cloth's triangles, and per vertex up to 4 triangles of the garment
 // just inside its own (found on the CPU once per frame); 0xffffffff = none.
-@group(0) @binding(9) var<storage, read> faces: array<vec4<u32>>;
-@group(0) @binding(10) var<storage, read> layer_candidates: array<vec4<u32>>;
+@group(0) @binding(11) var<storage, read> faces: array<vec4<u32>>;
+@group(0) @binding(12) var<storage, read> layer_candidates: array<vec4<u32>>;
+// Soft pins: goal xyz = rest position, w = pin weight (0 = none); a soft pin
+// attached to the body (attach w = body vertex) aims at the body instead.
+@group(0) @binding(13) var<storage, read> goal: array<vec4<f32>>;
+@group(0) @binding(14) var<storage, read> attach: array<vec4<f32>>;
 // Per vertex up to 4 triangles of its own garment beyond its two-ring
 // (self-contact); bit 31 set = the vertex was behind the triangle at the
 // frame's start, and stays there.
-@group(0) @binding(11) var<storage, read> self_candidates: array<vec4<u32>>;
+@group(0) @binding(15) var<storage, read> self_candidates: array<vec4<u32>>;
 
 fn body_at(v: u32) -> vec3<f32> {
     return body_now[v].xyz;
@@ -96,33 +107,31 @@ fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     if depth >= p.margin {
         return x;
     }
-    // Push out to the margin along the normal. (Bounding the push of a
-    // vertex that was already behind the face at the substep's start, two
-    // margins a substep, left 109 of a walking t-shirt's vertices inside
-    // the body by winding number, 50 deeper than 5 mm; the full push none.)
+    // The contact triangle's mean motion over the frame.
     let f = face;
-    let push = p.margin - depth;
-    var y = x + normal * push;
-    // A vertex behind the surface also moves toward its nearest surface
-    // point, by up to two margins: keeping its whole tangential offset could
-    // leave it behind the neighbouring triangle when the nearest point is
-    // on an edge.
+    let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
+        - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
+    // Push out to the margin along the normal. A vertex behind the surface
+    // also moves toward its nearest surface point, by up to two margins:
+    // keeping its whole tangential offset could leave it behind the
+    // neighbouring triangle when the nearest point is on an edge, while
+    // a vertex deep inside a limb must not jump across it in one substep.
+    var y = x + normal * (p.margin - depth);
     if depth < 0.0 {
         let t = (x - hit) - normal * depth;
         let tl = length(t);
         y = y - t * min(1.0, 2.0 * p.margin / max(tl, 1e-12));
     }
     // Friction: remove up to mu x push of the tangential motion relative to
-    // the body, the push counted up to one margin (a deep vertex must not
-    // lock onto the limb).
-    let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
-        - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
+    // the body, the push counted up to one margin: a vertex found deep
+    // inside a limb must not lock onto it (an unbounded budget grows with
+    // the depth and carries the vertex along with the limb).
     let body_step = tri_motion / f32(max(p.substeps, 1u));
     let rel = (y - prev[i].xyz) - body_step;
     let tangential = rel - normal * dot(rel, normal);
     let tl = length(tangential);
     if tl > 0.0 {
-        let cut = min(tl, p.friction * min(push, p.margin));
+        let cut = min(tl, p.friction * min(p.margin - depth, p.margin));
         y = y - tangential * (cut / tl);
     }
     return y;
@@ -231,6 +240,29 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         pos[i] = a;
         return;
     }
-    let y = body_contact(i, layer_contact(i, self_contact(i, a.xyz)));
+    var d = vec3<f32>(0.0);
+    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+        let c = bend[k];
+        let b = work[c.j];
+        let e = a.xyz - b.xyz;
+        let len = length(e);
+        if len < 1e-9 {
+            continue;
+        }
+        let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
+        d += e / len * (a.w * dl);
+    }
+    var x = a.xyz + d;
+    // Soft pin: an XPBD spring of weight·PIN_RATE per unit mass to the goal.
+    let g = goal[i];
+    if g.w > 0.0 {
+        var aim = g.xyz;
+        let at = attach[i];
+        if at.w >= 0.0 {
+            aim = body_now[u32(at.w)].xyz + at.xyz;
+        }
+        x = x + (aim - x) / (1.0 + 1.0 / (g.w * PIN_RATE * p.dt * p.dt));
+    }
+    let y = body_contact(i, layer_contact(i, self_contact(i, x)));
     pos[i] = vec4<f32>(y, a.w);
 }

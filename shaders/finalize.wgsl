@@ -1,5 +1,4 @@
-// End of a frame: velocities from positions, then damping, and the share of
-// gravity each vertex followed (see predict.wgsl). Within a frame
+// End of a frame: velocities from positions, then damping. Within a frame
 // predict.wgsl does this at the start of each substep after the first.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `finalize`.
 
@@ -21,6 +20,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         vel[i] = vec4<f32>(0.0);
         return;
     }
-    let v = (x.xyz - prev[i].xyz) / p.dt / (1.0 + p.damping * p.dt);
-    vel[i] = vec4<f32>(v, gravity_share(v - vel[i].xyz, p.gravity, p.dt));
+    let v = (x.xyz - prev[i].xyz) / p.dt;
+    vel[i] = vec4<f32>(v / (1.0 + p.damping * p.dt), 0.0);
 }

@@ -1,19 +1,14 @@
-// Substep stage 1 of 3 (predict → descent → collide), with the previous
-// substep's finalize folded in so that each substep reads and writes the
-// vertex arrays once less (one dispatch fewer on lavapipe).
+// Substep stage 1 of 3 (predict → stretch constraints → bending + collide),
+// with the previous substep's finalize folded in so that each substep reads
+// and writes the vertex arrays once less (one dispatch fewer on lavapipe).
 // If `FINALIZE_FIRST` is set, the velocity is first derived from the settled
-// positions of the previous substep and damped (as finalize.wgsl does),
-// along with the share of gravity the vertex followed (see `gravity_share`).
-// Then the position is saved, and each free vertex gets its inertial target
-// y = x + h·v' (v' = velocity after gravity and air drag) in `inertia`, and
-// the descent's starting point in `work`: the same, but with only that share
-// of gravity. A resting vertex (share 0) starts where it is, which is
-// already the equilibrium, so an unconverged descent leaves no stretch
-// behind; a falling one (share 1) starts at y.
-// Pinned vertices (w = 0) stay, unless they are attached to a body vertex:
-// then they follow it (interpolated within the frame) at a fixed offset.
+// positions of the previous substep and damped (as finalize.wgsl does).
+// Then the position is saved, gravity and air drag act on the velocity, and
+// each free vertex moves by it into `work`. Pinned vertices (w = 0) stay,
+// unless they are attached to a body vertex: then they follow it
+// (interpolated within the frame) at a fixed offset.
 // The same dispatch also interpolates the body's vertices for this substep
-// into `body_now` (one thread per body vertex), which the next stages read.
+// into `body_now` (one thread per body vertex), which collide.wgsl reads.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `predict`.
 
 #import step_params
@@ -21,7 +16,6 @@
 @group(0) @binding(0) var<uniform> p: StepParams;
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read_write> prev: array<vec4<f32>>;
-// xyz = velocity, w = share of gravity followed (0..1).
 @group(0) @binding(3) var<storage, read_write> vel: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> work: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> body_from: array<vec4<f32>>;
@@ -29,7 +23,6 @@
 // xyz = offset from the body vertex, w = body vertex index, or -1 if not attached.
 @group(0) @binding(7) var<storage, read> attach: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> body_now: array<vec4<f32>>;
-@group(0) @binding(9) var<storage, read_write> inertia: array<vec4<f32>>;
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -42,27 +35,22 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let x = pos[i];
     var v = vel[i].xyz;
-    var share = vel[i].w;
     if (p.flags & FINALIZE_FIRST) != 0u {
-        let nv = (x.xyz - prev[i].xyz) / p.dt / (1.0 + p.damping * p.dt);
-        share = gravity_share(nv - v, p.gravity, p.dt);
-        v = nv;
+        v = (x.xyz - prev[i].xyz) / p.dt / (1.0 + p.damping * p.dt);
     }
     prev[i] = x;
     if x.w == 0.0 {
         vel[i] = vec4<f32>(0.0);
         let a = attach[i];
-        var y = x;
         if a.w >= 0.0 {
             let b = u32(a.w);
-            y = vec4<f32>(mix(body_from[b].xyz, body_to[b].xyz, p.alpha) + a.xyz, 0.0);
+            work[i] = vec4<f32>(mix(body_from[b].xyz, body_to[b].xyz, p.alpha) + a.xyz, 0.0);
+        } else {
+            work[i] = x;
         }
-        work[i] = y;
-        inertia[i] = y;
         return;
     }
-    vel[i] = vec4<f32>(v, share);
-    let keep = p.dt / (1.0 + p.drag * p.dt);
-    inertia[i] = vec4<f32>(x.xyz + (v + p.gravity * p.dt) * keep, x.w);
-    work[i] = vec4<f32>(x.xyz + (v + p.gravity * (share * p.dt)) * keep, x.w);
+    v = (v + p.gravity * p.dt) / (1.0 + p.drag * p.dt);
+    vel[i] = vec4<f32>(v, 0.0);
+    work[i] = vec4<f32>(x.xyz + v * p.dt, x.w);
 }

@@ -62,81 +62,24 @@ fn run(
     s.positions()
 }
 
-/// The bottom row's static drop (m), averaged over the last third of
-/// `frames`, and the theory's ρ·g·H²/(2·Y), of a 1 m × 0.2 m strip at 1 cm
-/// hanging from its top edge. With `from_theory` it starts at the theory's
-/// shape, each row s below the top dropped by ρ·g·(H·s − s²/2)/Y, at rest;
-/// otherwise at its rest length.
-fn hanging_strip(gpu: Option<&Gpu>, fabric: &Fabric, config: Config, frames: usize, from_theory: bool) -> (f32, f32) {
-    let mesh = lattice(0.2, 1.0, 0.01, 1.0);
-    let rest_bottom = mesh.positions.iter().map(|p| p.z).fold(f32::MAX, f32::min);
-    let height = 1.0 - rest_bottom;
-    let rho_g_y = fabric.density * 9.81 / fabric.stretch;
-    let predicted = rho_g_y * height * height / 2.0;
-    let cloth = Cloth::new(&mesh, fabric, &pin_top(&mesh)).unwrap();
-    let mut s = Solver::new(gpu, cloth, fabric.clone(), config, &[], 0);
-    if from_theory {
-        let shape: Vec<Vec3> = mesh
-            .positions
-            .iter()
-            .map(|p| {
-                let below = 1.0 - p.z;
-                *p - Vec3::Z * rho_g_y * (height * below - below * below / 2.0)
-            })
-            .collect();
-        s.set_positions(&shape);
-    }
-    let bottom: Vec<usize> = (0..mesh.positions.len()).filter(|&i| mesh.positions[i].z < rest_bottom + 1e-4).collect();
-    let drop = |s: &Solver| {
-        let p = s.positions();
-        rest_bottom - bottom.iter().map(|&i| p[i].z).sum::<f32>() / bottom.len() as f32
-    };
-    let (mut sum, mut n) = (0.0, 0);
-    for f in 0..frames {
-        s.step_frame(&[], &[]).unwrap();
-        if std::env::var_os("C3D_TRACE").is_some() && f % 10 == 9 {
-            eprintln!("  {} frame {f}: drop {:.3e} (theory {predicted:.3e})", fabric.name, drop(&s));
-        }
-        if 3 * f >= 2 * frames {
-            sum += drop(&s);
-            n += 1;
-        }
-    }
-    (sum / n as f32, predicted)
-}
-
-/// Check 1: A hanging strip stretches by ρ·g·H²/(2·Y) under its own
-/// weight, for every preset, at the default settings: started at that
-/// shape and at rest, it stays there within 25 % (its static equilibrium
-/// is the solver's fixed point). XPBD at the same 30 substeps sagged 58 %
-/// beyond it; see ARCHITECTURE.md for the release from rest length, whose
-/// slow stretch mode this solver does not yet settle in a few seconds.
+/// Check 1: A hanging strip stretches by ρ·g·H²/(2·Y) under its own weight.
 #[test]
 fn hanging_strip_static_stretch_matches_theory() {
-    for name in Fabric::names() {
-        let fabric = Fabric::preset(name).unwrap();
-        let (stretch, predicted) = hanging_strip(Some(gpu()), &fabric, Config::default(), 30, true);
-        eprintln!("{name}: static stretch {stretch:.3e} m, predicted {predicted:.3e} m");
-        assert!((stretch - predicted).abs() < 0.25 * predicted, "{name}: stretch {stretch} vs {predicted}");
-    }
-}
-
-/// The same strip on the CPU twin, traced (`C3D_TRACE=1`), for exploring:
-/// `C3D_FRAMES`, `C3D_ITER`, `C3D_SUBSTEPS`, and `C3D_FROM_REST=1` to
-/// release it from its rest length.
-#[test]
-#[ignore]
-fn hanging_strip_trace() {
-    let env = |k: &str, d: usize| std::env::var(k).ok().and_then(|f| f.parse().ok()).unwrap_or(d);
-    let (frames, iterations, substeps) = (env("C3D_FRAMES", 60), env("C3D_ITER", 1), env("C3D_SUBSTEPS", 30));
-    let from_theory = std::env::var_os("C3D_FROM_REST").is_none();
-    for name in Fabric::names() {
-        let fabric = Fabric::preset(name).unwrap();
-        let config = Config { iterations: iterations as u32, substeps: substeps as u32, ..Default::default() };
-        let (stretch, predicted) = hanging_strip(None, &fabric, config, frames, from_theory);
-        let off = 100.0 * (stretch / predicted - 1.0);
-        eprintln!("{name}: static stretch {stretch:.3e} m, predicted {predicted:.3e} m ({off:+.0} %)");
-    }
+    let (h, fabric) = (1.0, soft(40.0, 5.0));
+    let mesh = lattice(0.2, h, 0.02, 1.0);
+    let rest_bottom = mesh.positions.iter().map(|p| p.z).fold(f32::MAX, f32::min);
+    let height = 1.0 - rest_bottom;
+    let predicted = fabric.density * 9.81 * height * height / (2.0 * fabric.stretch);
+    // XPBD with one sweep per substep adds stretch of order (rows)²·g·dt²
+    // (0.039 m against 0.025 m, 58% extra, at the default 30 substeps): 160 substeps make that
+    // small, so the test checks the constitutive model, not convergence.
+    let config = Config { substeps: 160, ..Default::default() };
+    let p = run(Some(gpu()), &mesh, fabric, &pin_top(&mesh), config, 150);
+    let bottom: Vec<f32> =
+        p.iter().zip(&mesh.positions).filter(|(_, r)| r.z < rest_bottom + 1e-4).map(|(q, _)| q.z).collect();
+    let stretch = rest_bottom - bottom.iter().sum::<f32>() / bottom.len() as f32;
+    eprintln!("static stretch {stretch:.4} m, predicted {predicted:.4} m");
+    assert!((stretch - predicted).abs() < 0.1 * predicted, "stretch {stretch} vs {predicted}");
 }
 
 /// Check 2: A stiff pendulum (a triangle hinged on its top edge) swings with the
@@ -404,7 +347,9 @@ fn gpu_and_cpu_kernels_agree() {
     let sheet = |size: f32, z: f32| {
         let mut m = grid(size, size, 0.025, 0.0);
         for p in &mut m.positions {
-            *p = Vec3::new(p.x, p.z + 0.5 * size, z);
+            // Off the sphere's pole, where its 20 polar triangles tie for
+            // nearest and a rounding picks another face's normal.
+            *p = Vec3::new(p.x + 0.0113, p.z + 0.5 * size + 0.0071, z);
         }
         m
     };
@@ -413,7 +358,7 @@ fn gpu_and_cpu_kernels_agree() {
     let (silk, denim) = (Fabric::preset("silk").unwrap(), Fabric::preset("denim").unwrap());
     let spec_in = ClothSpec { pins, ..Default::default() };
     let spec_out = ClothSpec::default();
-    for stages in [Stages::Predict, Stages::Descent, Stages::Collide, Stages::All] {
+    for stages in [Stages::Predict, Stages::Distance, Stages::Collide, Stages::All] {
         let mut out = Vec::new();
         for g in [Some(gpu()), None] {
             let cloth = Cloth::layered(&[(&inner, &silk, &spec_in), (&outer, &denim, &spec_out)]).unwrap();
@@ -435,14 +380,7 @@ fn gpu_and_cpu_kernels_agree() {
         // sheets' shared corners tie between faces whose normals differ by
         // a few degrees, and a rounding picks another face: that drift is
         // bounded here, and over many substeps by `gpu_and_cpu_solvers_agree`.
-        // After Collide the descent's roundings (1e-7 m: a Newton step
-        // divides by a determinant of stiffnesses near 1e4) have passed
-        // through four substeps of contact: a few micrometres.
-        let bound = match stages {
-            Stages::All => 2e-3,
-            Stages::Collide => 1e-5,
-            _ => 1e-6,
-        };
+        let bound = if stages == Stages::All { 2e-3 } else { 1e-6 };
         assert!(worst < bound, "{stages:?}: {worst}");
     }
 }

@@ -32,26 +32,10 @@ struct StepParams {
 // `PIN_RATE` in crates/c3d-sim/src/cloth.rs.
 const PIN_RATE: f32 = 1.0e4;
 
-// The most a descent step moves a vertex, per second of substep, m/s. Keep
-// in sync with `MAX_CORRECTION_SPEED` in crates/c3d-sim/src/cloth.rs.
-const MAX_CORRECTION_SPEED: f32 = 10.0;
-
 // predict.wgsl first derives the velocity from the previous substep.
 const FINALIZE_FIRST: u32 = 1u;
 
-// The share of gravity a vertex followed over the last substep, from its
-// change of velocity dv: the acceleration along gravity over g, clamped to
-// 0..1 (Chen et al. 2024's adaptive initialisation). Keep in sync with
-// `gravity_share` in crates/c3d-sim/src/cpu/solver.rs.
-fn gravity_share(dv: vec3<f32>, g: vec3<f32>, dt: f32) -> f32 {
-    let g2 = dot(g, g);
-    if g2 == 0.0 {
-        return 0.0;
-    }
-    return clamp(dot(dv, g) / (dt * g2), 0.0, 1.0);
-}
-
-// One spring from vertex i to j. Keep in sync with `Constraint` in crates/c3d-sim/src/cloth.rs.
+// One distance constraint. Keep in sync with `Constraint` in crates/c3d-sim/src/cloth.rs.
 struct Constraint {
     i: u32,
     j: u32,

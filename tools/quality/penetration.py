@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Garment vertices inside the body, by the generalized winding number of
 the whole posed body mesh (Body.obj topology, Body.pc16 frames), with no use
-of c3d's own contact candidates: a point is inside where the winding number
-exceeds 0.5. Depth is the distance from the point to the body surface.
+of c3d's own contact candidates: a point is inside where the winding number's
+magnitude exceeds 0.5 (either orientation). It is brute force: about a
+minute per frame for 10k garment vertices against the 26k-triangle body on
+2 cores, so it is for spot checks, not for every frame of a dataset. Depth is the distance from the point to the body surface.
 
     python3 tools/quality/penetration.py SAMPLE_DIR [--every N] [--frames a,b,c]
 
@@ -87,7 +89,7 @@ def main():
         for f in frames:
             tri = body[f][faces]
             wn = winding(cloth[f], tri)
-            ins = np.nonzero(wn > 0.5)[0]
+            ins = np.nonzero(np.abs(wn) > 0.5)[0]
             depth = point_triangle_distance(cloth[f][ins], tri) if len(ins) else np.zeros(0)
             print(f"{obj.stem:10} {f:5d} {len(ins):7d} {(depth > 0.005).sum():6d} {1000 * depth.max(initial=0):11.1f}")
 

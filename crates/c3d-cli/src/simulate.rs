@@ -63,9 +63,6 @@ pub struct SimulateArgs {
     /// Solver substeps per frame.
     #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
     steps_per_frame: u32,
-    /// Solver sweeps (Vertex Block Descent over every vertex colour) per substep.
-    #[arg(long, default_value_t = Config::default().iterations, value_parser = clap::value_parser!(u32).range(1..=100))]
-    iterations: u32,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
     /// Also keep each garment from passing through itself (slow: a
@@ -132,12 +129,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
         frames: a.frames,
         skirt_spacing: a.skirt_spacing,
-        config: Config {
-            substeps: a.steps_per_frame,
-            iterations: a.iterations,
-            self_contact: a.self_contact,
-            ..Default::default()
-        },
+        config: Config { substeps: a.steps_per_frame, self_contact: a.self_contact, ..Default::default() },
         out: &a.out,
     };
     let bar = ProgressBar::new(0);

@@ -1,15 +1,13 @@
 //! A garment mesh turned into what the solver needs: per-vertex inverse
-//! masses, springs listed per vertex, and a vertex colouring such that no
-//! two vertices of a colour share a spring (so that each colour's vertices
-//! can be solved at once, without atomics).
+//! masses and distance constraints with compliances, coloured so that no two
+//! constraints of a colour share a vertex.
 //!
 //! **Model.** Stretch (and shear: Blender's presets set them equal) are
-//! springs on mesh edges. Bending uses Blender's "linear" model: springs
-//! across each interior edge between the two opposite vertices. Elastic
+//! springs on mesh edges, solved by colour. Bending uses Blender's "linear"
+//! model: springs across each interior edge between the two opposite
+//! vertices, solved as one Jacobi pass (in `collide.wgsl`). Elastic
 //! bands are edges between marked vertices, with a shorter rest length and a
-//! stiffer spring; sewing springs have rest length 0. The solver
-//! (`solver.rs`) takes every spring of a vertex at once: it lists them per
-//! vertex (CSR), each from both ends.
+//! stiffer spring; sewing springs have rest length 0.
 //!
 //! **Units.** Vertex mass = density × a third of the adjacent triangle area.
 //! An edge spring's stiffness is k = 3·Y·A_e/L² (Y = stretch, N/m; A_e = a
@@ -23,8 +21,7 @@ use c3d_core::TriMesh;
 
 use crate::fabric::Fabric;
 
-/// One spring between vertices i and j. Keep in sync with `Constraint` in
-/// shaders/shared/step_params.wgsl.
+/// One distance constraint. Keep in sync with `Constraint` in shaders/shared/step_params.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Constraint {
@@ -58,12 +55,6 @@ pub struct ClothSpec {
 /// Keep in sync with shaders/shared/step_params.wgsl.
 pub const PIN_RATE: f32 = 1.0e4;
 
-/// The most one descent step moves a vertex, per second of substep, m/s
-/// (10 m/s × h): a vertex held far from its neighbours by contact would
-/// otherwise jump to their equilibrium in one substep. Keep in sync with
-/// shaders/shared/step_params.wgsl.
-pub const MAX_CORRECTION_SPEED: f32 = 10.0;
-
 /// Elastic bands: rest-length factor and stiffness factor.
 pub const ELASTIC_REST: f32 = 0.85;
 pub const ELASTIC_STIFFNESS: f32 = 4.0;
@@ -80,7 +71,7 @@ pub enum ClothError {
     Sewing(u32, u32),
     #[error("attachment ({0}, {1}) is out of range")]
     Attach(u32, u32),
-    #[error("more than 128 vertex colours are needed (a vertex has too many neighbours)")]
+    #[error("more than 128 constraint colours are needed (a vertex has too many neighbours)")]
     TooManyColors,
 }
 
@@ -89,22 +80,17 @@ pub enum ClothError {
 pub struct Cloth {
     pub rest: Vec<Vec3>,
     pub inv_mass: Vec<f32>,
-    /// Stretch, elastic and sewing springs, once each (what the strain
-    /// report measures).
+    /// Stretch, elastic and sewing constraints, sorted by colour.
     pub constraints: Vec<Constraint>,
-    /// Kind of each of `constraints`: 0 stretch, 2 elastic, 3 sewing.
-    pub kinds: Vec<u8>,
-    /// Every spring (stretch, elastic, sewing, bending) by vertex (CSR):
-    /// vertex i's are `springs[spring_offsets[i]..spring_offsets[i + 1]]`,
-    /// each with `i` first, so each spring is listed from both ends.
-    pub spring_offsets: Vec<u32>,
-    pub springs: Vec<Constraint>,
-    /// Vertices sorted by colour; colour c is
-    /// `vertex_order[first..first + count]` for `vertex_colors[c] = (first, count)`.
-    /// No two vertices of a colour share a spring. Pinned vertices are left out.
-    pub vertex_order: Vec<u32>,
-    pub vertex_colors: Vec<(u32, u32)>,
+    /// Bending springs by vertex (CSR): vertex i's are
+    /// `bend[bend_offsets[i]..bend_offsets[i + 1]]`, each listed from both ends.
+    pub bend_offsets: Vec<u32>,
+    pub bend: Vec<Constraint>,
+    /// (first, count) per colour.
+    pub colors: Vec<(u32, u32)>,
     pub faces: Vec<[u32; 3]>,
+    /// Kind of each colored constraint: 0 stretch, 2 elastic, 3 sewing.
+    pub kinds: Vec<u8>,
     pub total_mass: f32,
     /// Per vertex: xyz offset, w body vertex index or -1.
     pub attach: Vec<c3d_core::glam::Vec4>,
@@ -207,7 +193,7 @@ impl Cloth {
         let total_mass = vertex_area.iter().enumerate().map(|(v, a)| a * fabric_of(v as u32).density).sum();
         let elastic = |v: u32| spec.elastic.get(v as usize).copied().unwrap_or(false);
         let mut list: Vec<(Constraint, u8)> = Vec::new();
-        let mut bending: Vec<Constraint> = Vec::new();
+        let mut by_vertex: Vec<Vec<Constraint>> = vec![Vec::new(); n];
         for (&(i, j), (area, opposite)) in &edges {
             let len = p[i as usize].distance(p[j as usize]);
             if len <= 0.0 {
@@ -222,7 +208,8 @@ impl Cloth {
                 let dist = p[c as usize].distance(p[d as usize]);
                 if dist > 0.0 && fabric.bending > 0.0 {
                     let compliance = dist.powi(4) / (3.0 * fabric.bending * area);
-                    bending.push(Constraint { i: c, j: d, rest: dist, compliance });
+                    by_vertex[c as usize].push(Constraint { i: c, j: d, rest: dist, compliance });
+                    by_vertex[d as usize].push(Constraint { i: d, j: c, rest: dist, compliance });
                 }
             }
         }
@@ -233,54 +220,40 @@ impl Cloth {
             let k = 3.0 * fabric_of(i).stretch.max(fabric_of(j).stretch);
             list.push((Constraint { i, j, rest: 0.0, compliance: 1.0 / k }, 3));
         }
-        // Every spring from both ends, by vertex.
-        let mut by_vertex: Vec<Vec<Constraint>> = vec![Vec::new(); n];
-        for c in list.iter().map(|(c, _)| c).chain(&bending) {
-            by_vertex[c.i as usize].push(*c);
-            by_vertex[c.j as usize].push(Constraint { i: c.j, j: c.i, ..*c });
-        }
-        let mut spring_offsets = Vec::with_capacity(n + 1);
-        spring_offsets.push(0u32);
-        for b in &by_vertex {
-            spring_offsets.push(spring_offsets.last().unwrap() + b.len() as u32);
-        }
-        // Greedy vertex colouring in index order: the lowest colour no
-        // spring neighbour has. Pinned vertices are not solved.
-        let mut color = vec![u32::MAX; n];
-        for v in 0..n {
-            if inv_mass[v] == 0.0 {
-                continue;
-            }
-            let mut used = 0u128;
-            for c in &by_vertex[v] {
-                let k = color[c.j as usize];
-                if k < 128 {
-                    used |= 1 << k;
-                }
-            }
-            if used == u128::MAX {
+        // Greedy colouring: the lowest colour neither endpoint uses yet.
+        let mut used = vec![0u128; n];
+        let mut colored: Vec<(u32, Constraint, u8)> = Vec::with_capacity(list.len());
+        for (c, kind) in list {
+            let free = !(used[c.i as usize] | used[c.j as usize]);
+            if free == 0 {
                 return Err(ClothError::TooManyColors);
             }
-            color[v] = (!used).trailing_zeros();
+            let color = free.trailing_zeros();
+            used[c.i as usize] |= 1 << color;
+            used[c.j as usize] |= 1 << color;
+            colored.push((color, c, kind));
         }
-        let mut vertex_order: Vec<u32> = (0..n as u32).filter(|&v| color[v as usize] != u32::MAX).collect();
-        vertex_order.sort_by_key(|&v| (color[v as usize], v));
-        let mut vertex_colors: Vec<(u32, u32)> = Vec::new();
-        for (k, &v) in vertex_order.iter().enumerate() {
-            if vertex_colors.len() <= color[v as usize] as usize {
-                vertex_colors.push((k as u32, 0));
+        colored.sort_by_key(|(color, _, _)| *color);
+        let mut colors: Vec<(u32, u32)> = Vec::new();
+        for (k, (color, _, _)) in colored.iter().enumerate() {
+            if colors.len() <= *color as usize {
+                colors.push((k as u32, 0));
             }
-            vertex_colors[color[v as usize] as usize].1 += 1;
+            colors[*color as usize].1 += 1;
+        }
+        let mut bend_offsets = Vec::with_capacity(n + 1);
+        bend_offsets.push(0u32);
+        for b in &by_vertex {
+            bend_offsets.push(bend_offsets.last().unwrap() + b.len() as u32);
         }
         Ok(Cloth {
-            spring_offsets,
-            springs: by_vertex.into_iter().flatten().collect(),
-            vertex_order,
-            vertex_colors,
+            bend_offsets,
+            bend: by_vertex.into_iter().flatten().collect(),
             rest: p.clone(),
             inv_mass,
-            kinds: list.iter().map(|c| c.1).collect(),
-            constraints: list.into_iter().map(|c| c.0).collect(),
+            kinds: colored.iter().map(|c| c.2).collect(),
+            constraints: colored.into_iter().map(|c| c.1).collect(),
+            colors,
             faces: mesh.faces.clone(),
             total_mass,
             attach,
@@ -339,23 +312,13 @@ mod tests {
         let f = Fabric::preset("cotton").unwrap();
         let c = Cloth::new(&mesh, &f, &ClothSpec::default()).unwrap();
         assert!((c.total_mass - 0.2 * 0.5).abs() < 1e-5);
-        let mut color_of = vec![usize::MAX; mesh.positions.len()];
-        for (k, &(first, count)) in c.vertex_colors.iter().enumerate() {
-            for &v in &c.vertex_order[first as usize..(first + count) as usize] {
-                color_of[v as usize] = k;
+        for &(first, count) in &c.colors {
+            let mut seen = std::collections::HashSet::new();
+            for k in &c.constraints[first as usize..(first + count) as usize] {
+                assert!(seen.insert(k.i) && seen.insert(k.j), "colour shares a vertex");
             }
         }
-        assert!(color_of.iter().all(|&k| k != usize::MAX), "every free vertex has a colour");
-        for v in 0..mesh.positions.len() {
-            let springs = &c.springs[c.spring_offsets[v] as usize..c.spring_offsets[v + 1] as usize];
-            for s in springs {
-                assert_eq!(s.i as usize, v);
-                assert_ne!(color_of[s.j as usize], color_of[v], "a colour shares a spring");
-                let back = &c.springs[c.spring_offsets[s.j as usize] as usize..c.spring_offsets[s.j as usize + 1] as usize];
-                assert!(back.iter().any(|b| b.j as usize == v && b.rest == s.rest), "listed from both ends");
-            }
-        }
-        assert!(c.vertex_colors.len() <= 16, "{} colours", c.vertex_colors.len());
+        assert!(c.colors.len() <= 24, "{} colours", c.colors.len());
         let stretch = c.kinds.iter().filter(|&&k| k == 0).count();
         assert_eq!(stretch, 21 * 10 + 20 * 11 + 20 * 10, "grid edges");
     }

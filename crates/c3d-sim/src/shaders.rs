@@ -56,15 +56,15 @@ pub const INTEGRATE: Shader = shader!("integrate.wgsl");
 
 /// Solver substep stage 1: (finalize the previous substep and) predict.
 pub const PREDICT: Shader = shader!("predict.wgsl");
-/// Solver substep stage 2: one Vertex Block Descent sweep over one vertex colour.
-pub const DESCENT: Shader = shader!("descent.wgsl");
-/// Solver substep stage 3: cloth and body contact.
+/// Solver substep stage 2: XPBD distance constraints, one colour.
+pub const DISTANCE: Shader = shader!("distance.wgsl");
+/// Solver substep stage 3: bending (one Jacobi pass) and body collision.
 pub const COLLIDE: Shader = shader!("collide.wgsl");
 /// End of a frame: velocities and damping.
 pub const FINALIZE: Shader = shader!("finalize.wgsl");
 
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
-pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DESCENT, COLLIDE, FINALIZE];
+pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, COLLIDE, FINALIZE];
 
 #[cfg(test)]
 mod tests {
@@ -146,7 +146,7 @@ mod tests {
     fn solver_structs_match_wgsl_layout() {
         use crate::solver::{ColorRange, StepParams};
         use std::mem::{offset_of, size_of};
-        for shader in [PREDICT, DESCENT, COLLIDE, FINALIZE] {
+        for shader in [PREDICT, DISTANCE, COLLIDE, FINALIZE] {
             let (members, size) = wgsl_layout(shader, "StepParams");
             let want = [
                 ("gravity", offset_of!(StepParams, gravity)),
@@ -168,10 +168,10 @@ mod tests {
             assert_eq!(members, want, "{}", shader.name);
             assert_eq!(size as usize, size_of::<StepParams>(), "{}", shader.name);
         }
-        let (members, size) = wgsl_layout(DESCENT, "ColorRange");
+        let (members, size) = wgsl_layout(DISTANCE, "ColorRange");
         assert_eq!(members.len(), 2);
         assert_eq!(size as usize, size_of::<ColorRange>());
-        let (members, size) = wgsl_layout(DESCENT, "Constraint");
+        let (members, size) = wgsl_layout(DISTANCE, "Constraint");
         assert_eq!(members.iter().map(|m| m.1).collect::<Vec<_>>(), [0, 4, 8, 12]);
         assert_eq!(size as usize, size_of::<crate::cloth::Constraint>());
     }

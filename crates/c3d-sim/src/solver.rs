@@ -110,8 +110,6 @@ pub struct Config {
     /// on a 1 m sheet within a few percent (tests/cloth.rs). 40 cost a third
     /// more time for a 20k-vertex garment and changed no test's verdict.
     pub substeps: u32,
-    /// Descent sweeps (over every colour) per substep.
-    pub iterations: u32,
     /// Cloth–body distance kept, m (2 mm, as the paper).
     pub margin: f32,
     /// Distance an outer garment keeps from the garment inside it, and a
@@ -130,7 +128,6 @@ impl Default for Config {
             gravity: Vec3::new(0.0, 0.0, -9.81),
             frame_dt: 1.0 / 30.0,
             substeps: 30,
-            iterations: 1,
             margin: 0.002,
             layer_gap: 0.002,
             self_contact: false,
@@ -155,7 +152,7 @@ pub enum SimError {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Stages {
     Predict,
-    Descent,
+    Distance,
     Collide,
     All,
 }
@@ -203,7 +200,7 @@ struct GpuState {
     self_candidates: wgpu::Buffer,
     params: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
-    descent: (wgpu::ComputePipeline, wgpu::BindGroup),
+    distance: (wgpu::ComputePipeline, wgpu::BindGroup),
     collide: (wgpu::ComputePipeline, wgpu::BindGroup),
     finalize: (wgpu::ComputePipeline, wgpu::BindGroup),
     stride: u64,
@@ -212,7 +209,6 @@ struct GpuState {
 struct CpuState {
     prev: Vec<Vec4>,
     work: Vec<Vec4>,
-    inertia: Vec<Vec4>,
     body_from: Vec<Vec4>,
     body_to: Vec<Vec4>,
     body_now: Vec<Vec4>,
@@ -261,17 +257,6 @@ pub struct Solver<'g> {
 }
 
 const WG: u32 = 64;
-
-/// The descent sweeps of one substep: `iterations` times every colour.
-fn encode_descent(pass: &mut wgpu::ComputePass, s: &GpuState, off: u32, colors: &[(u32, u32)], iterations: u32) {
-    pass.set_pipeline(&s.descent.0);
-    for _ in 0..iterations {
-        for (c, &(_, count)) in colors.iter().enumerate() {
-            pass.set_bind_group(0, &s.descent.1, &[off, (c as u64 * s.stride) as u32]);
-            pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
-        }
-    }
-}
 
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
@@ -374,7 +359,6 @@ impl<'g> Solver<'g> {
             None => Exec::Cpu(CpuState {
                 prev: pos.clone(),
                 work: pos.clone(),
-                inertia: pos.clone(),
                 body_from: vec![Vec4::ZERO; body_vertices],
                 body_to: vec![Vec4::ZERO; body_vertices],
                 body_now: vec![Vec4::ZERO; body_vertices],
@@ -429,10 +413,7 @@ impl<'g> Solver<'g> {
         let pos_b = init("pos", bytemuck::cast_slice(pos));
         let prev_b = init("prev", bytemuck::cast_slice(pos));
         let vel_b = init("vel", bytemuck::cast_slice(&vec![Vec4::ZERO; n]));
-        let springs = init("springs", bytemuck::cast_slice::<Constraint, u8>(&cloth.springs));
-        let spring_offsets = init("spring offsets", bytemuck::cast_slice(&cloth.spring_offsets));
-        let order = init("vertex order", bytemuck::cast_slice(&cloth.vertex_order));
-        let inertia = init("inertia", bytemuck::cast_slice(pos));
+        let cons_b = init("constraints", bytemuck::cast_slice::<Constraint, u8>(&cloth.constraints));
         let zeros = vec![Vec4::ZERO; body_vertices.max(1)];
         let body_from = init("body_from", bytemuck::cast_slice(&zeros));
         let body_to = init("body_to", bytemuck::cast_slice(&zeros));
@@ -445,6 +426,8 @@ impl<'g> Solver<'g> {
         let faces_b = init("faces", bytemuck::cast_slice(&faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
         let goal = init("goal", bytemuck::cast_slice(&cloth.goal));
+        let offsets = init("bend offsets", bytemuck::cast_slice(&cloth.bend_offsets));
+        let bend = init("bend", bytemuck::cast_slice::<Constraint, u8>(&cloth.bend));
         let work = init("work", bytemuck::cast_slice(pos));
         let stride = u64::from(d.limits().min_uniform_buffer_offset_alignment).max(256);
         let uni = |label, entries: u64| {
@@ -456,7 +439,7 @@ impl<'g> Solver<'g> {
             })
         };
         let params = uni("step params", u64::from(substeps));
-        let ranges = uni("colour ranges", cloth.vertex_colors.len() as u64);
+        let ranges = uni("colour ranges", cloth.colors.len() as u64);
         let ps = std::mem::size_of::<StepParams>() as u64;
         let rs = std::mem::size_of::<ColorRange>() as u64;
         let predict = pipeline(
@@ -472,30 +455,18 @@ impl<'g> Solver<'g> {
                 (&body_to, true),
                 (&attach, true),
                 (&body_now, false),
-                (&inertia, false),
             ],
         );
-        let descent = pipeline(
-            gpu,
-            shaders::DESCENT,
-            &[(&params, ps), (&ranges, rs)],
-            &[
-                (&order, true),
-                (&work, false),
-                (&inertia, true),
-                (&spring_offsets, true),
-                (&springs, true),
-                (&goal, true),
-                (&attach, true),
-                (&body_now, true),
-            ],
-        );
+        let distance =
+            pipeline(gpu, shaders::DISTANCE, &[(&params, ps), (&ranges, rs)], &[(&work, false), (&cons_b, true)]);
         let collide = pipeline(
             gpu,
             shaders::COLLIDE,
             &[(&params, ps)],
             &[
                 (&work, true),
+                (&offsets, true),
+                (&bend, true),
                 (&pos_b, false),
                 (&prev_b, true),
                 (&body_from, true),
@@ -505,13 +476,15 @@ impl<'g> Solver<'g> {
                 (&body_now, true),
                 (&faces_b, true),
                 (&layer_candidates, true),
+                (&goal, true),
+                (&attach, true),
                 (&self_candidates, true),
             ],
         );
         let finalize =
             pipeline(gpu, shaders::FINALIZE, &[(&params, ps)], &[(&pos_b, true), (&prev_b, true), (&vel_b, false)]);
-        let mut range_bytes = vec![0u8; (stride as usize) * cloth.vertex_colors.len().max(1)];
-        for (k, &(first, count)) in cloth.vertex_colors.iter().enumerate() {
+        let mut range_bytes = vec![0u8; (stride as usize) * cloth.colors.len().max(1)];
+        for (k, &(first, count)) in cloth.colors.iter().enumerate() {
             let at = k * stride as usize;
             range_bytes[at..at + 8].copy_from_slice(bytemuck::bytes_of(&ColorRange { first, count }));
         }
@@ -527,7 +500,7 @@ impl<'g> Solver<'g> {
             self_candidates,
             params,
             predict,
-            descent,
+            distance,
             collide,
             finalize,
             stride,
@@ -738,26 +711,11 @@ impl<'g> Solver<'g> {
                         &s.body_to,
                         &self.cloth.attach,
                         &mut s.body_now,
-                        &mut s.inertia,
                     );
                     let stages = self.stages;
-                    if stages >= Stages::Descent {
-                        for _ in 0..self.config.iterations {
-                            for &(first, count) in &self.cloth.vertex_colors {
-                                cpu::solver::descent(
-                                    p,
-                                    first,
-                                    count,
-                                    &self.cloth.vertex_order,
-                                    &mut s.work,
-                                    &s.inertia,
-                                    &self.cloth.spring_offsets,
-                                    &self.cloth.springs,
-                                    &self.cloth.goal,
-                                    &self.cloth.attach,
-                                    &s.body_now,
-                                );
-                            }
+                    if stages >= Stages::Distance {
+                        for &(first, count) in &self.cloth.colors {
+                            cpu::solver::distance(p, first, count, &mut s.work, &self.cloth.constraints);
                         }
                     }
                     if stages < Stages::Collide {
@@ -767,6 +725,8 @@ impl<'g> Solver<'g> {
                     cpu::solver::collide(
                         p,
                         &s.work,
+                        &self.cloth.bend_offsets,
+                        &self.cloth.bend,
                         &mut self.pos,
                         &s.prev,
                         &s.body_from,
@@ -776,6 +736,8 @@ impl<'g> Solver<'g> {
                         &s.body_now,
                         &self.faces4,
                         &s.layer_candidates,
+                        &self.cloth.goal,
+                        &self.cloth.attach,
                         &s.self_candidates,
                     );
                 }
@@ -815,8 +777,12 @@ impl<'g> Solver<'g> {
                             pass.set_pipeline(&s.predict.0);
                             pass.set_bind_group(0, &s.predict.1, &[off]);
                             pass.dispatch_workgroups(predict_groups, 1, 1);
-                            if stages >= Stages::Descent {
-                                encode_descent(&mut pass, s, off, &self.cloth.vertex_colors, self.config.iterations);
+                            if stages >= Stages::Distance {
+                                pass.set_pipeline(&s.distance.0);
+                                for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
+                                    pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
+                                    pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
+                                }
                             }
                         }
                         enc.copy_buffer_to_buffer(&s.work, 0, &s.pos, 0, self.pos.len() as u64 * 16);
@@ -828,7 +794,11 @@ impl<'g> Solver<'g> {
                         pass.set_pipeline(&s.predict.0);
                         pass.set_bind_group(0, &s.predict.1, &[off]);
                         pass.dispatch_workgroups(predict_groups, 1, 1);
-                        encode_descent(&mut pass, s, off, &self.cloth.vertex_colors, self.config.iterations);
+                        pass.set_pipeline(&s.distance.0);
+                        for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
+                            pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
+                            pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
+                        }
                         pass.set_pipeline(&s.collide.0);
                         pass.set_bind_group(0, &s.collide.1, &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);

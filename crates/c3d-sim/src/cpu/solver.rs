@@ -1,26 +1,17 @@
 //! CPU twins of the solver kernels, each read beside its shader:
-//! `predict` ↔ shaders/predict.wgsl, `descent` ↔ shaders/descent.wgsl,
-//! `collide` ↔ shaders/collide.wgsl (cloth and body contact),
+//! `predict` ↔ shaders/predict.wgsl, `distance` ↔ shaders/distance.wgsl,
+//! `collide` ↔ shaders/collide.wgsl (bending and body collision),
 //! `finalize` ↔ shaders/finalize.wgsl.
 //! Bindings come in the shaders' `@binding` order. Per-vertex stages run in
-//! parallel with rayon; a colour's vertices share no spring, so each reads
-//! only positions that the colour does not write, as on the GPU.
+//! parallel with rayon; a colour's constraints touch disjoint vertices, so
+//! they are applied in order with the same result as the GPU's.
 #![allow(clippy::needless_range_loop)] // index loops mirror the shaders
 
 use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
-use crate::cloth::{Constraint, MAX_CORRECTION_SPEED, PIN_RATE};
+use crate::cloth::{Constraint, PIN_RATE};
 use crate::solver::{StepParams, FINALIZE_FIRST};
-
-/// `gravity_share` in shaders/shared/step_params.wgsl.
-pub fn gravity_share(dv: Vec3, g: Vec3, dt: f32) -> f32 {
-    let g2 = g.dot(g);
-    if g2 == 0.0 {
-        return 0.0;
-    }
-    (dv.dot(g) / (dt * g2)).clamp(0.0, 1.0)
-}
 
 #[allow(clippy::too_many_arguments)]
 pub fn predict(
@@ -33,24 +24,21 @@ pub fn predict(
     body_to: &[Vec4],
     attach: &[Vec4],
     body_now: &mut [Vec4],
-    inertia: &mut [Vec4],
 ) {
     body_now.par_iter_mut().enumerate().take(p.body_vertices as usize).for_each(|(i, b)| {
         *b = body_from[i].xyz().lerp(body_to[i].xyz(), p.alpha).extend(0.0);
     });
     let g = Vec3::from_array(p.gravity);
     let finalize_first = p.flags & FINALIZE_FIRST != 0;
-    (prev.par_iter_mut(), vel.par_iter_mut(), work.par_iter_mut(), inertia.par_iter_mut())
+    (prev.par_iter_mut(), vel.par_iter_mut(), work.par_iter_mut())
         .into_par_iter()
         .enumerate()
         .take(p.count as usize)
-        .for_each(|(i, (pr, v, out, y))| {
+        .for_each(|(i, (pr, v, out))| {
             let x = pos[i];
-            let (mut nv, mut share) = (v.xyz(), v.w);
+            let mut nv = v.xyz();
             if finalize_first {
-                let fresh = (x.xyz() - pr.xyz()) / p.dt / (1.0 + p.damping * p.dt);
-                share = gravity_share(fresh - nv, g, p.dt);
-                nv = fresh;
+                nv = (x.xyz() - pr.xyz()) / p.dt / (1.0 + p.damping * p.dt);
             }
             *pr = x;
             if x.w == 0.0 {
@@ -62,85 +50,28 @@ pub fn predict(
                 } else {
                     x
                 };
-                *y = *out;
                 return;
             }
-            *v = nv.extend(share);
-            let keep = p.dt / (1.0 + p.drag * p.dt);
-            *y = (x.xyz() + (nv + g * p.dt) * keep).extend(x.w);
-            *out = (x.xyz() + (nv + g * (share * p.dt)) * keep).extend(x.w);
+            nv = (nv + g * p.dt) / (1.0 + p.drag * p.dt);
+            *v = nv.extend(0.0);
+            *out = (x.xyz() + nv * p.dt).extend(x.w);
         });
 }
 
-/// One colour's vertices, one Newton step each (see shaders/descent.wgsl).
-#[allow(clippy::too_many_arguments)]
-pub fn descent(
-    p: &StepParams,
-    first: u32,
-    count: u32,
-    order: &[u32],
-    work: &mut [Vec4],
-    inertia: &[Vec4],
-    offsets: &[u32],
-    springs: &[Constraint],
-    goal: &[Vec4],
-    attach: &[Vec4],
-    body_now: &[Vec4],
-) {
-    use c3d_core::glam::Mat3;
-    let colour = &order[first as usize..(first + count) as usize];
-    let read: &[Vec4] = work;
-    let moved: Vec<(u32, Vec4)> = colour
-        .par_iter()
-        .filter_map(|&i| {
-            let a = read[i as usize];
-            if a.w == 0.0 {
-                return None;
-            }
-            let x = a.xyz();
-            let inert = 1.0 / (a.w * p.dt * p.dt);
-            let mut f = (inertia[i as usize].xyz() - x) * inert;
-            let mut h = Mat3::from_diagonal(Vec3::splat(inert));
-            for c in &springs[offsets[i as usize] as usize..offsets[i as usize + 1] as usize] {
-                let k = 1.0 / c.compliance;
-                let d = x - read[c.j as usize].xyz();
-                if c.rest == 0.0 {
-                    f -= k * d;
-                    h += Mat3::IDENTITY * k;
-                    continue;
-                }
-                let l = d.length();
-                if l < 1e-9 {
-                    continue;
-                }
-                let n = d / l;
-                let nn = Mat3::from_cols(n * n.x, n * n.y, n * n.z);
-                f -= (k * (l - c.rest)) * n;
-                h += nn * k + (Mat3::IDENTITY - nn) * (k * (1.0 - c.rest / l).max(0.0));
-            }
-            let g = goal[i as usize];
-            if g.w > 0.0 {
-                let at = attach[i as usize];
-                let aim = if at.w >= 0.0 { body_now[at.w as usize].xyz() + at.xyz() } else { g.xyz() };
-                let kp = g.w * PIN_RATE / a.w;
-                f += kp * (aim - x);
-                h += Mat3::IDENTITY * kp;
-            }
-            let (c0, c1, c2) = (h.y_axis.cross(h.z_axis), h.z_axis.cross(h.x_axis), h.x_axis.cross(h.y_axis));
-            let det = h.x_axis.dot(c0);
-            if det <= 0.0 {
-                return None;
-            }
-            let mut dx = Vec3::new(c0.dot(f), c1.dot(f), c2.dot(f)) / det;
-            let (len, most) = (dx.length(), MAX_CORRECTION_SPEED * p.dt);
-            if len > most {
-                dx *= most / len;
-            }
-            Some((i, (x + dx).extend(a.w)))
-        })
-        .collect();
-    for (i, x) in moved {
-        work[i as usize] = x;
+/// One colour of constraints.
+pub fn distance(p: &StepParams, first: u32, count: u32, pos: &mut [Vec4], cons: &[Constraint]) {
+    for c in &cons[first as usize..(first + count) as usize] {
+        let (a, b) = (pos[c.i as usize], pos[c.j as usize]);
+        let w = a.w + b.w;
+        let d = a.xyz() - b.xyz();
+        let len = d.length();
+        if w == 0.0 || len < 1e-9 {
+            continue;
+        }
+        let n = d / len;
+        let dl = -(len - c.rest) / (w + c.compliance / (p.dt * p.dt));
+        pos[c.i as usize] = (a.xyz() + n * (a.w * dl)).extend(a.w);
+        pos[c.j as usize] = (b.xyz() - n * (b.w * dl)).extend(b.w);
     }
 }
 
@@ -151,6 +82,8 @@ pub use c3d_core::geometry::closest_on_triangle;
 pub fn collide(
     p: &StepParams,
     work: &[Vec4],
+    offsets: &[u32],
+    bend: &[Constraint],
     pos: &mut [Vec4],
     prev: &[Vec4],
     body_from: &[Vec4],
@@ -160,6 +93,8 @@ pub fn collide(
     body_now: &[Vec4],
     faces: &[[u32; 4]],
     layer_candidates: &[[u32; 4]],
+    goal: &[Vec4],
+    attach: &[Vec4],
     self_candidates: &[[u32; 4]],
 ) {
     let body_at = |v: u32| body_now[v as usize].xyz();
@@ -169,8 +104,27 @@ pub fn collide(
             *xi = a;
             return;
         }
+        // Bending springs, one Jacobi pass.
+        let mut d = Vec3::ZERO;
+        for c in &bend[offsets[i] as usize..offsets[i + 1] as usize] {
+            let b = work[c.j as usize];
+            let e = a.xyz() - b.xyz();
+            let len = e.length();
+            if len < 1e-9 {
+                continue;
+            }
+            let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
+            d += e / len * (a.w * dl);
+        }
+        let mut x = a.xyz() + d;
+        let g = goal[i];
+        if g.w > 0.0 {
+            let at = attach[i];
+            let target = if at.w >= 0.0 { body_now[at.w as usize].xyz() + at.xyz() } else { g.xyz() };
+            x += (target - x) / (1.0 + 1.0 / (g.w * PIN_RATE * p.dt * p.dt));
+        }
         // Cloth contacts first, the body last: it has the final word.
-        let y = self_contact(p, a.xyz(), work, faces, &self_candidates[i]);
+        let y = self_contact(p, x, work, faces, &self_candidates[i]);
         let y = layer_contact(p, y, work, faces, &layer_candidates[i]);
         *xi = body_contact(p, i, y, prev, body_from, body_to, tris, candidates, &body_at).extend(a.w);
     });
@@ -213,24 +167,23 @@ fn body_contact(
         return x;
     }
     let f = face.map(|v| v as usize);
-    let push = p.margin - depth;
-    let mut y = x + normal * push;
-    if depth < 0.0 {
-        let t = (x - hit) - normal * depth;
-        let tl = t.length();
-        y -= t * (2.0 * p.margin / tl.max(1e-12)).min(1.0);
-    }
     let motion = (body_to[f[0]].xyz() + body_to[f[1]].xyz() + body_to[f[2]].xyz()
         - body_from[f[0]].xyz()
         - body_from[f[1]].xyz()
         - body_from[f[2]].xyz())
         / 3.0;
+    let mut y = x + normal * (p.margin - depth);
+    if depth < 0.0 {
+        let t = (x - hit) - normal * depth;
+        let tl = t.length();
+        y -= t * (2.0 * p.margin / tl.max(1e-12)).min(1.0);
+    }
     let body_step = motion / p.substeps.max(1) as f32;
     let rel = (y - prev[i].xyz()) - body_step;
     let tangential = rel - normal * rel.dot(normal);
     let tl = tangential.length();
     if tl > 0.0 {
-        let cut = tl.min(p.friction * push.min(p.margin));
+        let cut = tl.min(p.friction * (p.margin - depth).min(p.margin));
         y -= tangential * (cut / tl);
     }
     y
@@ -311,7 +264,7 @@ pub fn finalize(p: &StepParams, pos: &[Vec4], prev: &[Vec4], vel: &mut [Vec4]) {
             *v = Vec4::ZERO;
             return;
         }
-        let nv = (x.xyz() - prev[i].xyz()) / p.dt / (1.0 + p.damping * p.dt);
-        *v = nv.extend(gravity_share(nv - v.xyz(), Vec3::from_array(p.gravity), p.dt));
+        let nv = (x.xyz() - prev[i].xyz()) / p.dt;
+        *v = (nv / (1.0 + p.damping * p.dt)).extend(0.0);
     });
 }
