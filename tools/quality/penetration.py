@@ -2,9 +2,10 @@
 """Garment vertices inside the body, by the generalized winding number of
 the whole posed body mesh (Body.obj topology, Body.pc16 frames), with no use
 of c3d's own contact candidates: a point is inside where the winding number's
-magnitude exceeds 0.5 (either orientation). It is brute force: about a
-minute per frame for 10k garment vertices against the 26k-triangle body on
-2 cores, so it is for spot checks, not for every frame of a dataset. Depth is the distance from the point to the body surface.
+magnitude exceeds 0.5 (either orientation). Depth is the distance from the
+point to the body surface. It is brute force: about a minute per frame for
+10k garment vertices against the 26k-triangle body on 2 cores, so it is for
+spot checks, not for every frame of a dataset.
 
     python3 tools/quality/penetration.py SAMPLE_DIR [--every N] [--frames a,b,c]
 
@@ -45,6 +46,13 @@ def winding(points, tri, chunk=128):
     return out
 
 
+def segment_distance(q, x, y):
+    """Distance from points q (P, 1, 3) to segments x-y (1, T, 3): (P, T)."""
+    e = y - x
+    t = np.einsum("ptk,ptk->pt", q - x, e) / np.maximum(np.einsum("ptk,ptk->pt", e, e), 1e-30)
+    return np.linalg.norm(q - (x + np.clip(t, 0, 1)[..., None] * e), axis=-1)
+
+
 def point_triangle_distance(p, tri):
     """Distance from each point (P, 3) to the nearest of triangles (T, 3, 3), brute force."""
     best = np.full(len(p), np.inf)
@@ -52,7 +60,8 @@ def point_triangle_distance(p, tri):
         a, b, c = (tri[t:t + 4096, k][None] for k in range(3))
         q = p[:, None]
         ab, ac, aq = b - a, c - a, q - a
-        # Project onto the plane, clamp barycentrics roughly by checking edges too.
+        # Exact: the distance to the plane where the projection falls inside
+        # the triangle (barycentrics), else the nearest of its three edges.
         n = np.cross(ab, ac)
         nn = np.maximum(np.einsum("ptk,ptk->pt", n, n), 1e-30)
         dplane = np.abs(np.einsum("ptk,ptk->pt", aq, n)) / np.sqrt(nn)
@@ -60,13 +69,8 @@ def point_triangle_distance(p, tri):
         w = np.einsum("ptk,ptk->pt", np.cross(ab, aq), n) / nn
         inside = (u >= 0) & (w >= 0) & (u + w <= 1)
         d = np.where(inside, dplane, np.inf)
-
-        def seg(x, y):
-            e = y - x
-            t_ = np.clip(np.einsum("ptk,ptk->pt", q - x, e) / np.maximum(np.einsum("ptk,ptk->pt", e, e), 1e-30), 0, 1)
-            return np.linalg.norm(q - (x + t_[..., None] * e), axis=-1)
-
-        d = np.minimum(d, np.minimum(seg(a, b), np.minimum(seg(b, c), seg(c, a))))
+        for x, y in ((a, b), (b, c), (c, a)):
+            d = np.minimum(d, segment_distance(q, x, y))
         best = np.minimum(best, d.min(axis=1))
     return best
 

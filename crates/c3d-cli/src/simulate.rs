@@ -144,8 +144,8 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     bar.finish_and_clear();
     let report = report?;
     let worst_inside = report.quality.iter().map(|q| q.q.inside_body).max().unwrap_or(0);
-    let deepest = report.quality.iter().map(|q| q.q.deepest_inside).fold(0.0, f32::max);
     let most = |f: fn(&c3d::sim::FrameQuality) -> f32| report.quality.iter().map(|q| f(&q.q)).fold(0.0, f32::max);
+    let deepest = most(|q| q.deepest_inside);
     let (strain, p99, p999, mean) =
         (most(|q| q.max_strain), most(|q| q.p99_strain), most(|q| q.p999_strain), most(|q| q.mean_strain));
     let layers = report.quality.iter().map(|q| q.q.inside_inner).max().unwrap_or(0);
