@@ -70,11 +70,8 @@ fn hanging_strip_static_stretch_matches_theory() {
     let rest_bottom = mesh.positions.iter().map(|p| p.z).fold(f32::MAX, f32::min);
     let height = 1.0 - rest_bottom;
     let predicted = fabric.density * 9.81 * height * height / (2.0 * fabric.stretch);
-    // XPBD with one sweep per substep adds stretch of order (rows)²·g·dt²
-    // (0.039 m against 0.025 m, 58% extra, at the default 30 substeps): 160 substeps make that
-    // small, so the test checks the constitutive model, not convergence.
-    let config = Config { substeps: 160, ..Default::default() };
-    let p = run(Some(gpu()), &mesh, fabric, &pin_top(&mesh), config, 150);
+    // At the defaults.
+    let p = run(Some(gpu()), &mesh, fabric, &pin_top(&mesh), Config::default(), 150);
     let bottom: Vec<f32> =
         p.iter().zip(&mesh.positions).filter(|(_, r)| r.z < rest_bottom + 1e-4).map(|(q, _)| q.z).collect();
     let stretch = rest_bottom - bottom.iter().sum::<f32>() / bottom.len() as f32;
@@ -335,11 +332,12 @@ fn gpu_and_cpu_solvers_agree() {
 }
 
 /// Check 8, kernel by kernel: each substep cut after predict, after the
-/// stretch sweep, after bending + collision (with body contact, layering
-/// and soft pins all active), and the whole step with finalize; GPU and CPU
-/// twin agree within 1e-6 m (a few float roundings at 0.2 m) at every cut.
-/// Over many substeps contact decisions amplify single roundings (0.2 mm
-/// after 60 substeps here); `gpu_and_cpu_solvers_agree` bounds that case.
+/// implicit solve, after bending + collision (with body contact, layering
+/// and soft pins all active), and the whole step with finalize. Every frame
+/// the CPU twin starts from the GPU's state, so both apply the kernels to
+/// the same input; they agree within 1e-6 m (a few float roundings at
+/// 0.2 m) at every cut. Over many frames contact decisions amplify single
+/// roundings; `gpu_and_cpu_solvers_agree` bounds that case.
 #[test]
 fn gpu_and_cpu_kernels_agree() {
     use c3d::sim::Stages;
@@ -358,30 +356,26 @@ fn gpu_and_cpu_kernels_agree() {
     let (silk, denim) = (Fabric::preset("silk").unwrap(), Fabric::preset("denim").unwrap());
     let spec_in = ClothSpec { pins, ..Default::default() };
     let spec_out = ClothSpec::default();
-    for stages in [Stages::Predict, Stages::Distance, Stages::Collide, Stages::All] {
-        let mut out = Vec::new();
-        for g in [Some(gpu()), None] {
+    for stages in [Stages::Predict, Stages::Solve, Stages::Collide, Stages::All] {
+        // One substep per frame (contact starts in the second).
+        let config = Config { substeps: 1, ..Default::default() };
+        let solver = |g| {
             let cloth = Cloth::layered(&[(&inner, &silk, &spec_in), (&outer, &denim, &spec_out)]).unwrap();
-            // One substep per frame: each kernel applied to the same input
-            // on both sides, four times (contact starts in the second).
-            let config = Config { substeps: 1, ..Default::default() };
-            let mut s = Solver::new(g, cloth, silk.clone(), config, &ball.faces, ball.positions.len());
+            let mut s = Solver::new(g, cloth, silk.clone(), config.clone(), &ball.faces, ball.positions.len());
             s.stages = stages;
-            for _ in 0..4 {
-                s.step_frame(&ball.positions, &ball.positions).unwrap();
-            }
-            out.push(s.positions());
+            s
+        };
+        let (mut on_gpu, mut on_cpu) = (solver(Some(gpu())), solver(None));
+        let mut worst = 0.0f32;
+        for _ in 0..4 {
+            on_cpu.set_state(&on_gpu.positions(), &on_gpu.velocities());
+            on_gpu.step_frame(&ball.positions, &ball.positions).unwrap();
+            on_cpu.step_frame(&ball.positions, &ball.positions).unwrap();
+            let (a, b) = (on_gpu.positions(), on_cpu.positions());
+            worst = worst.max(a.iter().zip(&b).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max));
         }
-        let worst = out[0].iter().zip(&out[1]).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
         eprintln!("GPU vs CPU, substeps cut after {stages:?}: {worst:.2e} m");
-        // Each kernel agrees to roundings. The whole step over four frames
-        // also carries the layering contact's fade beside the inner sheet's
-        // edge (by the angle between offset and normal), where the two
-        // sheets' shared corners tie between faces whose normals differ by
-        // a few degrees, and a rounding picks another face: that drift is
-        // bounded here, and over many substeps by `gpu_and_cpu_solvers_agree`.
-        let bound = if stages == Stages::All { 2e-3 } else { 1e-6 };
-        assert!(worst < bound, "{stages:?}: {worst}");
+        assert!(worst < 1e-6, "{stages:?}: {worst}");
     }
 }
 

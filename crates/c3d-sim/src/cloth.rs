@@ -88,6 +88,12 @@ pub struct Cloth {
     pub bend: Vec<Constraint>,
     /// (first, count) per colour.
     pub colors: Vec<(u32, u32)>,
+    /// The same stretch, elastic and sewing springs by vertex (CSR), each
+    /// listed from both ends with that vertex as `i`: vertex i's are
+    /// `springs[spring_offsets[i]..spring_offsets[i + 1]]`, in constraint
+    /// order. The implicit solve (shaders/implicit.wgsl) gathers over them.
+    pub spring_offsets: Vec<u32>,
+    pub springs: Vec<Constraint>,
     pub faces: Vec<[u32; 3]>,
     /// Kind of each colored constraint: 0 stretch, 2 elastic, 3 sewing.
     pub kinds: Vec<u8>,
@@ -241,14 +247,18 @@ impl Cloth {
             }
             colors[*color as usize].1 += 1;
         }
-        let mut bend_offsets = Vec::with_capacity(n + 1);
-        bend_offsets.push(0u32);
-        for b in &by_vertex {
-            bend_offsets.push(bend_offsets.last().unwrap() + b.len() as u32);
+        let mut springs_of: Vec<Vec<Constraint>> = vec![Vec::new(); n];
+        for (_, c, _) in &colored {
+            springs_of[c.i as usize].push(*c);
+            springs_of[c.j as usize].push(Constraint { i: c.j, j: c.i, ..*c });
         }
+        let (spring_offsets, springs) = csr(springs_of);
+        let (bend_offsets, bend) = csr(by_vertex);
         Ok(Cloth {
+            spring_offsets,
+            springs,
             bend_offsets,
-            bend: by_vertex.into_iter().flatten().collect(),
+            bend,
             rest: p.clone(),
             inv_mass,
             kinds: colored.iter().map(|c| c.2).collect(),
@@ -271,6 +281,17 @@ impl Cloth {
     pub fn vertex_count(&self) -> usize {
         self.rest.len()
     }
+}
+
+/// Lists by vertex as (offsets, entries): vertex i's are
+/// `entries[offsets[i]..offsets[i + 1]]`.
+fn csr(lists: Vec<Vec<Constraint>>) -> (Vec<u32>, Vec<Constraint>) {
+    let mut offsets = Vec::with_capacity(lists.len() + 1);
+    offsets.push(0u32);
+    for l in &lists {
+        offsets.push(offsets.last().unwrap() + l.len() as u32);
+    }
+    (offsets, lists.into_iter().flatten().collect())
 }
 
 /// A flat rectangular grid in the XZ plane (vertical, Z up), `w` × `h`

@@ -58,13 +58,15 @@ pub const INTEGRATE: Shader = shader!("integrate.wgsl");
 pub const PREDICT: Shader = shader!("predict.wgsl");
 /// Solver substep stage 2: XPBD distance constraints, one colour.
 pub const DISTANCE: Shader = shader!("distance.wgsl");
+/// Solver substep stage 2: the springs by implicit Euler and PCG.
+pub const IMPLICIT: Shader = shader!("implicit.wgsl");
 /// Solver substep stage 3: bending (one Jacobi pass) and body collision.
 pub const COLLIDE: Shader = shader!("collide.wgsl");
 /// End of a frame: velocities and damping.
 pub const FINALIZE: Shader = shader!("finalize.wgsl");
 
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
-pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, COLLIDE, FINALIZE];
+pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, IMPLICIT, COLLIDE, FINALIZE];
 
 #[cfg(test)]
 mod tests {

@@ -89,6 +89,18 @@ fn two_rings(n: usize, faces: &[[u32; 3]]) -> (Vec<u32>, Vec<u32>) {
 /// `StepParams::flags`: predict first finalizes the previous substep.
 pub const FINALIZE_FIRST: u32 = 1;
 
+/// Uniforms of one conjugate-gradient iteration. Keep in sync with
+/// `CgParams` in shaders/implicit.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct CgParams {
+    pub iter: u32,
+    /// Workgroups over the vertices (partial sums per dot product).
+    pub groups: u32,
+    pub tolerance: f32,
+    pub pad: u32,
+}
+
 /// A colour's constraint range. Keep in sync with `ColorRange` in shaders/distance.wgsl.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
@@ -120,6 +132,11 @@ pub struct Config {
     /// whole solve on a 20k-vertex garment (239 s of proximity against 7 s
     /// for the body over 330 frames on this 2-core machine).
     pub self_contact: bool,
+    /// Conjugate-gradient iterations encoded per substep (the cap; see
+    /// shaders/implicit.wgsl), and the relative tolerance on the
+    /// preconditioned residual after which the rest change nothing.
+    pub cg_iterations: u32,
+    pub cg_tolerance: f32,
 }
 
 impl Default for Config {
@@ -131,6 +148,8 @@ impl Default for Config {
             margin: 0.002,
             layer_gap: 0.002,
             self_contact: false,
+            cg_iterations: 20,
+            cg_tolerance: 1e-2,
         }
     }
 }
@@ -152,7 +171,8 @@ pub enum SimError {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Stages {
     Predict,
-    Distance,
+    /// Predict and the implicit solve of the springs.
+    Solve,
     Collide,
     All,
 }
@@ -203,6 +223,8 @@ struct GpuState {
     distance: (wgpu::ComputePipeline, wgpu::BindGroup),
     collide: (wgpu::ComputePipeline, wgpu::BindGroup),
     finalize: (wgpu::ComputePipeline, wgpu::BindGroup),
+    /// implicit.wgsl's entry points, in order: init, direction, product, update.
+    implicit: [(wgpu::ComputePipeline, wgpu::BindGroup); 4],
     stride: u64,
 }
 
@@ -215,6 +237,7 @@ struct CpuState {
     candidates: Vec<[u32; 4]>,
     layer_candidates: Vec<[u32; 4]>,
     self_candidates: Vec<[u32; 4]>,
+    cg: cpu::implicit::CgState,
 }
 
 enum Exec<'g> {
@@ -292,6 +315,17 @@ fn pipeline(
     uniforms: &[(&wgpu::Buffer, u64)],
     storage: &[(&wgpu::Buffer, bool)],
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
+    pipeline_at(gpu, shader, "main", uniforms, storage)
+}
+
+/// [`pipeline`] with a named entry point.
+fn pipeline_at(
+    gpu: &Gpu,
+    shader: shaders::Shader,
+    entry: &str,
+    uniforms: &[(&wgpu::Buffer, u64)],
+    storage: &[(&wgpu::Buffer, bool)],
+) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
     let d = &gpu.device;
     let mut entries: Vec<wgpu::BindGroupLayoutEntry> =
         uniforms.iter().enumerate().map(|(k, (_, size))| uniform_entry(k as u32, *size)).collect();
@@ -311,7 +345,7 @@ fn pipeline(
         label: Some(shader.name),
         layout: Some(&pl),
         module: &module,
-        entry_point: Some("main"),
+        entry_point: Some(entry),
         compilation_options: Default::default(),
         cache: None,
     });
@@ -365,10 +399,9 @@ impl<'g> Solver<'g> {
                 candidates: vec![[NONE; 4]; n],
                 layer_candidates: vec![[NONE; 4]; n],
                 self_candidates: vec![[NONE; 4]; n],
+                cg: cpu::implicit::CgState::new(n, config.cg_iterations),
             }),
-            Some(gpu) => {
-                Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, config.substeps)))
-            }
+            Some(gpu) => Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, &config))),
         };
         Solver {
             cloth,
@@ -399,8 +432,9 @@ impl<'g> Solver<'g> {
         pos: &[Vec4],
         tris: &[[u32; 4]],
         body_vertices: usize,
-        substeps: u32,
+        config: &Config,
     ) -> GpuState {
+        let substeps = config.substeps;
         let d = &gpu.device;
         let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC;
         let init = |label, bytes: &[u8]| {
@@ -483,6 +517,52 @@ impl<'g> Solver<'g> {
         );
         let finalize =
             pipeline(gpu, shaders::FINALIZE, &[(&params, ps)], &[(&pos_b, true), (&prev_b, true), (&vel_b, false)]);
+        let iterations = config.cg_iterations.max(1);
+        let groups = (n as u32).div_ceil(WG);
+        let cg_params = uni("cg params", u64::from(iterations));
+        let mut cg_bytes = vec![0u8; stride as usize * iterations as usize];
+        for k in 0..iterations {
+            let at = k as usize * stride as usize;
+            let c = CgParams { iter: k, groups, tolerance: config.cg_tolerance, pad: 0 };
+            cg_bytes[at..at + std::mem::size_of::<CgParams>()].copy_from_slice(bytemuck::bytes_of(&c));
+        }
+        gpu.queue.write_buffer(&cg_params, 0, &cg_bytes);
+        let zeros4 = vec![Vec4::ZERO; n];
+        let (res, pre, dir, prod) = (
+            init("cg residual", bytemuck::cast_slice(&zeros4)),
+            init("cg preconditioned", bytemuck::cast_slice(&zeros4)),
+            init("cg direction", bytemuck::cast_slice(&zeros4)),
+            init("cg product", bytemuck::cast_slice(&zeros4)),
+        );
+        let partials = init(
+            "cg partials",
+            bytemuck::cast_slice(&vec![0f32; cpu::implicit::partials_len(groups as usize, iterations)]),
+        );
+        let dinv = init("cg block inverse", bytemuck::cast_slice(&vec![Vec4::ZERO; 3 * n]));
+        let spring_offsets = init("spring offsets", bytemuck::cast_slice(&cloth.spring_offsets));
+        let springs = init("springs", bytemuck::cast_slice::<Constraint, u8>(&cloth.springs));
+        let cs = std::mem::size_of::<CgParams>() as u64;
+        let implicit = ["init", "direction", "product", "update"].map(|entry| {
+            pipeline_at(
+                gpu,
+                shaders::IMPLICIT,
+                entry,
+                &[(&params, ps), (&cg_params, cs)],
+                &[
+                    (&prev_b, true),
+                    (&work, false),
+                    (&vel_b, true),
+                    (&spring_offsets, true),
+                    (&springs, true),
+                    (&res, false),
+                    (&pre, false),
+                    (&dir, false),
+                    (&prod, false),
+                    (&partials, false),
+                    (&dinv, false),
+                ],
+            )
+        });
         let mut range_bytes = vec![0u8; (stride as usize) * cloth.colors.len().max(1)];
         for (k, &(first, count)) in cloth.colors.iter().enumerate() {
             let at = k * stride as usize;
@@ -503,6 +583,7 @@ impl<'g> Solver<'g> {
             distance,
             collide,
             finalize,
+            implicit,
             stride,
         }
     }
@@ -517,6 +598,22 @@ impl<'g> Solver<'g> {
     /// Current cloth positions.
     pub fn positions(&self) -> Vec<Vec3> {
         self.pos.iter().map(|p| p.xyz()).collect()
+    }
+
+    /// Current cloth velocities, m/s.
+    pub fn velocities(&self) -> Vec<Vec3> {
+        self.vel.iter().map(|v| v.xyz()).collect()
+    }
+
+    /// Replaces positions and velocities (to continue another solver's run).
+    pub fn set_state(&mut self, p: &[Vec3], v: &[Vec3]) {
+        for (x, q) in self.pos.iter_mut().zip(p) {
+            *x = q.extend(x.w);
+        }
+        for (x, q) in self.vel.iter_mut().zip(v) {
+            *x = q.extend(0.0);
+        }
+        self.upload_state();
     }
 
     /// Replaces the cloth positions and zeroes velocities (used to start from a drape).
@@ -681,6 +778,10 @@ impl<'g> Solver<'g> {
         self.prox_seconds += t_prox.elapsed().as_secs_f64();
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
+        let groups = (self.pos.len() as u32).div_ceil(WG);
+        let cg_params: Vec<CgParams> = (0..self.config.cg_iterations.max(1))
+            .map(|iter| CgParams { iter, groups, tolerance: self.config.cg_tolerance, pad: 0 })
+            .collect();
         let all_params: Vec<StepParams> = (0..substeps)
             .map(|s| StepParams {
                 flags: if s > 0 { FINALIZE_FIRST } else { 0 },
@@ -713,9 +814,15 @@ impl<'g> Solver<'g> {
                         &mut s.body_now,
                     );
                     let stages = self.stages;
-                    if stages >= Stages::Distance {
-                        for &(first, count) in &self.cloth.colors {
-                            cpu::solver::distance(p, first, count, &mut s.work, &self.cloth.constraints);
+                    if stages >= Stages::Solve {
+                        let (offsets, springs) = (&self.cloth.spring_offsets, &self.cloth.springs);
+                        cpu::implicit::init(p, &s.prev, &s.work, &self.vel, offsets, springs, &mut s.cg);
+                        for cg in &cg_params {
+                            if cg.iter > 0 {
+                                cpu::implicit::direction(p, cg, &mut s.cg);
+                            }
+                            cpu::implicit::product(p, cg, &s.prev, offsets, springs, &mut s.cg);
+                            cpu::implicit::update(p, cg, &mut s.work, &mut s.cg);
                         }
                     }
                     if stages < Stages::Collide {
@@ -763,7 +870,6 @@ impl<'g> Solver<'g> {
                     bytes[at..at + std::mem::size_of::<StepParams>()].copy_from_slice(bytemuck::bytes_of(p));
                 }
                 gpu.queue.write_buffer(&s.params, 0, &bytes);
-                let groups = (self.pos.len() as u32).div_ceil(WG);
                 // predict.wgsl also interpolates the body's vertices.
                 let predict_groups = (self.pos.len().max(all_params[0].body_vertices as usize) as u32).div_ceil(WG);
                 let mut enc = gpu.device.create_command_encoder(&Default::default());
@@ -777,12 +883,8 @@ impl<'g> Solver<'g> {
                             pass.set_pipeline(&s.predict.0);
                             pass.set_bind_group(0, &s.predict.1, &[off]);
                             pass.dispatch_workgroups(predict_groups, 1, 1);
-                            if stages >= Stages::Distance {
-                                pass.set_pipeline(&s.distance.0);
-                                for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
-                                    pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
-                                    pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
-                                }
+                            if stages >= Stages::Solve {
+                                Self::encode_solve(&mut pass, s, off, groups, cg_params.len());
                             }
                         }
                         enc.copy_buffer_to_buffer(&s.work, 0, &s.pos, 0, self.pos.len() as u64 * 16);
@@ -794,11 +896,7 @@ impl<'g> Solver<'g> {
                         pass.set_pipeline(&s.predict.0);
                         pass.set_bind_group(0, &s.predict.1, &[off]);
                         pass.dispatch_workgroups(predict_groups, 1, 1);
-                        pass.set_pipeline(&s.distance.0);
-                        for (c, &(_, count)) in self.cloth.colors.iter().enumerate() {
-                            pass.set_bind_group(0, &s.distance.1, &[off, (c as u64 * s.stride) as u32]);
-                            pass.dispatch_workgroups(count.div_ceil(WG), 1, 1);
-                        }
+                        Self::encode_solve(&mut pass, s, off, groups, cg_params.len());
                         pass.set_pipeline(&s.collide.0);
                         pass.set_bind_group(0, &s.collide.1, &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);
@@ -826,6 +924,26 @@ impl<'g> Solver<'g> {
             return Err(SimError::Unstable { frame, what: format!("a vertex moves at {vmax:.0} m/s") });
         }
         Ok(())
+    }
+
+    /// Encodes one substep's implicit solve (shaders/implicit.wgsl) at
+    /// step-parameter offset `off`: init, then per iteration direction
+    /// (after the first), product and update.
+    fn encode_solve(pass: &mut wgpu::ComputePass, s: &GpuState, off: u32, groups: u32, iterations: usize) {
+        let [init, direction, product, update] = &s.implicit;
+        pass.set_pipeline(&init.0);
+        pass.set_bind_group(0, &init.1, &[off, 0]);
+        pass.dispatch_workgroups(groups, 1, 1);
+        for k in 0..iterations {
+            let cg = (k as u64 * s.stride) as u32;
+            let stages: &[&(wgpu::ComputePipeline, wgpu::BindGroup)] =
+                if k == 0 { &[product, update] } else { &[direction, product, update] };
+            for (pipe, group) in stages {
+                pass.set_pipeline(pipe);
+                pass.set_bind_group(0, group, &[off, cg]);
+                pass.dispatch_workgroups(groups, 1, 1);
+            }
+        }
     }
 
     /// The current state's quality: vertices inside the body beyond the

@@ -1,0 +1,232 @@
+//! CPU twin of shaders/implicit.wgsl: the implicit Euler step of the springs
+//! by block-Jacobi preconditioned conjugate gradients. Read beside the
+//! shader; each function is one entry point, its per-workgroup sums in the
+//! shader's fixed tree and its totals in the shader's lane order, so both
+//! executors add the same numbers in the same order.
+#![allow(clippy::needless_range_loop)] // index loops mirror the shader
+
+use c3d_core::glam::{Mat3, Vec3, Vec4, Vec4Swizzles};
+use rayon::prelude::*;
+
+use crate::cloth::Constraint;
+use crate::solver::{CgParams, StepParams};
+
+/// Workgroup size of the shader.
+pub const WG: usize = 64;
+
+/// The CG vectors (one entry per vertex) and the partial sums.
+#[derive(Clone, Debug, Default)]
+pub struct CgState {
+    pub res: Vec<Vec4>,
+    pub pre: Vec<Vec4>,
+    pub dir: Vec<Vec4>,
+    pub prod: Vec<Vec4>,
+    pub partials: Vec<f32>,
+    pub dinv: Vec<Vec4>,
+}
+
+impl CgState {
+    pub fn new(n: usize, iterations: u32) -> CgState {
+        let groups = n.div_ceil(WG);
+        CgState {
+            res: vec![Vec4::ZERO; n],
+            pre: vec![Vec4::ZERO; n],
+            dir: vec![Vec4::ZERO; n],
+            prod: vec![Vec4::ZERO; n],
+            partials: vec![0.0; partials_len(groups, iterations)],
+            dinv: vec![Vec4::ZERO; 3 * n],
+        }
+    }
+}
+
+/// Length of the partial-sum array for `groups` workgroups.
+pub fn partials_len(groups: usize, iterations: u32) -> usize {
+    (2 * iterations as usize + 1) * groups.max(1)
+}
+
+/// `workgroup_sum`: the fixed tree over 64 lanes.
+fn tree(mut lanes: [f32; WG]) -> f32 {
+    let mut s = WG / 2;
+    while s > 0 {
+        for t in 0..s {
+            lanes[t] += lanes[t + s];
+        }
+        s /= 2;
+    }
+    lanes[0]
+}
+
+/// `total`: lane t adds partials t, t + 64, … in order, then the tree.
+fn total(cg: &CgParams, partials: &[f32], base: usize) -> f32 {
+    let mut lanes = [0.0f32; WG];
+    for (t, lane) in lanes.iter_mut().enumerate() {
+        let mut j = t;
+        while j < cg.groups as usize {
+            *lane += partials[base + j];
+            j += WG;
+        }
+    }
+    tree(lanes)
+}
+
+/// Per-workgroup sums of `values` into `out`.
+fn workgroup_sums(values: &[f32], out: &mut [f32]) {
+    for (g, chunk) in values.chunks(WG).enumerate() {
+        let mut lanes = [0.0f32; WG];
+        lanes[..chunk.len()].copy_from_slice(chunk);
+        out[g] = tree(lanes);
+    }
+}
+
+/// `Spring` / `spring` in the shader.
+struct Spring {
+    n: Vec3,
+    along: f32,
+    across: f32,
+    len: f32,
+}
+
+fn spring(prev: &[Vec4], x: Vec3, c: &Constraint) -> Spring {
+    let e = x - prev[c.j as usize].xyz();
+    let len = e.length();
+    let k = 1.0 / c.compliance;
+    if len < 1e-9 {
+        return Spring { n: Vec3::ZERO, along: 0.0, across: k, len };
+    }
+    let across = k * (1.0 - c.rest / len).max(0.0);
+    Spring { n: e / len, along: k - across, across, len }
+}
+
+fn apply(s: &Spring, v: Vec3) -> Vec3 {
+    s.n * (s.along * s.n.dot(v)) + s.across * v
+}
+
+/// `row_times`: row i of (M + h²K) times u, u at a neighbour from `u_of`.
+fn row_times(
+    prev: &[Vec4],
+    offsets: &[u32],
+    springs: &[Constraint],
+    i: usize,
+    ui: Vec3,
+    h2: f32,
+    u_of: impl Fn(usize) -> Vec3,
+) -> Vec3 {
+    let x = prev[i];
+    let mut out = ui / x.w;
+    for c in &springs[offsets[i] as usize..offsets[i + 1] as usize] {
+        let uj = u_of(c.j as usize);
+        out += h2 * apply(&spring(prev, x.xyz(), c), ui - uj);
+    }
+    out
+}
+
+fn precondition(dinv: &[Vec4], i: usize, r: Vec3) -> Vec3 {
+    Vec3::new(dinv[3 * i].xyz().dot(r), dinv[3 * i + 1].xyz().dot(r), dinv[3 * i + 2].xyz().dot(r))
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn init(
+    p: &StepParams,
+    prev: &[Vec4],
+    work: &[Vec4],
+    vel: &[Vec4],
+    offsets: &[u32],
+    springs: &[Constraint],
+    s: &mut CgState,
+) {
+    let n = p.count as usize;
+    let rows: Vec<(Vec3, Vec3, [Vec3; 3], f32)> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let x = prev[i];
+            if x.w <= 0.0 {
+                return (Vec3::ZERO, Vec3::ZERO, [Vec3::ZERO; 3], 0.0);
+            }
+            let (h, h2, m) = (p.dt, p.dt * p.dt, 1.0 / x.w);
+            let mut b = m * h * vel[i].xyz();
+            let mut a = Mat3::from_diagonal(Vec3::splat(m));
+            for c in &springs[offsets[i] as usize..offsets[i + 1] as usize] {
+                let sp = spring(prev, x.xyz(), c);
+                b -= h2 * (1.0 / c.compliance) * (sp.len - c.rest) * sp.n;
+                let o = sp.along * h2;
+                a += Mat3::from_cols(sp.n * (o * sp.n.x), sp.n * (o * sp.n.y), sp.n * (o * sp.n.z));
+                a += Mat3::from_diagonal(Vec3::splat(h2 * sp.across));
+            }
+            let disp = |j: usize| work[j].xyz() - prev[j].xyz();
+            let r = b - row_times(prev, offsets, springs, i, disp(i), h2, disp);
+            let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
+            let det = a.x_axis.dot(c0);
+            let inv = [c0 / det, c1 / det, c2 / det];
+            let z = Vec3::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
+            (r, z, inv, r.dot(z))
+        })
+        .collect();
+    let mut rz = vec![0.0f32; n];
+    for (i, (r, z, inv, d)) in rows.into_iter().enumerate() {
+        s.res[i] = r.extend(0.0);
+        s.pre[i] = z.extend(0.0);
+        s.dir[i] = z.extend(0.0);
+        s.prod[i] = Vec4::ZERO;
+        for k in 0..3 {
+            s.dinv[3 * i + k] = inv[k].extend(0.0);
+        }
+        rz[i] = d;
+    }
+    workgroup_sums(&rz, &mut s.partials[..n.div_ceil(WG)]);
+}
+
+pub fn direction(p: &StepParams, cg: &CgParams, s: &mut CgState) {
+    let (k, g) = (cg.iter as usize, cg.groups as usize);
+    let rz = total(cg, &s.partials, 2 * k * g);
+    let rz_before = total(cg, &s.partials, 2 * (k - 1) * g);
+    let beta = if rz_before > 0.0 { rz / rz_before } else { 0.0 };
+    let pre = &s.pre;
+    s.dir.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, d)| {
+        *d = (pre[i].xyz() + beta * d.xyz()).extend(0.0);
+    });
+}
+
+pub fn product(p: &StepParams, cg: &CgParams, prev: &[Vec4], offsets: &[u32], springs: &[Constraint], s: &mut CgState) {
+    let n = p.count as usize;
+    let h2 = p.dt * p.dt;
+    let dir = &s.dir;
+    let out: Vec<(Vec3, f32)> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if prev[i].w <= 0.0 {
+                return (Vec3::ZERO, 0.0);
+            }
+            let d = dir[i].xyz();
+            let q = row_times(prev, offsets, springs, i, d, h2, |j| dir[j].xyz());
+            (q, d.dot(q))
+        })
+        .collect();
+    let mut dq = vec![0.0f32; n];
+    for (i, (q, v)) in out.into_iter().enumerate() {
+        s.prod[i] = q.extend(0.0);
+        dq[i] = v;
+    }
+    let g = cg.groups as usize;
+    let at = (2 * cg.iter as usize + 1) * g;
+    workgroup_sums(&dq, &mut s.partials[at..at + g]);
+}
+
+pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState) {
+    let (k, g, n) = (cg.iter as usize, cg.groups as usize, p.count as usize);
+    let rz = total(cg, &s.partials, 2 * k * g);
+    let dq = total(cg, &s.partials, (2 * k + 1) * g);
+    let rz0 = total(cg, &s.partials, 0);
+    let alpha = if dq > 0.0 && rz > cg.tolerance * cg.tolerance * rz0 { rz / dq } else { 0.0 };
+    let mut rz_next = vec![0.0f32; n];
+    for i in 0..n {
+        let x = work[i];
+        work[i] = (x.xyz() + alpha * s.dir[i].xyz()).extend(x.w);
+        let r = s.res[i].xyz() - alpha * s.prod[i].xyz();
+        let z = precondition(&s.dinv, i, r);
+        s.res[i] = r.extend(0.0);
+        s.pre[i] = z.extend(0.0);
+        rz_next[i] = r.dot(z);
+    }
+    let at = 2 * (k + 1) * g;
+    workgroup_sums(&rz_next, &mut s.partials[at..at + g]);
+}

@@ -1,0 +1,247 @@
+// Substep stage 2 of 3: the springs (stretch, elastic bands, sewing) by one
+// implicit Euler step, linearised at the substep's start (Baraff & Witkin
+// 1998, as Blender's cloth), solved by conjugate gradients preconditioned
+// with each vertex's 3×3 diagonal block:
+//
+//     (M + h²·K) Δx = h·M·v + h²·f(x₀),    x = x₀ + Δx
+//
+// with v the velocity after gravity and drag (predict.wgsl), f the springs'
+// forces and K their stiffness matrix at x₀. A spring of stiffness k, rest
+// length L and length l along n contributes k·(n nᵀ + max(0, 1 − L/l)·(I − n nᵀ))
+// (the transverse term clamped so K stays positive semi-definite). At rest
+// under load the right side is zero, so an unconverged solve leaves the
+// equilibrium alone: the sag XPBD's one sweep left on long spans is gone.
+//
+// Matrix-free: each product gathers over the vertex's springs (the CSR
+// `springs`), recomputing n and the coefficients from x₀. Pinned and
+// body-carried vertices (w = 0) keep the displacement predict gave them;
+// their residual and directions are zero (the "filter" of Baraff–Witkin).
+// Dot products are summed per workgroup in a fixed tree into `partials`,
+// and every workgroup that needs the total adds the partials itself in the
+// same fixed order: no atomics, and reruns are bit-identical. A fixed
+// number of iterations is encoded; once r·z ≤ tolerance²·(r·z)₀ the step
+// length is 0 and the remaining iterations change nothing.
+//
+// Entry points, in order: `init` once, then per iteration k: `direction`
+// (k ≥ 1), `product`, `update`.
+// CPU twin: crates/c3d-sim/src/cpu/implicit.rs.
+
+#import step_params
+
+// Keep in sync with `CgParams` in crates/c3d-sim/src/solver.rs.
+struct CgParams {
+    // This iteration, from 0.
+    iter: u32,
+    // Workgroups over the vertices: the partial sums of one dot product.
+    groups: u32,
+    // Relative tolerance on the preconditioned residual.
+    tolerance: f32,
+    pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> p: StepParams;
+@group(0) @binding(1) var<uniform> cg: CgParams;
+// Positions at the substep's start, w = inverse mass (0 = pinned).
+@group(0) @binding(2) var<storage, read> prev: array<vec4<f32>>;
+// In: the prediction x₀ + h·v; out: x₀ + Δx.
+@group(0) @binding(3) var<storage, read_write> work: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> offsets: array<u32>;
+@group(0) @binding(6) var<storage, read> springs: array<Constraint>;
+// CG vectors: residual r, preconditioned residual z, direction d, product A·d.
+@group(0) @binding(7) var<storage, read_write> res: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read_write> pre: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> dir: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read_write> prod: array<vec4<f32>>;
+// Per-workgroup partial sums: r·z of iteration k at 2k·groups, d·Ad at (2k + 1)·groups.
+@group(0) @binding(11) var<storage, read_write> partials: array<f32>;
+// Inverse of each vertex's diagonal block, three rows per vertex.
+@group(0) @binding(12) var<storage, read_write> dinv: array<vec4<f32>>;
+
+const WG: u32 = 64u;
+var<workgroup> lanes: array<f32, 64>;
+
+// The workgroup's sum of `v` in a fixed tree; every lane gets it.
+fn workgroup_sum(t: u32, v: f32) -> f32 {
+    lanes[t] = v;
+    workgroupBarrier();
+    for (var s = WG / 2u; s > 0u; s = s / 2u) {
+        if t < s {
+            lanes[t] = lanes[t] + lanes[t + s];
+        }
+        workgroupBarrier();
+    }
+    let total = lanes[0];
+    workgroupBarrier();
+    return total;
+}
+
+// The total of one dot product's partials: lane t adds partials t, t + 64, …
+// in order, then the lanes are summed in the fixed tree.
+fn total(t: u32, base: u32) -> f32 {
+    var s = 0.0;
+    for (var j = t; j < cg.groups; j += WG) {
+        s += partials[base + j];
+    }
+    return workgroup_sum(t, s);
+}
+
+// Spring c of a vertex at x₀: (n, coefficient of n nᵀ, coefficient of I, length).
+struct Spring {
+    n: vec3<f32>,
+    along: f32,
+    across: f32,
+    len: f32,
+}
+
+fn spring(x: vec3<f32>, c: Constraint) -> Spring {
+    let e = x - prev[c.j].xyz;
+    let len = length(e);
+    let k = 1.0 / c.compliance;
+    if len < 1e-9 {
+        return Spring(vec3<f32>(0.0), 0.0, k, len);
+    }
+    let across = k * max(0.0, 1.0 - c.rest / len);
+    return Spring(e / len, k - across, across, len);
+}
+
+fn apply(s: Spring, v: vec3<f32>) -> vec3<f32> {
+    return s.n * (s.along * dot(s.n, v)) + s.across * v;
+}
+
+// (M + h²K)·u at vertex i, with u given by `disp(j)` at each vertex.
+fn row_times(i: u32, x: vec4<f32>, ui: vec3<f32>, h2: f32, use_dir: bool) -> vec3<f32> {
+    var out = ui / x.w;
+    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+        let c = springs[k];
+        var uj: vec3<f32>;
+        if use_dir {
+            uj = dir[c.j].xyz;
+        } else {
+            uj = work[c.j].xyz - prev[c.j].xyz;
+        }
+        out += h2 * apply(spring(x.xyz, c), ui - uj);
+    }
+    return out;
+}
+
+fn precondition(i: u32, r: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(dot(dinv[3u * i].xyz, r), dot(dinv[3u * i + 1u].xyz, r), dot(dinv[3u * i + 2u].xyz, r));
+}
+
+@compute @workgroup_size(64)
+fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32,
+        @builtin(workgroup_id) wg: vec3<u32>) {
+    let i = id.x;
+    var rz = 0.0;
+    if i < p.count {
+        let x = prev[i];
+        var r = vec3<f32>(0.0);
+        var z = vec3<f32>(0.0);
+        var rows = array<vec3<f32>, 3>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+        if x.w > 0.0 {
+            let h = p.dt;
+            let h2 = h * h;
+            let m = 1.0 / x.w;
+            var b = m * h * vel[i].xyz;
+            var a = mat3x3<f32>(vec3<f32>(m, 0.0, 0.0), vec3<f32>(0.0, m, 0.0), vec3<f32>(0.0, 0.0, m));
+            for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
+                let c = springs[k];
+                let s = spring(x.xyz, c);
+                b -= h2 * (1.0 / c.compliance) * (s.len - c.rest) * s.n;
+                let o = s.along * h2;
+                a += mat3x3<f32>(s.n * (o * s.n.x), s.n * (o * s.n.y), s.n * (o * s.n.z));
+                let d = h2 * s.across;
+                a += mat3x3<f32>(vec3<f32>(d, 0.0, 0.0), vec3<f32>(0.0, d, 0.0), vec3<f32>(0.0, 0.0, d));
+            }
+            r = b - row_times(i, x, work[i].xyz - x.xyz, h2, false);
+            // The block is symmetric positive definite: its inverse by cofactors.
+            let c0 = cross(a[1], a[2]);
+            let c1 = cross(a[2], a[0]);
+            let c2 = cross(a[0], a[1]);
+            let det = dot(a[0], c0);
+            rows = array<vec3<f32>, 3>(c0 / det, c1 / det, c2 / det);
+            dinv[3u * i] = vec4<f32>(rows[0], 0.0);
+            dinv[3u * i + 1u] = vec4<f32>(rows[1], 0.0);
+            dinv[3u * i + 2u] = vec4<f32>(rows[2], 0.0);
+            z = precondition(i, r);
+            rz = dot(r, z);
+        } else {
+            dinv[3u * i] = vec4<f32>(0.0);
+            dinv[3u * i + 1u] = vec4<f32>(0.0);
+            dinv[3u * i + 2u] = vec4<f32>(0.0);
+        }
+        res[i] = vec4<f32>(r, 0.0);
+        pre[i] = vec4<f32>(z, 0.0);
+        dir[i] = vec4<f32>(z, 0.0);
+        prod[i] = vec4<f32>(0.0);
+    }
+    let sum = workgroup_sum(t, rz);
+    if t == 0u {
+        partials[wg.x] = sum;
+    }
+}
+
+@compute @workgroup_size(64)
+fn direction(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32) {
+    let k = cg.iter;
+    let rz = total(t, 2u * k * cg.groups);
+    let rz_before = total(t, 2u * (k - 1u) * cg.groups);
+    var beta = 0.0;
+    if rz_before > 0.0 {
+        beta = rz / rz_before;
+    }
+    let i = id.x;
+    if i < p.count {
+        dir[i] = vec4<f32>(pre[i].xyz + beta * dir[i].xyz, 0.0);
+    }
+}
+
+@compute @workgroup_size(64)
+fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32,
+           @builtin(workgroup_id) wg: vec3<u32>) {
+    let i = id.x;
+    var dq = 0.0;
+    if i < p.count {
+        let x = prev[i];
+        var q = vec3<f32>(0.0);
+        if x.w > 0.0 {
+            let d = dir[i].xyz;
+            q = row_times(i, x, d, p.dt * p.dt, true);
+            dq = dot(d, q);
+        }
+        prod[i] = vec4<f32>(q, 0.0);
+    }
+    let sum = workgroup_sum(t, dq);
+    if t == 0u {
+        partials[(2u * cg.iter + 1u) * cg.groups + wg.x] = sum;
+    }
+}
+
+@compute @workgroup_size(64)
+fn update(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32,
+          @builtin(workgroup_id) wg: vec3<u32>) {
+    let k = cg.iter;
+    let rz = total(t, 2u * k * cg.groups);
+    let dq = total(t, (2u * k + 1u) * cg.groups);
+    let rz0 = total(t, 0u);
+    var alpha = 0.0;
+    if dq > 0.0 && rz > cg.tolerance * cg.tolerance * rz0 {
+        alpha = rz / dq;
+    }
+    let i = id.x;
+    var rz_next = 0.0;
+    if i < p.count {
+        let x = work[i];
+        work[i] = vec4<f32>(x.xyz + alpha * dir[i].xyz, x.w);
+        let r = res[i].xyz - alpha * prod[i].xyz;
+        let z = precondition(i, r);
+        res[i] = vec4<f32>(r, 0.0);
+        pre[i] = vec4<f32>(z, 0.0);
+        rz_next = dot(r, z);
+    }
+    let sum = workgroup_sum(t, rz_next);
+    if t == 0u {
+        partials[2u * (k + 1u) * cg.groups + wg.x] = sum;
+    }
+}
