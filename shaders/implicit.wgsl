@@ -22,8 +22,9 @@
 // number of iterations is encoded; once r·z ≤ tolerance²·(r·z)₀ the step
 // length is 0 and the remaining iterations change nothing.
 //
-// Entry points, in order: `init` once, then per iteration k: `direction`
-// (k ≥ 1), `product`, `update`.
+// Entry points, in order: `init` once, then per iteration k: `product`
+// (which first sets the direction d = z + β·d_old, into the other of two
+// direction buffers) and `update`.
 // CPU twin: crates/c3d-sim/src/cpu/implicit.rs.
 
 #import step_params
@@ -57,6 +58,11 @@ struct CgParams {
 @group(0) @binding(11) var<storage, read_write> partials: array<f32>;
 // Inverse of each vertex's diagonal block, three rows per vertex.
 @group(0) @binding(12) var<storage, read_write> dinv: array<vec4<f32>>;
+// The last iteration's direction (the other buffer of the pair).
+@group(0) @binding(13) var<storage, read> dir_old: array<vec4<f32>>;
+// Per spring entry at x₀, set by init: (n, coefficient of n nᵀ), then
+// (coefficient of I, 0, 0, 0).
+@group(0) @binding(14) var<storage, read_write> coef: array<vec4<f32>>;
 
 const WG: u32 = 64u;
 var<workgroup> lanes: array<f32, 64>;
@@ -109,20 +115,9 @@ fn apply(s: Spring, v: vec3<f32>) -> vec3<f32> {
     return s.n * (s.along * dot(s.n, v)) + s.across * v;
 }
 
-// (M + h²K)·u at vertex i, with u given by `disp(j)` at each vertex.
-fn row_times(i: u32, x: vec4<f32>, ui: vec3<f32>, h2: f32, use_dir: bool) -> vec3<f32> {
-    var out = ui / x.w;
-    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
-        let c = springs[k];
-        var uj: vec3<f32>;
-        if use_dir {
-            uj = dir[c.j].xyz;
-        } else {
-            uj = work[c.j].xyz - prev[c.j].xyz;
-        }
-        out += h2 * apply(spring(x.xyz, c), ui - uj);
-    }
-    return out;
+// The direction at vertex j for step length β: z + β·d_old.
+fn direction_at(j: u32, beta: f32) -> vec3<f32> {
+    return pre[j].xyz + beta * dir_old[j].xyz;
 }
 
 fn precondition(i: u32, r: vec3<f32>) -> vec3<f32> {
@@ -145,16 +140,21 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
             let m = 1.0 / x.w;
             var b = m * h * vel[i].xyz;
             var a = mat3x3<f32>(vec3<f32>(m, 0.0, 0.0), vec3<f32>(0.0, m, 0.0), vec3<f32>(0.0, 0.0, m));
+            let dxi = work[i].xyz - x.xyz;
+            var adx = m * dxi;
             for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
                 let c = springs[k];
                 let s = spring(x.xyz, c);
+                coef[2u * k] = vec4<f32>(s.n, s.along);
+                coef[2u * k + 1u] = vec4<f32>(s.across, 0.0, 0.0, 0.0);
                 b -= h2 * (1.0 / c.compliance) * (s.len - c.rest) * s.n;
                 let o = s.along * h2;
                 a += mat3x3<f32>(s.n * (o * s.n.x), s.n * (o * s.n.y), s.n * (o * s.n.z));
                 let d = h2 * s.across;
                 a += mat3x3<f32>(vec3<f32>(d, 0.0, 0.0), vec3<f32>(0.0, d, 0.0), vec3<f32>(0.0, 0.0, d));
+                adx += h2 * apply(s, dxi - (work[c.j].xyz - prev[c.j].xyz));
             }
-            r = b - row_times(i, x, work[i].xyz - x.xyz, h2, false);
+            r = b - adx;
             // The block is symmetric positive definite: its inverse by cofactors.
             let c0 = cross(a[1], a[2]);
             let c1 = cross(a[2], a[0]);
@@ -173,8 +173,6 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
         }
         res[i] = vec4<f32>(r, 0.0);
         pre[i] = vec4<f32>(z, 0.0);
-        dir[i] = vec4<f32>(z, 0.0);
-        prod[i] = vec4<f32>(0.0);
     }
     let sum = workgroup_sum(t, rz);
     if t == 0u {
@@ -183,38 +181,39 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
 }
 
 @compute @workgroup_size(64)
-fn direction(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32) {
-    let k = cg.iter;
-    let rz = total(t, 2u * k * cg.groups);
-    let rz_before = total(t, 2u * (k - 1u) * cg.groups);
-    var beta = 0.0;
-    if rz_before > 0.0 {
-        beta = rz / rz_before;
-    }
-    let i = id.x;
-    if i < p.count {
-        dir[i] = vec4<f32>(pre[i].xyz + beta * dir[i].xyz, 0.0);
-    }
-}
-
-@compute @workgroup_size(64)
 fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32,
            @builtin(workgroup_id) wg: vec3<u32>) {
+    let k = cg.iter;
+    var beta = 0.0;
+    if k > 0u {
+        let rz = total(t, 2u * k * cg.groups);
+        let rz_before = total(t, 2u * (k - 1u) * cg.groups);
+        if rz_before > 0.0 {
+            beta = rz / rz_before;
+        }
+    }
     let i = id.x;
     var dq = 0.0;
     if i < p.count {
         let x = prev[i];
+        let d = direction_at(i, beta);
         var q = vec3<f32>(0.0);
         if x.w > 0.0 {
-            let d = dir[i].xyz;
-            q = row_times(i, x, d, p.dt * p.dt, true);
+            let h2 = p.dt * p.dt;
+            q = d / x.w;
+            for (var e = offsets[i]; e < offsets[i + 1u]; e++) {
+                let a = coef[2u * e];
+                let s = Spring(a.xyz, a.w, coef[2u * e + 1u].x, 0.0);
+                q += h2 * apply(s, d - direction_at(springs[e].j, beta));
+            }
             dq = dot(d, q);
         }
+        dir[i] = vec4<f32>(d, 0.0);
         prod[i] = vec4<f32>(q, 0.0);
     }
     let sum = workgroup_sum(t, dq);
     if t == 0u {
-        partials[(2u * cg.iter + 1u) * cg.groups + wg.x] = sum;
+        partials[(2u * k + 1u) * cg.groups + wg.x] = sum;
     }
 }
 

@@ -252,21 +252,28 @@ fn fast_sphere_does_not_tunnel_through_cloth() {
     assert!(pushed > 0.2, "the sphere carries the cloth along");
 }
 
-/// Check 6: Every preset on a 1 m hanging sheet stays stable with bounded strain.
+/// Check 6: Every preset on a 1 m hanging sheet, at the defaults, stays
+/// stable, and its top edges stretch as the material says: they carry the
+/// sheet's whole weight, a strain of ρ·g·H/Y (0.07 % for leather to 0.65 %
+/// for rubber). After 1.5 s the sheet still sways a little, so the bound is
+/// twice that. (XPBD with one sweep per substep gave 5–10 % for all alike.)
 #[test]
 fn every_preset_hangs_stably() {
     let mesh = grid(1.0, 1.0, 0.025, 1.0);
     for name in Fabric::names() {
         let fabric = Fabric::preset(name).unwrap();
+        let theory = fabric.density * 9.81 * 1.0 / fabric.stretch;
         let cloth = Cloth::new(&mesh, &fabric, &pin_top(&mesh)).unwrap();
         let mut s = Solver::new(Some(gpu()), cloth, fabric, Config::default(), &[], 0);
         for _ in 0..45 {
             s.step_frame(&[], &[]).unwrap();
         }
         let q = s.quality();
-        let limit = if matches!(name, "denim" | "leather") { 0.05 } else { 0.10 };
-        eprintln!("{name}: max strain {:.4}, mean {:.5}, KE {:.2e}", q.max_strain, q.mean_strain, q.kinetic_energy);
-        assert!(q.max_strain <= limit, "{name}: max strain {}", q.max_strain);
+        eprintln!(
+            "{name}: max strain {:.5} (theory {theory:.5}), mean {:.5}, KE {:.2e}",
+            q.max_strain, q.mean_strain, q.kinetic_energy
+        );
+        assert!(q.max_strain <= 2.0 * theory, "{name}: max strain {} against {theory}", q.max_strain);
     }
 }
 
@@ -285,11 +292,7 @@ fn drape_is_resolution_independent() {
         let pins =
             mesh.positions.iter().map(|p| if p.z > top - 1e-4 && p.x.abs() > 0.249 { 1.0 } else { 0.0 }).collect();
         let fabric = Fabric::preset("denim").unwrap();
-        // At the default 30 substeps the unconverged stretch of the finer mesh
-        // adds about 4% of sag (0.532 m against 0.512 m); 100 substeps leave
-        // the material model to decide.
-        let config = Config { substeps: 100, ..Default::default() };
-        let p = run(Some(gpu()), &mesh, fabric, &ClothSpec { pins, ..Default::default() }, config, 60);
+        let p = run(Some(gpu()), &mesh, fabric, &ClothSpec { pins, ..Default::default() }, Config::default(), 60);
         boxes.push(bbox(&p));
     }
     let size = |b: &(Vec3, Vec3)| b.1 - b.0;

@@ -63,6 +63,9 @@ pub struct SimulateArgs {
     /// Solver substeps per frame.
     #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
     steps_per_frame: u32,
+    /// Conjugate-gradient iterations per substep (the implicit solve's cap).
+    #[arg(long, default_value_t = Config::default().cg_iterations, value_parser = clap::value_parser!(u32).range(1..=500))]
+    cg_iterations: u32,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
     /// Also keep each garment from passing through itself (slow: a
@@ -129,7 +132,12 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
         frames: a.frames,
         skirt_spacing: a.skirt_spacing,
-        config: Config { substeps: a.steps_per_frame, self_contact: a.self_contact, ..Default::default() },
+        config: Config {
+            substeps: a.steps_per_frame,
+            cg_iterations: a.cg_iterations,
+            self_contact: a.self_contact,
+            ..Default::default()
+        },
         out: &a.out,
     };
     let bar = ProgressBar::new(0);

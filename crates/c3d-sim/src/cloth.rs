@@ -1,9 +1,9 @@
 //! A garment mesh turned into what the solver needs: per-vertex inverse
-//! masses and distance constraints with compliances, coloured so that no two
-//! constraints of a colour share a vertex.
+//! masses and springs with compliances (inverse stiffnesses), listed per
+//! vertex for the implicit solve's gathers.
 //!
 //! **Model.** Stretch (and shear: Blender's presets set them equal) are
-//! springs on mesh edges, solved by colour. Bending uses Blender's "linear"
+//! springs on mesh edges, solved implicitly (shaders/implicit.wgsl). Bending uses Blender's "linear"
 //! model: springs across each interior edge between the two opposite
 //! vertices, solved as one Jacobi pass (in `collide.wgsl`). Elastic
 //! bands are edges between marked vertices, with a shorter rest length and a
@@ -71,8 +71,6 @@ pub enum ClothError {
     Sewing(u32, u32),
     #[error("attachment ({0}, {1}) is out of range")]
     Attach(u32, u32),
-    #[error("more than 128 constraint colours are needed (a vertex has too many neighbours)")]
-    TooManyColors,
 }
 
 /// The solver's view of one cloth.
@@ -80,14 +78,13 @@ pub enum ClothError {
 pub struct Cloth {
     pub rest: Vec<Vec3>,
     pub inv_mass: Vec<f32>,
-    /// Stretch, elastic and sewing constraints, sorted by colour.
+    /// Stretch, elastic and sewing springs, each once (edges in order, then
+    /// sewing).
     pub constraints: Vec<Constraint>,
     /// Bending springs by vertex (CSR): vertex i's are
     /// `bend[bend_offsets[i]..bend_offsets[i + 1]]`, each listed from both ends.
     pub bend_offsets: Vec<u32>,
     pub bend: Vec<Constraint>,
-    /// (first, count) per colour.
-    pub colors: Vec<(u32, u32)>,
     /// The same stretch, elastic and sewing springs by vertex (CSR), each
     /// listed from both ends with that vertex as `i`: vertex i's are
     /// `springs[spring_offsets[i]..spring_offsets[i + 1]]`, in constraint
@@ -95,7 +92,7 @@ pub struct Cloth {
     pub spring_offsets: Vec<u32>,
     pub springs: Vec<Constraint>,
     pub faces: Vec<[u32; 3]>,
-    /// Kind of each colored constraint: 0 stretch, 2 elastic, 3 sewing.
+    /// Kind of each constraint: 0 stretch, 2 elastic, 3 sewing.
     pub kinds: Vec<u8>,
     pub total_mass: f32,
     /// Per vertex: xyz offset, w body vertex index or -1.
@@ -226,29 +223,8 @@ impl Cloth {
             let k = 3.0 * fabric_of(i).stretch.max(fabric_of(j).stretch);
             list.push((Constraint { i, j, rest: 0.0, compliance: 1.0 / k }, 3));
         }
-        // Greedy colouring: the lowest colour neither endpoint uses yet.
-        let mut used = vec![0u128; n];
-        let mut colored: Vec<(u32, Constraint, u8)> = Vec::with_capacity(list.len());
-        for (c, kind) in list {
-            let free = !(used[c.i as usize] | used[c.j as usize]);
-            if free == 0 {
-                return Err(ClothError::TooManyColors);
-            }
-            let color = free.trailing_zeros();
-            used[c.i as usize] |= 1 << color;
-            used[c.j as usize] |= 1 << color;
-            colored.push((color, c, kind));
-        }
-        colored.sort_by_key(|(color, _, _)| *color);
-        let mut colors: Vec<(u32, u32)> = Vec::new();
-        for (k, (color, _, _)) in colored.iter().enumerate() {
-            if colors.len() <= *color as usize {
-                colors.push((k as u32, 0));
-            }
-            colors[*color as usize].1 += 1;
-        }
         let mut springs_of: Vec<Vec<Constraint>> = vec![Vec::new(); n];
-        for (_, c, _) in &colored {
+        for (c, _) in &list {
             springs_of[c.i as usize].push(*c);
             springs_of[c.j as usize].push(Constraint { i: c.j, j: c.i, ..*c });
         }
@@ -261,9 +237,8 @@ impl Cloth {
             bend,
             rest: p.clone(),
             inv_mass,
-            kinds: colored.iter().map(|c| c.2).collect(),
-            constraints: colored.into_iter().map(|c| c.1).collect(),
-            colors,
+            kinds: list.iter().map(|c| c.1).collect(),
+            constraints: list.into_iter().map(|c| c.0).collect(),
             faces: mesh.faces.clone(),
             total_mass,
             attach,
@@ -328,18 +303,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn colours_are_independent_and_masses_sum_to_density_times_area() {
+    fn springs_are_listed_from_both_ends_and_masses_sum_to_density_times_area() {
         let mesh = grid(1.0, 0.5, 0.05, 1.0);
         let f = Fabric::preset("cotton").unwrap();
         let c = Cloth::new(&mesh, &f, &ClothSpec::default()).unwrap();
         assert!((c.total_mass - 0.2 * 0.5).abs() < 1e-5);
-        for &(first, count) in &c.colors {
-            let mut seen = std::collections::HashSet::new();
-            for k in &c.constraints[first as usize..(first + count) as usize] {
-                assert!(seen.insert(k.i) && seen.insert(k.j), "colour shares a vertex");
+        assert_eq!(c.springs.len(), 2 * c.constraints.len());
+        for (i, w) in c.spring_offsets.windows(2).enumerate() {
+            for e in &c.springs[w[0] as usize..w[1] as usize] {
+                assert_eq!(e.i as usize, i);
+                let back =
+                    &c.springs[c.spring_offsets[e.j as usize] as usize..c.spring_offsets[e.j as usize + 1] as usize];
+                assert!(back.iter().any(|b| b.j == e.i && b.rest == e.rest), "spring {i}-{} listed once", e.j);
             }
         }
-        assert!(c.colors.len() <= 24, "{} colours", c.colors.len());
         let stretch = c.kinds.iter().filter(|&&k| k == 0).count();
         assert_eq!(stretch, 21 * 10 + 20 * 11 + 20 * 10, "grid edges");
     }

@@ -6,8 +6,8 @@
 //! Rust host side in `kernels/X.rs` and a CPU twin in `cpu/X.rs` that takes
 //! its bindings in the WGSL `@binding` order, so the two read side by side.
 //!
-//! The solver (`solver.rs`) runs small-step XPBD: predict, coloured
-//! Gauss–Seidel distance constraints, body collision, finalize.
+//! The solver (`solver.rs`): predict, the springs by implicit Euler solved
+//! with preconditioned conjugate gradients, bending and contact, finalize.
 
 pub mod cloth;
 pub mod cpu;

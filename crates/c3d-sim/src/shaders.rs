@@ -56,8 +56,6 @@ pub const INTEGRATE: Shader = shader!("integrate.wgsl");
 
 /// Solver substep stage 1: (finalize the previous substep and) predict.
 pub const PREDICT: Shader = shader!("predict.wgsl");
-/// Solver substep stage 2: XPBD distance constraints, one colour.
-pub const DISTANCE: Shader = shader!("distance.wgsl");
 /// Solver substep stage 2: the springs by implicit Euler and PCG.
 pub const IMPLICIT: Shader = shader!("implicit.wgsl");
 /// Solver substep stage 3: bending (one Jacobi pass) and body collision.
@@ -66,7 +64,7 @@ pub const COLLIDE: Shader = shader!("collide.wgsl");
 pub const FINALIZE: Shader = shader!("finalize.wgsl");
 
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
-pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, DISTANCE, IMPLICIT, COLLIDE, FINALIZE];
+pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, IMPLICIT, COLLIDE, FINALIZE];
 
 #[cfg(test)]
 mod tests {
@@ -146,9 +144,9 @@ mod tests {
 
     #[test]
     fn solver_structs_match_wgsl_layout() {
-        use crate::solver::{ColorRange, StepParams};
+        use crate::solver::{CgParams, StepParams};
         use std::mem::{offset_of, size_of};
-        for shader in [PREDICT, DISTANCE, COLLIDE, FINALIZE] {
+        for shader in [PREDICT, IMPLICIT, COLLIDE, FINALIZE] {
             let (members, size) = wgsl_layout(shader, "StepParams");
             let want = [
                 ("gravity", offset_of!(StepParams, gravity)),
@@ -170,10 +168,16 @@ mod tests {
             assert_eq!(members, want, "{}", shader.name);
             assert_eq!(size as usize, size_of::<StepParams>(), "{}", shader.name);
         }
-        let (members, size) = wgsl_layout(DISTANCE, "ColorRange");
-        assert_eq!(members.len(), 2);
-        assert_eq!(size as usize, size_of::<ColorRange>());
-        let (members, size) = wgsl_layout(DISTANCE, "Constraint");
+        let (members, size) = wgsl_layout(IMPLICIT, "CgParams");
+        let want = [
+            ("iter".to_string(), offset_of!(CgParams, iter) as u32),
+            ("groups".to_string(), offset_of!(CgParams, groups) as u32),
+            ("tolerance".to_string(), offset_of!(CgParams, tolerance) as u32),
+            ("pad".to_string(), offset_of!(CgParams, pad) as u32),
+        ];
+        assert_eq!(members, want);
+        assert_eq!(size as usize, size_of::<CgParams>());
+        let (members, size) = wgsl_layout(IMPLICIT, "Constraint");
         assert_eq!(members.iter().map(|m| m.1).collect::<Vec<_>>(), [0, 4, 8, 12]);
         assert_eq!(size as usize, size_of::<crate::cloth::Constraint>());
     }

@@ -1,24 +1,24 @@
-//! The cloth solver: small-step XPBD.
+//! The cloth solver: implicit Euler for the springs, position-level contact.
 //!
 //! **One substep** is declared once, here, and run by both executors (GPU
 //! and CPU twin): predict (which first finalizes the previous substep's
-//! velocities) → stretch constraints (one Gauss–Seidel sweep, colour by
-//! colour) → bending (one Jacobi pass) and body collision; a frame ends with
-//! finalize. The CPU prepares data
-//! once per frame only (body positions at the frame's start and end, and
-//! each cloth vertex's candidate body triangles); every substep of a frame
-//! is encoded into one GPU submission.
+//! velocities) → the springs by one linearised implicit Euler step solved
+//! with block-Jacobi preconditioned conjugate gradients (shaders/implicit.wgsl)
+//! → bending (one Jacobi pass) and body and cloth contact; a frame ends with
+//! finalize. The CPU prepares data once per frame only (body positions at the
+//! frame's start and end, and each cloth vertex's candidate triangles);
+//! every substep of a frame is encoded into one GPU submission.
 //!
-//! Why XPBD with small steps: CLOTH3D's stiffness at 1 cm resolution makes
-//! explicit mass-spring integration need thousands of steps per second; XPBD
-//! is unconditionally stable, its compliance gives physical stiffness (N/m)
-//! rather than an iteration-dependent one, and many small steps of one
-//! iteration converge better than few steps with many (Macklin et al. 2019):
-//! the stretch left by an unconverged solve falls with the square of the
-//! substep. With one iteration the multiplier λ starts at zero each substep
-//! and needs no storage.
-//! Colouring makes Gauss–Seidel parallel without atomics, so a rerun on the
-//! same device is bit-identical.
+//! Why implicit Euler with CG (Baraff & Witkin 1998, as Blender's cloth,
+//! whose data CLOTH3D is): fabric is stiff (stress waves at 70–115 m/s,
+//! about 100 rows of a 1 cm mesh per frame), so a solver that only reaches
+//! a vertex's neighbours per sweep (XPBD's Gauss–Seidel, Vertex Block
+//! Descent; both tried, see ARCHITECTURE.md) leaves long spans stretched
+//! far beyond what the material says. CG reaches the whole garment in
+//! every iteration, and because the system's right side vanishes at an
+//! equilibrium, a cloth at rest stays at its true equilibrium however few
+//! iterations run. Dot products are summed per workgroup in a fixed order
+//! and never with atomics, so a rerun on the same device is bit-identical.
 
 use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
 use wgpu::util::DeviceExt;
@@ -101,14 +101,6 @@ pub struct CgParams {
     pub pad: u32,
 }
 
-/// A colour's constraint range. Keep in sync with `ColorRange` in shaders/distance.wgsl.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct ColorRange {
-    pub first: u32,
-    pub count: u32,
-}
-
 /// Solver settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Config {
@@ -116,11 +108,11 @@ pub struct Config {
     pub gravity: Vec3,
     /// Frame length, s (1/30 for CLOTH3D).
     pub frame_dt: f32,
-    /// Substeps per frame (one constraint sweep each). 30 at 30 fps is 900
-    /// per second: CLOTH3D ran Blender's implicit solver at 420–600, but XPBD
-    /// with one sweep needs smaller steps to keep the strain of every preset
-    /// on a 1 m sheet within a few percent (tests/cloth.rs). 40 cost a third
-    /// more time for a 20k-vertex garment and changed no test's verdict.
+    /// Substeps per frame (one implicit solve and one contact pass each). 30
+    /// at 30 fps is 900 per second (CLOTH3D ran Blender at 420–600): contact
+    /// is resolved once per substep, and on a walking body fewer substeps
+    /// let the cloth sink into fast limbs (10 substeps: twice the t-shirt's
+    /// mean strain).
     pub substeps: u32,
     /// Cloth–body distance kept, m (2 mm, as the paper).
     pub margin: f32,
@@ -134,7 +126,11 @@ pub struct Config {
     pub self_contact: bool,
     /// Conjugate-gradient iterations encoded per substep (the cap; see
     /// shaders/implicit.wgsl), and the relative tolerance on the
-    /// preconditioned residual after which the rest change nothing.
+    /// preconditioned residual after which the rest change nothing. Each
+    /// iteration is two passes over the cloth. An equilibrium is exact at
+    /// any count (the solve starts from the last substep's motion), but
+    /// transients settle slower with fewer: after 1.5 s a 1 m cotton sheet's
+    /// top strain is 1.15× the material's at 8 iterations, 3.5× at 4.
     pub cg_iterations: u32,
     pub cg_tolerance: f32,
 }
@@ -148,7 +144,7 @@ impl Default for Config {
             margin: 0.002,
             layer_gap: 0.002,
             self_contact: false,
-            cg_iterations: 20,
+            cg_iterations: 8,
             cg_tolerance: 1e-2,
         }
     }
@@ -220,11 +216,12 @@ struct GpuState {
     self_candidates: wgpu::Buffer,
     params: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
-    distance: (wgpu::ComputePipeline, wgpu::BindGroup),
     collide: (wgpu::ComputePipeline, wgpu::BindGroup),
     finalize: (wgpu::ComputePipeline, wgpu::BindGroup),
-    /// implicit.wgsl's entry points, in order: init, direction, product, update.
-    implicit: [(wgpu::ComputePipeline, wgpu::BindGroup); 4],
+    /// implicit.wgsl's entry points, in order: init, product, update; each
+    /// with the bind groups of even and odd iterations (the two direction
+    /// buffers swap roles).
+    implicit: [(wgpu::ComputePipeline, Vec<wgpu::BindGroup>); 3],
     stride: u64,
 }
 
@@ -242,7 +239,7 @@ struct CpuState {
 
 enum Exec<'g> {
     Gpu(&'g Gpu, Box<GpuState>),
-    Cpu(CpuState),
+    Cpu(Box<CpuState>),
 }
 
 /// A cloth being simulated, on either backend.
@@ -315,17 +312,20 @@ fn pipeline(
     uniforms: &[(&wgpu::Buffer, u64)],
     storage: &[(&wgpu::Buffer, bool)],
 ) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
-    pipeline_at(gpu, shader, "main", uniforms, storage)
+    let (pipe, mut groups) = pipeline_at(gpu, shader, "main", uniforms, &[storage]);
+    (pipe, groups.remove(0))
 }
 
-/// [`pipeline`] with a named entry point.
+/// [`pipeline`] with a named entry point and one bind group per storage
+/// set (the sets bind different buffers in the same layout).
 fn pipeline_at(
     gpu: &Gpu,
     shader: shaders::Shader,
     entry: &str,
     uniforms: &[(&wgpu::Buffer, u64)],
-    storage: &[(&wgpu::Buffer, bool)],
-) -> (wgpu::ComputePipeline, wgpu::BindGroup) {
+    sets: &[&[(&wgpu::Buffer, bool)]],
+) -> (wgpu::ComputePipeline, Vec<wgpu::BindGroup>) {
+    let storage = sets[0];
     let d = &gpu.device;
     let mut entries: Vec<wgpu::BindGroupLayoutEntry> =
         uniforms.iter().enumerate().map(|(k, (_, size))| uniform_entry(k as u32, *size)).collect();
@@ -349,7 +349,7 @@ fn pipeline_at(
         compilation_options: Default::default(),
         cache: None,
     });
-    let mut bind: Vec<wgpu::BindGroupEntry> = uniforms
+    let bind: Vec<wgpu::BindGroupEntry> = uniforms
         .iter()
         .enumerate()
         .map(|(k, (b, size))| wgpu::BindGroupEntry {
@@ -361,13 +361,22 @@ fn pipeline_at(
             }),
         })
         .collect();
-    bind.extend(storage.iter().enumerate().map(|(k, (b, _))| wgpu::BindGroupEntry {
-        binding: (uniforms.len() + k) as u32,
-        resource: b.as_entire_binding(),
-    }));
-    let group =
-        d.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(shader.name), layout: &layout, entries: &bind });
-    (pipe, group)
+    let groups = sets
+        .iter()
+        .map(|set| {
+            let mut entries = bind.clone();
+            entries.extend(set.iter().enumerate().map(|(k, (b, _))| wgpu::BindGroupEntry {
+                binding: (uniforms.len() + k) as u32,
+                resource: b.as_entire_binding(),
+            }));
+            d.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(shader.name),
+                layout: &layout,
+                entries: &entries,
+            })
+        })
+        .collect();
+    (pipe, groups)
 }
 
 impl<'g> Solver<'g> {
@@ -390,7 +399,7 @@ impl<'g> Solver<'g> {
             if config.self_contact { two_rings(n, &cloth.faces) } else { (vec![0; n + 1], Vec::new()) };
         let cloth_faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
         let exec = match gpu {
-            None => Exec::Cpu(CpuState {
+            None => Exec::Cpu(Box::new(CpuState {
                 prev: pos.clone(),
                 work: pos.clone(),
                 body_from: vec![Vec4::ZERO; body_vertices],
@@ -399,8 +408,8 @@ impl<'g> Solver<'g> {
                 candidates: vec![[NONE; 4]; n],
                 layer_candidates: vec![[NONE; 4]; n],
                 self_candidates: vec![[NONE; 4]; n],
-                cg: cpu::implicit::CgState::new(n, config.cg_iterations),
-            }),
+                cg: cpu::implicit::CgState::new(n, cloth.springs.len(), config.cg_iterations),
+            })),
             Some(gpu) => Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, &config))),
         };
         Solver {
@@ -447,7 +456,6 @@ impl<'g> Solver<'g> {
         let pos_b = init("pos", bytemuck::cast_slice(pos));
         let prev_b = init("prev", bytemuck::cast_slice(pos));
         let vel_b = init("vel", bytemuck::cast_slice(&vec![Vec4::ZERO; n]));
-        let cons_b = init("constraints", bytemuck::cast_slice::<Constraint, u8>(&cloth.constraints));
         let zeros = vec![Vec4::ZERO; body_vertices.max(1)];
         let body_from = init("body_from", bytemuck::cast_slice(&zeros));
         let body_to = init("body_to", bytemuck::cast_slice(&zeros));
@@ -473,9 +481,7 @@ impl<'g> Solver<'g> {
             })
         };
         let params = uni("step params", u64::from(substeps));
-        let ranges = uni("colour ranges", cloth.colors.len() as u64);
         let ps = std::mem::size_of::<StepParams>() as u64;
-        let rs = std::mem::size_of::<ColorRange>() as u64;
         let predict = pipeline(
             gpu,
             shaders::PREDICT,
@@ -491,8 +497,6 @@ impl<'g> Solver<'g> {
                 (&body_now, false),
             ],
         );
-        let distance =
-            pipeline(gpu, shaders::DISTANCE, &[(&params, ps), (&ranges, rs)], &[(&work, false), (&cons_b, true)]);
         let collide = pipeline(
             gpu,
             shaders::COLLIDE,
@@ -518,7 +522,7 @@ impl<'g> Solver<'g> {
         let finalize =
             pipeline(gpu, shaders::FINALIZE, &[(&params, ps)], &[(&pos_b, true), (&prev_b, true), (&vel_b, false)]);
         let iterations = config.cg_iterations.max(1);
-        let groups = (n as u32).div_ceil(WG);
+        let groups = (n as u32).div_ceil(cpu::implicit::WG as u32);
         let cg_params = uni("cg params", u64::from(iterations));
         let mut cg_bytes = vec![0u8; stride as usize * iterations as usize];
         for k in 0..iterations {
@@ -528,10 +532,11 @@ impl<'g> Solver<'g> {
         }
         gpu.queue.write_buffer(&cg_params, 0, &cg_bytes);
         let zeros4 = vec![Vec4::ZERO; n];
-        let (res, pre, dir, prod) = (
+        let (res, pre, dir_a, dir_b, prod) = (
             init("cg residual", bytemuck::cast_slice(&zeros4)),
             init("cg preconditioned", bytemuck::cast_slice(&zeros4)),
-            init("cg direction", bytemuck::cast_slice(&zeros4)),
+            init("cg direction a", bytemuck::cast_slice(&zeros4)),
+            init("cg direction b", bytemuck::cast_slice(&zeros4)),
             init("cg product", bytemuck::cast_slice(&zeros4)),
         );
         let partials = init(
@@ -541,14 +546,12 @@ impl<'g> Solver<'g> {
         let dinv = init("cg block inverse", bytemuck::cast_slice(&vec![Vec4::ZERO; 3 * n]));
         let spring_offsets = init("spring offsets", bytemuck::cast_slice(&cloth.spring_offsets));
         let springs = init("springs", bytemuck::cast_slice::<Constraint, u8>(&cloth.springs));
+        let coef = init("spring coefficients", bytemuck::cast_slice(&vec![Vec4::ZERO; 2 * cloth.springs.len()]));
         let cs = std::mem::size_of::<CgParams>() as u64;
-        let implicit = ["init", "direction", "product", "update"].map(|entry| {
-            pipeline_at(
-                gpu,
-                shaders::IMPLICIT,
-                entry,
-                &[(&params, ps), (&cg_params, cs)],
-                &[
+        // The same bindings with the two direction buffers in either role.
+        macro_rules! set {
+            ($dir:expr, $dir_old:expr) => {
+                [
                     (&prev_b, true),
                     (&work, false),
                     (&vel_b, true),
@@ -556,19 +559,20 @@ impl<'g> Solver<'g> {
                     (&springs, true),
                     (&res, false),
                     (&pre, false),
-                    (&dir, false),
+                    ($dir, false),
                     (&prod, false),
                     (&partials, false),
                     (&dinv, false),
-                ],
-            )
-        });
-        let mut range_bytes = vec![0u8; (stride as usize) * cloth.colors.len().max(1)];
-        for (k, &(first, count)) in cloth.colors.iter().enumerate() {
-            let at = k * stride as usize;
-            range_bytes[at..at + 8].copy_from_slice(bytemuck::bytes_of(&ColorRange { first, count }));
+                    ($dir_old, true),
+                    (&coef, false),
+                ]
+            };
         }
-        gpu.queue.write_buffer(&ranges, 0, &range_bytes);
+        // Even iterations write direction b from a; odd ones a from b.
+        let (even, odd) = (set!(&dir_b, &dir_a), set!(&dir_a, &dir_b));
+        let implicit = ["init", "product", "update"].map(|entry| {
+            pipeline_at(gpu, shaders::IMPLICIT, entry, &[(&params, ps), (&cg_params, cs)], &[&even, &odd])
+        });
         GpuState {
             pos: pos_b,
             work,
@@ -580,7 +584,6 @@ impl<'g> Solver<'g> {
             self_candidates,
             params,
             predict,
-            distance,
             collide,
             finalize,
             implicit,
@@ -779,8 +782,9 @@ impl<'g> Solver<'g> {
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
         let groups = (self.pos.len() as u32).div_ceil(WG);
+        let cg_groups = (self.pos.len() as u32).div_ceil(cpu::implicit::WG as u32);
         let cg_params: Vec<CgParams> = (0..self.config.cg_iterations.max(1))
-            .map(|iter| CgParams { iter, groups, tolerance: self.config.cg_tolerance, pad: 0 })
+            .map(|iter| CgParams { iter, groups: cg_groups, tolerance: self.config.cg_tolerance, pad: 0 })
             .collect();
         let all_params: Vec<StepParams> = (0..substeps)
             .map(|s| StepParams {
@@ -818,11 +822,9 @@ impl<'g> Solver<'g> {
                         let (offsets, springs) = (&self.cloth.spring_offsets, &self.cloth.springs);
                         cpu::implicit::init(p, &s.prev, &s.work, &self.vel, offsets, springs, &mut s.cg);
                         for cg in &cg_params {
-                            if cg.iter > 0 {
-                                cpu::implicit::direction(p, cg, &mut s.cg);
-                            }
                             cpu::implicit::product(p, cg, &s.prev, offsets, springs, &mut s.cg);
                             cpu::implicit::update(p, cg, &mut s.work, &mut s.cg);
+                            std::mem::swap(&mut s.cg.dir, &mut s.cg.dir_old);
                         }
                     }
                     if stages < Stages::Collide {
@@ -884,7 +886,7 @@ impl<'g> Solver<'g> {
                             pass.set_bind_group(0, &s.predict.1, &[off]);
                             pass.dispatch_workgroups(predict_groups, 1, 1);
                             if stages >= Stages::Solve {
-                                Self::encode_solve(&mut pass, s, off, groups, cg_params.len());
+                                Self::encode_solve(&mut pass, s, off, cg_groups, cg_params.len());
                             }
                         }
                         enc.copy_buffer_to_buffer(&s.work, 0, &s.pos, 0, self.pos.len() as u64 * 16);
@@ -896,7 +898,7 @@ impl<'g> Solver<'g> {
                         pass.set_pipeline(&s.predict.0);
                         pass.set_bind_group(0, &s.predict.1, &[off]);
                         pass.dispatch_workgroups(predict_groups, 1, 1);
-                        Self::encode_solve(&mut pass, s, off, groups, cg_params.len());
+                        Self::encode_solve(&mut pass, s, off, cg_groups, cg_params.len());
                         pass.set_pipeline(&s.collide.0);
                         pass.set_bind_group(0, &s.collide.1, &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);
@@ -927,20 +929,18 @@ impl<'g> Solver<'g> {
     }
 
     /// Encodes one substep's implicit solve (shaders/implicit.wgsl) at
-    /// step-parameter offset `off`: init, then per iteration direction
-    /// (after the first), product and update.
+    /// step-parameter offset `off`: init, then per iteration product and
+    /// update.
     fn encode_solve(pass: &mut wgpu::ComputePass, s: &GpuState, off: u32, groups: u32, iterations: usize) {
-        let [init, direction, product, update] = &s.implicit;
+        let [init, product, update] = &s.implicit;
         pass.set_pipeline(&init.0);
-        pass.set_bind_group(0, &init.1, &[off, 0]);
+        pass.set_bind_group(0, &init.1[0], &[off, 0]);
         pass.dispatch_workgroups(groups, 1, 1);
         for k in 0..iterations {
             let cg = (k as u64 * s.stride) as u32;
-            let stages: &[&(wgpu::ComputePipeline, wgpu::BindGroup)] =
-                if k == 0 { &[product, update] } else { &[direction, product, update] };
-            for (pipe, group) in stages {
+            for (pipe, sets) in [product, update] {
                 pass.set_pipeline(pipe);
-                pass.set_bind_group(0, group, &[off, cg]);
+                pass.set_bind_group(0, &sets[k % 2], &[off, cg]);
                 pass.dispatch_workgroups(groups, 1, 1);
             }
         }

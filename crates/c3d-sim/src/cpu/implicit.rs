@@ -23,10 +23,14 @@ pub struct CgState {
     pub prod: Vec<Vec4>,
     pub partials: Vec<f32>,
     pub dinv: Vec<Vec4>,
+    /// The last iteration's direction (the shader's other buffer).
+    pub dir_old: Vec<Vec4>,
+    /// Per spring entry: (n, along), (across, 0, 0, 0).
+    pub coef: Vec<Vec4>,
 }
 
 impl CgState {
-    pub fn new(n: usize, iterations: u32) -> CgState {
+    pub fn new(n: usize, springs: usize, iterations: u32) -> CgState {
         let groups = n.div_ceil(WG);
         CgState {
             res: vec![Vec4::ZERO; n],
@@ -35,6 +39,8 @@ impl CgState {
             prod: vec![Vec4::ZERO; n],
             partials: vec![0.0; partials_len(groups, iterations)],
             dinv: vec![Vec4::ZERO; 3 * n],
+            dir_old: vec![Vec4::ZERO; n],
+            coef: vec![Vec4::ZERO; 2 * springs],
         }
     }
 }
@@ -101,25 +107,6 @@ fn apply(s: &Spring, v: Vec3) -> Vec3 {
     s.n * (s.along * s.n.dot(v)) + s.across * v
 }
 
-/// `row_times`: row i of (M + h²K) times u, u at a neighbour from `u_of`.
-fn row_times(
-    prev: &[Vec4],
-    offsets: &[u32],
-    springs: &[Constraint],
-    i: usize,
-    ui: Vec3,
-    h2: f32,
-    u_of: impl Fn(usize) -> Vec3,
-) -> Vec3 {
-    let x = prev[i];
-    let mut out = ui / x.w;
-    for c in &springs[offsets[i] as usize..offsets[i + 1] as usize] {
-        let uj = u_of(c.j as usize);
-        out += h2 * apply(&spring(prev, x.xyz(), c), ui - uj);
-    }
-    out
-}
-
 fn precondition(dinv: &[Vec4], i: usize, r: Vec3) -> Vec3 {
     Vec3::new(dinv[3 * i].xyz().dot(r), dinv[3 * i + 1].xyz().dot(r), dinv[3 * i + 2].xyz().dot(r))
 }
@@ -135,79 +122,93 @@ pub fn init(
     s: &mut CgState,
 ) {
     let n = p.count as usize;
-    let rows: Vec<(Vec3, Vec3, [Vec3; 3], f32)> = (0..n)
+    type Row = (Vec3, Vec3, [Vec3; 3], f32, Vec<Vec4>);
+    let rows: Vec<Row> = (0..n)
         .into_par_iter()
         .map(|i| {
             let x = prev[i];
+            let range = offsets[i] as usize..offsets[i + 1] as usize;
+            let mut coef = vec![Vec4::ZERO; 2 * range.len()];
             if x.w <= 0.0 {
-                return (Vec3::ZERO, Vec3::ZERO, [Vec3::ZERO; 3], 0.0);
+                return (Vec3::ZERO, Vec3::ZERO, [Vec3::ZERO; 3], 0.0, coef);
             }
             let (h, h2, m) = (p.dt, p.dt * p.dt, 1.0 / x.w);
             let mut b = m * h * vel[i].xyz();
             let mut a = Mat3::from_diagonal(Vec3::splat(m));
-            for c in &springs[offsets[i] as usize..offsets[i + 1] as usize] {
+            let dxi = work[i].xyz() - x.xyz();
+            let mut adx = m * dxi;
+            for (e, c) in springs[range].iter().enumerate() {
                 let sp = spring(prev, x.xyz(), c);
+                coef[2 * e] = sp.n.extend(sp.along);
+                coef[2 * e + 1] = Vec4::new(sp.across, 0.0, 0.0, 0.0);
                 b -= h2 * (1.0 / c.compliance) * (sp.len - c.rest) * sp.n;
                 let o = sp.along * h2;
                 a += Mat3::from_cols(sp.n * (o * sp.n.x), sp.n * (o * sp.n.y), sp.n * (o * sp.n.z));
                 a += Mat3::from_diagonal(Vec3::splat(h2 * sp.across));
+                let j = c.j as usize;
+                adx += h2 * apply(&sp, dxi - (work[j].xyz() - prev[j].xyz()));
             }
-            let disp = |j: usize| work[j].xyz() - prev[j].xyz();
-            let r = b - row_times(prev, offsets, springs, i, disp(i), h2, disp);
+            let r = b - adx;
             let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
             let det = a.x_axis.dot(c0);
             let inv = [c0 / det, c1 / det, c2 / det];
             let z = Vec3::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
-            (r, z, inv, r.dot(z))
+            (r, z, inv, r.dot(z), coef)
         })
         .collect();
     let mut rz = vec![0.0f32; n];
-    for (i, (r, z, inv, d)) in rows.into_iter().enumerate() {
+    for (i, (r, z, inv, d, coef)) in rows.into_iter().enumerate() {
         s.res[i] = r.extend(0.0);
         s.pre[i] = z.extend(0.0);
-        s.dir[i] = z.extend(0.0);
-        s.prod[i] = Vec4::ZERO;
         for k in 0..3 {
             s.dinv[3 * i + k] = inv[k].extend(0.0);
         }
+        let at = 2 * offsets[i] as usize;
+        s.coef[at..at + coef.len()].copy_from_slice(&coef);
         rz[i] = d;
     }
     workgroup_sums(&rz, &mut s.partials[..n.div_ceil(WG)]);
 }
 
-pub fn direction(p: &StepParams, cg: &CgParams, s: &mut CgState) {
-    let (k, g) = (cg.iter as usize, cg.groups as usize);
-    let rz = total(cg, &s.partials, 2 * k * g);
-    let rz_before = total(cg, &s.partials, 2 * (k - 1) * g);
-    let beta = if rz_before > 0.0 { rz / rz_before } else { 0.0 };
-    let pre = &s.pre;
-    s.dir.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, d)| {
-        *d = (pre[i].xyz() + beta * d.xyz()).extend(0.0);
-    });
-}
-
+/// `product`; it also sets `dir` (from `pre` and `dir_old`). The caller
+/// swaps `dir` and `dir_old` after `update`, as the shader's bind groups alternate.
 pub fn product(p: &StepParams, cg: &CgParams, prev: &[Vec4], offsets: &[u32], springs: &[Constraint], s: &mut CgState) {
-    let n = p.count as usize;
+    let (k, g, n) = (cg.iter as usize, cg.groups as usize, p.count as usize);
+    let mut beta = 0.0;
+    if k > 0 {
+        let rz = total(cg, &s.partials, 2 * k * g);
+        let rz_before = total(cg, &s.partials, 2 * (k - 1) * g);
+        if rz_before > 0.0 {
+            beta = rz / rz_before;
+        }
+    }
     let h2 = p.dt * p.dt;
-    let dir = &s.dir;
-    let out: Vec<(Vec3, f32)> = (0..n)
+    let (pre, old, coef) = (&s.pre, &s.dir_old, &s.coef);
+    let direction_at = |j: usize| pre[j].xyz() + beta * old[j].xyz();
+    let out: Vec<(Vec3, Vec3, f32)> = (0..n)
         .into_par_iter()
         .map(|i| {
-            if prev[i].w <= 0.0 {
-                return (Vec3::ZERO, 0.0);
+            let d = direction_at(i);
+            let x = prev[i];
+            if x.w <= 0.0 {
+                return (d, Vec3::ZERO, 0.0);
             }
-            let d = dir[i].xyz();
-            let q = row_times(prev, offsets, springs, i, d, h2, |j| dir[j].xyz());
-            (q, d.dot(q))
+            let mut q = d / x.w;
+            for e in offsets[i] as usize..offsets[i + 1] as usize {
+                let a = coef[2 * e];
+                let sp = Spring { n: a.xyz(), along: a.w, across: coef[2 * e + 1].x, len: 0.0 };
+                q += h2 * apply(&sp, d - direction_at(springs[e].j as usize));
+            }
+            (d, q, d.dot(q))
         })
         .collect();
     let mut dq = vec![0.0f32; n];
-    for (i, (q, v)) in out.into_iter().enumerate() {
+    for (i, (d, q, v)) in out.into_iter().enumerate() {
+        s.dir[i] = d.extend(0.0);
         s.prod[i] = q.extend(0.0);
         dq[i] = v;
     }
-    let g = cg.groups as usize;
-    let at = (2 * cg.iter as usize + 1) * g;
+    let at = (2 * k + 1) * g;
     workgroup_sums(&dq, &mut s.partials[at..at + g]);
 }
 

@@ -1,10 +1,9 @@
 //! CPU twins of the solver kernels, each read beside its shader:
-//! `predict` ↔ shaders/predict.wgsl, `distance` ↔ shaders/distance.wgsl,
+//! `predict` ↔ shaders/predict.wgsl (the implicit solve is in `cpu::implicit`),
 //! `collide` ↔ shaders/collide.wgsl (bending and body collision),
 //! `finalize` ↔ shaders/finalize.wgsl.
 //! Bindings come in the shaders' `@binding` order. Per-vertex stages run in
-//! parallel with rayon; a colour's constraints touch disjoint vertices, so
-//! they are applied in order with the same result as the GPU's.
+//! parallel with rayon.
 #![allow(clippy::needless_range_loop)] // index loops mirror the shaders
 
 use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
@@ -56,23 +55,6 @@ pub fn predict(
             *v = nv.extend(0.0);
             *out = (x.xyz() + nv * p.dt).extend(x.w);
         });
-}
-
-/// One colour of constraints.
-pub fn distance(p: &StepParams, first: u32, count: u32, pos: &mut [Vec4], cons: &[Constraint]) {
-    for c in &cons[first as usize..(first + count) as usize] {
-        let (a, b) = (pos[c.i as usize], pos[c.j as usize]);
-        let w = a.w + b.w;
-        let d = a.xyz() - b.xyz();
-        let len = d.length();
-        if w == 0.0 || len < 1e-9 {
-            continue;
-        }
-        let n = d / len;
-        let dl = -(len - c.rest) / (w + c.compliance / (p.dt * p.dt));
-        pos[c.i as usize] = (a.xyz() + n * (a.w * dl)).extend(a.w);
-        pos[c.j as usize] = (b.xyz() - n * (b.w * dl)).extend(b.w);
-    }
 }
 
 /// The shader's `closest` is the WGSL copy of this.
