@@ -16,7 +16,7 @@
 // `springs`), recomputing n and the coefficients from x₀. Pinned and
 // body-carried vertices (w = 0) keep the displacement predict gave them;
 // their residual and directions are zero (the "filter" of Baraff–Witkin).
-// Dot products are summed per workgroup in a fixed tree into `partials`,
+// Dot products are summed per workgroup in a fixed order into `partials`,
 // and every workgroup that needs the total adds the partials itself in the
 // same fixed order: no atomics, and reruns are bit-identical. A fixed
 // number of iterations is encoded; once r·z ≤ tolerance²·(r·z)₀ the step
@@ -65,31 +65,47 @@ struct CgParams {
 @group(0) @binding(14) var<storage, read_write> coef: array<vec4<f32>>;
 
 const WG: u32 = 64u;
-var<workgroup> lanes: array<f32, 64>;
+// Barriers cost on lavapipe (it runs a workgroup as coroutines that switch
+// at each one): a tree's six per sum made the solve 20 % slower. So lane 0
+// adds the lanes in lane order, and each kernel gathers all the totals it
+// needs side by side behind one pair of barriers.
+var<workgroup> lanes: array<vec4<f32>, 64>;
+var<workgroup> shared_totals: vec4<f32>;
+var<workgroup> tail: array<f32, 64>;
 
-// The workgroup's sum of `v` in a fixed tree; every lane gets it.
-fn workgroup_sum(t: u32, v: f32) -> f32 {
-    lanes[t] = v;
+// The workgroup's partial of one dot product: lane t's `v` added in lane
+// order, written by lane 0 at `at`.
+fn write_partial(t: u32, v: f32, at: u32) {
+    tail[t] = v;
     workgroupBarrier();
-    for (var s = WG / 2u; s > 0u; s = s / 2u) {
-        if t < s {
-            lanes[t] = lanes[t] + lanes[t + s];
+    if t == 0u {
+        var s = 0.0;
+        for (var u = 0u; u < WG; u++) {
+            s += tail[u];
         }
-        workgroupBarrier();
+        partials[at] = s;
     }
-    let total = lanes[0];
-    workgroupBarrier();
-    return total;
 }
 
-// The total of one dot product's partials: lane t adds partials t, t + 64, …
-// in order, then the lanes are summed in the fixed tree.
-fn total(t: u32, base: u32) -> f32 {
-    var s = 0.0;
+// The totals of up to four dot products whose partials start at `bases`
+// (unused ones repeat a base): lane t adds partials t, t + 64, … in order,
+// then lane 0 adds the lanes in lane order. Every lane gets them.
+fn totals(t: u32, bases: vec4<u32>) -> vec4<f32> {
+    var s = vec4<f32>(0.0);
     for (var j = t; j < cg.groups; j += WG) {
-        s += partials[base + j];
+        s += vec4<f32>(partials[bases.x + j], partials[bases.y + j], partials[bases.z + j], partials[bases.w + j]);
     }
-    return workgroup_sum(t, s);
+    lanes[t] = s;
+    workgroupBarrier();
+    if t == 0u {
+        var total = vec4<f32>(0.0);
+        for (var u = 0u; u < WG; u++) {
+            total += lanes[u];
+        }
+        shared_totals = total;
+    }
+    workgroupBarrier();
+    return shared_totals;
 }
 
 // Spring c of a vertex at x₀: (n, coefficient of n nᵀ, coefficient of I, length).
@@ -174,10 +190,7 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
         res[i] = vec4<f32>(r, 0.0);
         pre[i] = vec4<f32>(z, 0.0);
     }
-    let sum = workgroup_sum(t, rz);
-    if t == 0u {
-        partials[wg.x] = sum;
-    }
+    write_partial(t, rz, wg.x);
 }
 
 @compute @workgroup_size(64)
@@ -186,10 +199,10 @@ fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocati
     let k = cg.iter;
     var beta = 0.0;
     if k > 0u {
-        let rz = total(t, 2u * k * cg.groups);
-        let rz_before = total(t, 2u * (k - 1u) * cg.groups);
-        if rz_before > 0.0 {
-            beta = rz / rz_before;
+        let g = cg.groups;
+        let sums = totals(t, vec4<u32>(2u * k * g, 2u * (k - 1u) * g, 0u, 0u));
+        if sums.y > 0.0 {
+            beta = sums.x / sums.y;
         }
     }
     let i = id.x;
@@ -211,19 +224,18 @@ fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocati
         dir[i] = vec4<f32>(d, 0.0);
         prod[i] = vec4<f32>(q, 0.0);
     }
-    let sum = workgroup_sum(t, dq);
-    if t == 0u {
-        partials[(2u * k + 1u) * cg.groups + wg.x] = sum;
-    }
+    write_partial(t, dq, (2u * k + 1u) * cg.groups + wg.x);
 }
 
 @compute @workgroup_size(64)
 fn update(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32,
           @builtin(workgroup_id) wg: vec3<u32>) {
     let k = cg.iter;
-    let rz = total(t, 2u * k * cg.groups);
-    let dq = total(t, (2u * k + 1u) * cg.groups);
-    let rz0 = total(t, 0u);
+    let g = cg.groups;
+    let sums = totals(t, vec4<u32>(2u * k * g, (2u * k + 1u) * g, 0u, 0u));
+    let rz = sums.x;
+    let dq = sums.y;
+    let rz0 = sums.z;
     var alpha = 0.0;
     if dq > 0.0 && rz > cg.tolerance * cg.tolerance * rz0 {
         alpha = rz / dq;
@@ -239,8 +251,5 @@ fn update(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocatio
         pre[i] = vec4<f32>(z, 0.0);
         rz_next = dot(r, z);
     }
-    let sum = workgroup_sum(t, rz_next);
-    if t == 0u {
-        partials[2u * (k + 1u) * cg.groups + wg.x] = sum;
-    }
+    write_partial(t, rz_next, 2u * (k + 1u) * g + wg.x);
 }

@@ -1,8 +1,8 @@
 //! CPU twin of shaders/implicit.wgsl: the implicit Euler step of the springs
 //! by block-Jacobi preconditioned conjugate gradients. Read beside the
-//! shader; each function is one entry point, its per-workgroup sums in the
-//! shader's fixed tree and its totals in the shader's lane order, so both
-//! executors add the same numbers in the same order.
+//! shader; each function is one entry point, its per-workgroup sums and
+//! totals in the shader's lane order, so both executors add the same
+//! numbers in the same order.
 #![allow(clippy::needless_range_loop)] // index loops mirror the shader
 
 use c3d_core::glam::{Mat3, Vec3, Vec4, Vec4Swizzles};
@@ -50,19 +50,13 @@ pub fn partials_len(groups: usize, iterations: u32) -> usize {
     (2 * iterations as usize + 1) * groups.max(1)
 }
 
-/// `workgroup_sum`: the fixed tree over 64 lanes.
-fn tree(mut lanes: [f32; WG]) -> f32 {
-    let mut s = WG / 2;
-    while s > 0 {
-        for t in 0..s {
-            lanes[t] += lanes[t + s];
-        }
-        s /= 2;
-    }
-    lanes[0]
+/// The 64 lanes added in lane order (`write_partial`, and `totals` per component).
+fn tree(lanes: [f32; WG]) -> f32 {
+    lanes.iter().fold(0.0, |s, &v| s + v)
 }
 
-/// `total`: lane t adds partials t, t + 64, … in order, then the tree.
+/// One component of `totals`: lane t adds partials t, t + 64, … in order,
+/// then the lanes in lane order.
 fn total(cg: &CgParams, partials: &[f32], base: usize) -> f32 {
     let mut lanes = [0.0f32; WG];
     for (t, lane) in lanes.iter_mut().enumerate() {
