@@ -13,7 +13,8 @@ use crate::Outcome;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum BackendArg {
-    /// The GPU if an adapter exists (lavapipe counts), else the CPU twin.
+    /// A hardware GPU if there is one, else the CPU twin (on a software
+    /// adapter such as lavapipe the twin is about 3x faster).
     Auto,
     Gpu,
     Cpu,
@@ -84,13 +85,21 @@ fn spacing(s: &str) -> Result<f32, String> {
     }
 }
 
-/// The GPU for `backend` (`auto`: the CPU twin when there is none), named
-/// on `w`.
+/// The GPU for `backend` (`auto`: the CPU twin when there is none, or when
+/// the best adapter is a software one), named on `w`.
 pub fn device(backend: BackendArg, w: &mut dyn Write) -> anyhow::Result<Option<Gpu>> {
     let gpu = match backend {
         BackendArg::Gpu => Some(Gpu::new()?),
         BackendArg::Cpu => None,
         BackendArg::Auto => match Gpu::new() {
+            Ok(g) if g.adapter.is_software() => {
+                writeln!(
+                    w,
+                    "adapter {} is software; the CPU twin is faster there (--backend gpu to use it)",
+                    g.adapter
+                )?;
+                None
+            }
             Ok(g) => Some(g),
             Err(e) => {
                 writeln!(w, "warning: {e}; using the CPU twin")?;

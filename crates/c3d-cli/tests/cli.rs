@@ -277,12 +277,44 @@ fn motion_list_show_and_export() {
         .stdout(predicate::str::contains("warning: world positions"));
 }
 
+/// `--backend auto` runs the CPU twin where the only adapter is software
+/// (lavapipe: the twin is about 3x faster there), and the GPU elsewhere.
+#[test]
+fn auto_backend_skips_a_software_adapter() {
+    let out = c3d().args(["device", "--json"]).assert().success().get_output().stdout.clone();
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    let software = v["device_type"] == "Cpu";
+    let dir = tempfile::tempdir().unwrap();
+    let run = c3d()
+        .args(["simulate", "--frames", "1", "--steps-per-frame", "2", "--out"])
+        .arg(dir.path().join("s"))
+        .assert()
+        .success();
+    let stdout = String::from_utf8_lossy(&run.get_output().stdout).to_string();
+    if software {
+        assert!(stdout.contains("is software; the CPU twin is faster") && stdout.contains("backend: cpu"), "{stdout}");
+    } else {
+        assert!(stdout.starts_with("adapter: "), "{stdout}");
+    }
+}
+
 #[test]
 fn simulate_writes_a_sample_blender_can_load() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("sample");
     c3d()
-        .args(["simulate", "--fabric", "denim", "--frames", "3", "--steps-per-frame", "10", "--out"])
+        .args([
+            "simulate",
+            "--fabric",
+            "denim",
+            "--frames",
+            "3",
+            "--steps-per-frame",
+            "10",
+            "--backend",
+            "gpu",
+            "--out",
+        ])
         .arg(&out)
         .assert()
         .success()

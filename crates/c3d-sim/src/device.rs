@@ -34,6 +34,14 @@ impl AdapterSummary {
     }
 }
 
+impl AdapterSummary {
+    /// A software rasteriser (lavapipe, llvmpipe's GL, SwiftShader): there
+    /// the solver's CPU twin is faster (`cargo bench --bench solver`).
+    pub fn is_software(&self) -> bool {
+        self.device_type == "Cpu"
+    }
+}
+
 impl fmt::Display for AdapterSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} (backend {}, type {}", self.name, self.backend, self.device_type)?;
