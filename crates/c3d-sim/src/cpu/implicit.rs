@@ -116,25 +116,31 @@ pub fn init(
     s: &mut CgState,
 ) {
     let n = p.count as usize;
-    type Row = (Vec3, Vec3, [Vec3; 3], f32, Vec<Vec4>);
-    let rows: Vec<Row> = (0..n)
+    // The coefficient cache, per spring entry (entry e belongs to vertex
+    // springs[e].i; a pinned vertex's entries are never read). Apart from
+    // the rows so that no row allocates.
+    s.coef.par_chunks_mut(2).zip(springs).for_each(|(out, c)| {
+        let x = prev[c.i as usize];
+        if x.w > 0.0 {
+            let sp = spring(prev, x.xyz(), c);
+            out[0] = sp.n.extend(sp.along);
+            out[1] = Vec4::new(sp.across, 0.0, 0.0, 0.0);
+        }
+    });
+    let rows: Vec<(Vec3, Vec3, [Vec3; 3], f32)> = (0..n)
         .into_par_iter()
         .map(|i| {
             let x = prev[i];
-            let range = offsets[i] as usize..offsets[i + 1] as usize;
-            let mut coef = vec![Vec4::ZERO; 2 * range.len()];
             if x.w <= 0.0 {
-                return (Vec3::ZERO, Vec3::ZERO, [Vec3::ZERO; 3], 0.0, coef);
+                return (Vec3::ZERO, Vec3::ZERO, [Vec3::ZERO; 3], 0.0);
             }
             let (h, h2, m) = (p.dt, p.dt * p.dt, 1.0 / x.w);
             let mut b = m * h * vel[i].xyz();
             let mut a = Mat3::from_diagonal(Vec3::splat(m));
             let dxi = work[i].xyz() - x.xyz();
             let mut adx = m * dxi;
-            for (e, c) in springs[range].iter().enumerate() {
+            for c in &springs[offsets[i] as usize..offsets[i + 1] as usize] {
                 let sp = spring(prev, x.xyz(), c);
-                coef[2 * e] = sp.n.extend(sp.along);
-                coef[2 * e + 1] = Vec4::new(sp.across, 0.0, 0.0, 0.0);
                 b -= h2 * (1.0 / c.compliance) * (sp.len - c.rest) * sp.n;
                 let o = sp.along * h2;
                 a += Mat3::from_cols(sp.n * (o * sp.n.x), sp.n * (o * sp.n.y), sp.n * (o * sp.n.z));
@@ -147,18 +153,16 @@ pub fn init(
             let det = a.x_axis.dot(c0);
             let inv = [c0 / det, c1 / det, c2 / det];
             let z = Vec3::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
-            (r, z, inv, r.dot(z), coef)
+            (r, z, inv, r.dot(z))
         })
         .collect();
     let mut rz = vec![0.0f32; n];
-    for (i, (r, z, inv, d, coef)) in rows.into_iter().enumerate() {
+    for (i, (r, z, inv, d)) in rows.into_iter().enumerate() {
         s.res[i] = r.extend(0.0);
         s.pre[i] = z.extend(0.0);
         for k in 0..3 {
             s.dinv[3 * i + k] = inv[k].extend(0.0);
         }
-        let at = 2 * offsets[i] as usize;
-        s.coef[at..at + coef.len()].copy_from_slice(&coef);
         rz[i] = d;
     }
     workgroup_sums(&rz, &mut s.partials[..n.div_ceil(WG)]);
@@ -213,15 +217,17 @@ pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState)
     let rz0 = total(cg, &s.partials, 0);
     let alpha = if dq > 0.0 && rz > cg.tolerance * cg.tolerance * rz0 { rz / dq } else { 0.0 };
     let mut rz_next = vec![0.0f32; n];
-    for i in 0..n {
-        let x = work[i];
-        work[i] = (x.xyz() + alpha * s.dir[i].xyz()).extend(x.w);
-        let r = s.res[i].xyz() - alpha * s.prod[i].xyz();
-        let z = precondition(&s.dinv, i, r);
-        s.res[i] = r.extend(0.0);
-        s.pre[i] = z.extend(0.0);
-        rz_next[i] = r.dot(z);
-    }
+    let (dir, prod, dinv) = (&s.dir, &s.prod, &s.dinv);
+    (&mut work[..n], &mut s.res[..n], &mut s.pre[..n], &mut rz_next[..]).into_par_iter().enumerate().for_each(
+        |(i, (x, res, pre, rz))| {
+            *x = (x.xyz() + alpha * dir[i].xyz()).extend(x.w);
+            let r = res.xyz() - alpha * prod[i].xyz();
+            let z = precondition(dinv, i, r);
+            *res = r.extend(0.0);
+            *pre = z.extend(0.0);
+            *rz = r.dot(z);
+        },
+    );
     let at = 2 * (k + 1) * g;
     workgroup_sums(&rz_next, &mut s.partials[at..at + g]);
 }
