@@ -244,7 +244,11 @@ fn fast_sphere_does_not_tunnel_through_cloth() {
     for f in 0..12 {
         let (c0, c1) = (at(f as f32 * config.frame_dt), at((f + 1) as f32 * config.frame_dt));
         s.step_frame(&moved(c0), &moved(c1)).unwrap();
-        worst = worst.min(s.positions().iter().map(|x| x.distance(c1)).fold(f32::MAX, f32::min));
+        let d: Vec<f32> = s.positions().iter().map(|x| x.distance(c1)).collect();
+        let inside = d.iter().filter(|&&d| d < r_in).count();
+        let frame_worst = d.iter().copied().fold(f32::MAX, f32::min);
+        eprintln!("frame {f}: closest {frame_worst:.4} m, {inside} vertices inside the inscribed sphere");
+        worst = worst.min(frame_worst);
     }
     let pushed = s.positions().iter().map(|p| p.y).fold(f32::MIN, f32::max);
     eprintln!("closest approach {worst:.4} m (inscribed {r_in:.4}); cloth pushed to y = {pushed:.3}");

@@ -763,12 +763,16 @@ impl<'g> Solver<'g> {
         let candidates = if has_body {
             // The body's motion is in the swept boxes; the query box covers
             // this vertex's own motion over the frame at its current speed,
-            // relative to the body's mean motion (see proximity.rs).
+            // relative to the body's mean motion (see proximity.rs), plus
+            // 3 cm: cloth under tension slides around a limb faster than its
+            // frame-start speed says (with 1.5 cm a vertex of the sheet
+            // dragged by the 3 m/s sphere in tests/cloth.rs slipped 3.8 mm
+            // inside past its candidates).
             let (dt, margin) = (self.config.frame_dt, self.config.margin);
             let vel = &self.vel;
             let bvh = BodyBvh::swept(body_from, body_to, &self.body_faces);
             let shift = bvh.shift();
-            let reach = |i: usize| 0.015 + margin + 2.0 * (vel[i].xyz() * dt - shift).length().min(0.25);
+            let reach = |i: usize| 0.03 + margin + 2.0 * (vel[i].xyz() * dt - shift).length().min(0.25);
             let seeds = (self.candidates.len() == self.pos.len()).then_some(&self.candidates[..]);
             let found = bvh.candidates_within(&self.positions(), reach, seeds);
             self.candidates.clone_from(&found);
