@@ -258,7 +258,7 @@ fn fast_sphere_does_not_tunnel_through_cloth() {
 
 /// Check 6: Every preset on a 1 m hanging sheet, at the defaults, stays
 /// stable, and its top edges stretch as the material says: they carry the
-/// sheet's whole weight, a strain of ρ·g·H/Y (0.07 % for leather to 0.65 %
+/// sheet's whole weight, a strain of ρ·g·H/Y (0.07 % for leather to 0.78 %
 /// for rubber). After 1.5 s the sheet still sways a little, so the bound is
 /// twice that. (XPBD with one sweep per substep gave 5–10 % for all alike.)
 #[test]
