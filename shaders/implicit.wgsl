@@ -149,7 +149,10 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
         let x = prev[i];
         var r = vec3<f32>(0.0);
         var z = vec3<f32>(0.0);
-        var rows = array<vec3<f32>, 3>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+        // The inverse diagonal block's rows; zero for a pinned vertex.
+        var c0 = vec3<f32>(0.0);
+        var c1 = vec3<f32>(0.0);
+        var c2 = vec3<f32>(0.0);
         if x.w > 0.0 {
             let h = p.dt;
             let h2 = h * h;
@@ -172,21 +175,16 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
             }
             r = b - adx;
             // The block is symmetric positive definite: its inverse by cofactors.
-            let c0 = cross(a[1], a[2]);
-            let c1 = cross(a[2], a[0]);
-            let c2 = cross(a[0], a[1]);
-            let det = dot(a[0], c0);
-            rows = array<vec3<f32>, 3>(c0 / det, c1 / det, c2 / det);
-            dinv[3u * i] = vec4<f32>(rows[0], 0.0);
-            dinv[3u * i + 1u] = vec4<f32>(rows[1], 0.0);
-            dinv[3u * i + 2u] = vec4<f32>(rows[2], 0.0);
-            z = precondition(i, r);
+            let det = dot(a[0], cross(a[1], a[2]));
+            c0 = cross(a[1], a[2]) / det;
+            c1 = cross(a[2], a[0]) / det;
+            c2 = cross(a[0], a[1]) / det;
+            z = vec3<f32>(dot(c0, r), dot(c1, r), dot(c2, r));
             rz = dot(r, z);
-        } else {
-            dinv[3u * i] = vec4<f32>(0.0);
-            dinv[3u * i + 1u] = vec4<f32>(0.0);
-            dinv[3u * i + 2u] = vec4<f32>(0.0);
         }
+        dinv[3u * i] = vec4<f32>(c0, 0.0);
+        dinv[3u * i + 1u] = vec4<f32>(c1, 0.0);
+        dinv[3u * i + 2u] = vec4<f32>(c2, 0.0);
         res[i] = vec4<f32>(r, 0.0);
         pre[i] = vec4<f32>(z, 0.0);
     }
