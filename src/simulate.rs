@@ -60,19 +60,23 @@ pub struct Request<'a> {
     pub collider: Option<(&'a Path, &'a Path)>,
     /// Recorded frames (at most the motion's).
     pub frames: Option<usize>,
+    /// Record the shape and pose transitions too (frame 0 is then the first
+    /// simulated frame), so that a run can be replayed frame for frame,
+    /// e.g. in Blender over the written Body.pc16.
+    pub record_transitions: bool,
     /// Vertex spacing of the built-in skirt, m.
     pub skirt_spacing: f32,
     pub config: Config,
     /// Solve body self-collisions on every frame (unsolvable: `Rejected`).
     pub self_collision: bool,
-    /// Checked on each recorded frame with the garments' vertex counts: a
+    /// Checked on each recorded frame with the garments' names and vertex counts: a
     /// reason stops the run as `Rejected` (a dataset's thresholds).
     pub stop_if: Option<StopIf<'a>>,
     pub out: &'a Path,
 }
 
 /// See [`Request::stop_if`].
-pub type StopIf<'a> = &'a (dyn Fn(&FrameQualityRecord, &[usize]) -> Option<String> + Sync);
+pub type StopIf<'a> = &'a (dyn Fn(&FrameQualityRecord, &[(&str, usize)]) -> Option<String> + Sync);
 
 /// A finished simulation, in memory.
 pub struct Simulated {
@@ -230,7 +234,7 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
         frames,
         roots,
         poses: all.poses,
-        recorded_from: sched.recorded_from,
+        recorded_from: if req.record_transitions { 0 } else { sched.recorded_from },
         model: Some(model),
     })
 }
@@ -326,7 +330,7 @@ pub fn run(
     let mut caches: Vec<c3d_io::PointCache> = ranges.iter().map(|r| c3d_io::PointCache::new(r.len())).collect();
     let mut body_cache = c3d_io::PointCache::new(body_vertices);
     let mut quality = Vec::with_capacity(recorded);
-    let counts: Vec<usize> = ranges.iter().map(|r| r.len()).collect();
+    let counts: Vec<(&str, usize)> = garments.iter().zip(&ranges).map(|(g, r)| (g.name.as_str(), r.len())).collect();
     let rel = |v: &[Vec3], root: Vec3| v.iter().map(|p| *p - root).collect::<Vec<Vec3>>();
     let timing = std::env::var_os("C3D_TIMING").is_some();
     let (mut t_step, mut t_quality) = (0.0f64, 0.0f64);

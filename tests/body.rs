@@ -187,3 +187,34 @@ fn walking_frames_are_all_solvable() {
     assert_eq!(report.unsolvable, 0, "{report:?}");
     assert!(posed.frames.iter().all(|f| sc.count_intersections(&f.vertices) == 0));
 }
+
+/// The quality report's penetration measure (fast winding number over a BVH)
+/// against the brute-force sum over every triangle, on the posed body:
+/// points 3 mm inside and outside the surface along its normals, in the
+/// armpits and between the thighs, and scattered through the body's box.
+#[test]
+fn fast_winding_number_agrees_with_brute_force_on_the_body() {
+    use c3d::sim::measure::{exact_winding, Inside};
+    let m = default_model(Gender::Male);
+    let v = m.pose(&[0.0, 0.0], &arms_down(1.2, 0.3), Vec3::ZERO).unwrap().vertices;
+    let n = vertex_normals(&v, &m.faces);
+    let inside = Inside::new(&v, &m.faces);
+    let tris: Vec<[Vec3; 3]> = m.faces.iter().map(|f| f.map(|i| v[i as usize])).collect();
+    let (lo, hi) = v.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), p| (a.min(*p), b.max(*p)));
+    let mut points: Vec<Vec3> =
+        (0..v.len()).step_by(37).flat_map(|i| [v[i] - 0.003 * n[i], v[i] + 0.003 * n[i]]).collect();
+    points.extend((0..300).map(|k| {
+        let t = Vec3::new((k as f32 * 0.618).fract(), (k as f32 * 0.414).fract(), (k as f32 * 0.732).fract());
+        lo + (hi - lo) * t
+    }));
+    let (mut worst, mut found) = (0.0f32, 0);
+    for &q in &points {
+        let (fast, exact) = (inside.winding(q), exact_winding(q, &tris));
+        worst = worst.max((fast - exact).abs());
+        assert_eq!(inside.depth(q).is_some(), exact.abs() > 0.5, "{q}: fast {fast}, exact {exact}");
+        found += usize::from(exact.abs() > 0.5);
+    }
+    eprintln!("{} points, {found} inside; fast winding within {worst} of brute force", points.len());
+    assert!(found > points.len() / 4, "the points must test the inside too");
+    assert!(worst < 0.15, "fast winding strays {worst}");
+}

@@ -58,6 +58,12 @@ pub struct SimulateArgs {
     /// Frames to record (default: the whole motion).
     #[arg(long)]
     frames: Option<usize>,
+    /// Record the shape and pose transitions too, from the first simulated
+    /// frame, with the body's cache beside them: the run replays frame for
+    /// frame (in Blender: Body.pc16 and each garment's cache through Mesh
+    /// Cache modifiers). --frames then counts from the first transition frame.
+    #[arg(long)]
+    record_transitions: bool,
     /// Vertex spacing of the built-in skirt, m (0.01 gives about 5k vertices, 0.005 about 20k).
     #[arg(long, default_value_t = 0.01, value_parser = spacing)]
     skirt_spacing: f32,
@@ -140,6 +146,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         body_model: a.body.model_path(),
         collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
         frames: a.frames,
+        record_transitions: a.record_transitions,
         skirt_spacing: a.skirt_spacing,
         config: Config {
             substeps: a.steps_per_frame,
@@ -166,6 +173,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let (strain, p99, p999, mean) =
         (most(|q| q.max_strain), most(|q| q.p99_strain), most(|q| q.p999_strain), most(|q| q.mean_strain));
     let layers = report.quality.iter().map(|q| q.q.inside_inner).max().unwrap_or(0);
+    let spanning = report.quality.iter().map(|q| q.q.spanning_edges).max().unwrap_or(0);
     let mut names: Vec<&str> = report.garments.iter().map(|g| g.fabric.name.as_str()).collect();
     names.dedup();
     let fabrics = names.join("+");
@@ -183,8 +191,9 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     )?;
     writeln!(
         w,
-        "quality: at most {worst_inside} vertices inside the body (deepest {:.1} mm), {layers} through an inner garment; \
-         edge strain at most: mean {:.1}%, p99 {:.1}%, p99.9 {:.1}%, max {:.1}%",
+        "quality: at most {worst_inside} vertices inside the body (winding number; deepest {:.1} mm), {layers} through an \
+         inner garment, {spanning} edges spanning a limb; edge strain at most: mean {:.1}%, p99 {:.1}%, p99.9 {:.1}%, \
+         max {:.1}%",
         deepest * 1000.0,
         mean * 100.0,
         p99 * 100.0,

@@ -64,28 +64,6 @@ impl BodyBvh {
         self.shift
     }
 
-    /// How far `p` is behind triangle `t` (along its normal; 0 if in front
-    /// or if `t` is [`NONE`]).
-    pub fn depth(&self, p: Vec3, t: u32) -> f32 {
-        let Some(&[a, b, c]) = self.tris.get(t as usize) else { return 0.0 };
-        let q = closest_on_triangle(p, [a, b, c]);
-        (-(p - q).dot((b - a).cross(c - a).normalize_or_zero())).max(0.0)
-    }
-
-    /// Which of `candidates` is nearest to `p` ([`NONE`] if none is).
-    pub fn nearest_of(&self, p: Vec3, candidates: &[u32]) -> u32 {
-        let mut best = (f32::INFINITY, NONE);
-        for &t in candidates {
-            if let Some(tri) = self.tris.get(t as usize) {
-                let d = p.distance_squared(closest_on_triangle(p, *tri));
-                if d < best.0 {
-                    best = (d, t);
-                }
-            }
-        }
-        best.1
-    }
-
     pub fn new(vertices: &[Vec3], faces: &[[u32; 3]]) -> BodyBvh {
         let tris: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| vertices[i as usize])).collect();
         let prims: Vec<Triangle> =

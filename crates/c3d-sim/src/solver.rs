@@ -180,12 +180,15 @@ pub enum Backend {
     Cpu,
 }
 
-/// Per-frame quality figures (paper's checks and ours).
+/// Per-frame quality figures (paper's checks and ours), for the whole
+/// cloth and per garment. Penetration is the independent measure
+/// ([`crate::measure`]: the winding number of the whole posed body), never
+/// the solver's own contact candidates.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct FrameQuality {
-    /// Cloth vertices more than the margin behind the body surface.
+    /// Cloth vertices inside the body at the frame's end.
     pub inside_body: usize,
-    /// Deepest such vertex, m.
+    /// Deepest such vertex (distance to the body surface), m.
     pub deepest_inside: f32,
     /// Outer-garment vertices behind the garment inside them (within 1 cm
     /// of its surface, so that a vertex past the inner garment's edge does
@@ -199,8 +202,47 @@ pub struct FrameQuality {
     pub p99_strain: f32,
     pub p999_strain: f32,
     pub edges_over_half: usize,
+    /// Stretch edges that span a limb: one end inside the body and the edge
+    /// longer than 3× its rest length.
+    pub spanning_edges: usize,
+    /// The fastest cloth vertex at the frame's end, m/s.
+    pub max_speed: f32,
+    /// The fastest body vertex over the frame, m/s (what `max_speed` is
+    /// compared with to find a velocity spike).
+    pub body_max_speed: f32,
     /// Kinetic energy, J.
     pub kinetic_energy: f32,
+    /// The same figures per garment, inner to outer ([`Cloth::parts`]).
+    pub garments: Vec<GarmentQuality>,
+}
+
+/// One garment's share of a [`FrameQuality`].
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct GarmentQuality {
+    pub inside_body: usize,
+    pub deepest_inside: f32,
+    pub max_strain: f32,
+    pub mean_strain: f32,
+    pub p99_strain: f32,
+    pub p999_strain: f32,
+    pub edges_over_half: usize,
+    pub spanning_edges: usize,
+    pub max_speed: f32,
+}
+
+/// Mean, 99th and 99.9th percentile and largest of `strains` (sorted in
+/// place; NaN counts as infinite).
+fn strain_stats(strains: &mut [f32]) -> (f32, f32, f32, f32) {
+    for s in strains.iter_mut() {
+        if s.is_nan() {
+            *s = f32::INFINITY;
+        }
+    }
+    let sum: f64 = strains.iter().map(|&e| f64::from(e)).sum();
+    let mean = (sum / strains.len().max(1) as f64) as f32;
+    strains.sort_unstable_by(f32::total_cmp);
+    let pct = |p: f64| strains.get(((strains.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(0.0);
+    (mean, pct(0.99), pct(0.999), pct(1.0))
 }
 
 struct GpuState {
@@ -257,9 +299,11 @@ pub struct Solver<'g> {
     frame: usize,
     /// Wall time spent in per-frame proximity queries, s.
     pub prox_seconds: f64,
-    /// The last frame's body BVH (its triangles at the frame's end), kept
-    /// for the quality report's penetration check.
-    body_bvh: Option<BodyBvh>,
+    /// The body at the last frame's end, for the quality report's
+    /// independent penetration measure, and its fastest vertex over that
+    /// frame, m/s.
+    body_end: Vec<Vec3>,
+    body_max_speed: f32,
     /// Each vertex's candidate triangles found this frame (seeds the next
     /// frame's search).
     candidates: Vec<[u32; crate::proximity::CANDIDATES]>,
@@ -424,7 +468,8 @@ impl<'g> Solver<'g> {
             exec,
             frame: 0,
             prox_seconds: 0.0,
-            body_bvh: None,
+            body_end: Vec::new(),
+            body_max_speed: 0.0,
             candidates: Vec::new(),
             layer_candidates: Vec::new(),
             faces4: cloth_faces4,
@@ -776,7 +821,10 @@ impl<'g> Solver<'g> {
             let seeds = (self.candidates.len() == self.pos.len()).then_some(&self.candidates[..]);
             let found = bvh.candidates_within(&self.positions(), reach, seeds);
             self.candidates.clone_from(&found);
-            self.body_bvh = Some(bvh);
+            self.body_end.clear();
+            self.body_end.extend_from_slice(body_to);
+            let fastest = body_from.iter().zip(body_to).map(|(a, b)| a.distance_squared(*b)).fold(0.0, f32::max);
+            self.body_max_speed = fastest.sqrt() / dt.max(1e-9);
             found
         } else {
             Vec::new()
@@ -950,24 +998,20 @@ impl<'g> Solver<'g> {
         }
     }
 
-    /// The current state's quality: vertices inside the body beyond the
-    /// margin (against the body at the end of the last frame), edge strain,
-    /// kinetic energy.
+    /// The current state's quality: vertices inside the body at the end of
+    /// the last frame (independently, by winding number), edge strain,
+    /// limb-spanning edges, speeds and kinetic energy, for the whole cloth
+    /// and per garment.
     pub fn quality(&self) -> FrameQuality {
-        let mut q = FrameQuality::default();
-        if let Some(bvh) = &self.body_bvh {
-            let p = self.positions();
-            // The frame's candidates were found within the vertex's reach
-            // over the whole frame, so its nearest triangle at the frame's
-            // end is among them.
-            for (x, c) in p.iter().zip(&self.candidates) {
-                let depth = bvh.depth(*x, bvh.nearest_of(*x, c));
-                if depth > self.config.margin {
-                    q.inside_body += 1;
-                    q.deepest_inside = q.deepest_inside.max(depth);
-                }
-            }
-        }
+        use rayon::prelude::*;
+        let mut q = FrameQuality { body_max_speed: self.body_max_speed, ..Default::default() };
+        let p = self.positions();
+        let depth: Vec<Option<f32>> = if self.body_end.is_empty() {
+            vec![None; p.len()]
+        } else {
+            let inside = crate::measure::Inside::new(&self.body_end, &self.body_faces);
+            p.par_iter().map(|x| inside.depth(*x)).collect()
+        };
         for (i, c) in self.layer_candidates.iter().enumerate() {
             let x = self.pos[i].xyz();
             let mut best = (f32::INFINITY, 0.0f32);
@@ -986,23 +1030,42 @@ impl<'g> Solver<'g> {
                 q.inside_inner += 1;
             }
         }
-        let mut strains: Vec<f32> = Vec::with_capacity(self.cloth.constraints.len());
+        let parts: Vec<(u32, u32)> =
+            if self.cloth.parts.is_empty() { vec![(0, p.len() as u32)] } else { self.cloth.parts.clone() };
+        let part_of = |v: u32| parts.iter().position(|&(first, n)| (first..first + n).contains(&v)).unwrap_or(0);
+        let mut strains: Vec<Vec<f32>> = vec![Vec::new(); parts.len()];
+        q.garments = vec![GarmentQuality::default(); parts.len()];
         for (c, &k) in self.cloth.constraints.iter().zip(&self.cloth.kinds) {
             // Stretch edges only, and only those the solver moves: an edge
             // between two pinned (or body-attached) vertices follows the pins.
             if k != 0 || (self.pos[c.i as usize].w == 0.0 && self.pos[c.j as usize].w == 0.0) {
                 continue;
             }
-            let len = self.pos[c.i as usize].xyz().distance(self.pos[c.j as usize].xyz());
-            let strain = (len - c.rest).abs() / c.rest;
-            strains.push(if strain.is_nan() { f32::INFINITY } else { strain });
-            q.edges_over_half += usize::from(len > 1.5 * c.rest);
+            let len = p[c.i as usize].distance(p[c.j as usize]);
+            let g = &mut q.garments[part_of(c.i)];
+            strains[part_of(c.i)].push((len - c.rest).abs() / c.rest);
+            g.edges_over_half += usize::from(len > 1.5 * c.rest);
+            let inside = depth[c.i as usize].is_some() || depth[c.j as usize].is_some();
+            g.spanning_edges += usize::from(inside && len > 3.0 * c.rest);
         }
-        let sum: f64 = strains.iter().map(|&e| f64::from(e)).sum();
-        q.mean_strain = (sum / strains.len().max(1) as f64) as f32;
-        strains.sort_unstable_by(f32::total_cmp);
-        let pct = |p: f64| strains.get(((strains.len() as f64 - 1.0) * p).round() as usize).copied().unwrap_or(0.0);
-        (q.p99_strain, q.p999_strain, q.max_strain) = (pct(0.99), pct(0.999), pct(1.0));
+        for (g, (s, &(first, n))) in q.garments.iter_mut().zip(strains.iter_mut().zip(&parts)) {
+            (g.mean_strain, g.p99_strain, g.p999_strain, g.max_strain) = strain_stats(s);
+            let range = first as usize..(first + n) as usize;
+            for d in depth[range.clone()].iter().flatten() {
+                g.inside_body += 1;
+                g.deepest_inside = g.deepest_inside.max(*d);
+            }
+            g.max_speed = self.vel[range].iter().map(|v| v.xyz().length()).fold(0.0, f32::max);
+        }
+        let mut all: Vec<f32> = strains.concat();
+        (q.mean_strain, q.p99_strain, q.p999_strain, q.max_strain) = strain_stats(&mut all);
+        for g in &q.garments {
+            q.inside_body += g.inside_body;
+            q.deepest_inside = q.deepest_inside.max(g.deepest_inside);
+            q.edges_over_half += g.edges_over_half;
+            q.spanning_edges += g.spanning_edges;
+            q.max_speed = q.max_speed.max(g.max_speed);
+        }
         q.kinetic_energy = self
             .vel
             .iter()
