@@ -8,10 +8,18 @@
 // positions unchanged while they are read.
 // Body collision: the body moves within the frame, its vertices interpolated
 // between the frame's start and end. Each cloth vertex checks the candidate
-// triangles found for it on the CPU once per frame (nearest first, unused
-// slots last), takes the nearest, and if it is closer than the margin, or
-// behind the surface, it is pushed out along the surface normal to the
-// margin; friction removes part of its motion relative to the body.
+// triangles found for it on the CPU once per frame (unused slots last) and
+// takes the nearest. Inside or outside is decided at that closest point by
+// its feature's angle-weighted pseudo-normal (face, edge or vertex;
+// Bærentzen and Aanæs 2005), which is exact for a closed mesh where the face
+// normal alone misjudges points beside an edge or a corner. A vertex closer
+// than the margin in front is pushed out to the margin; one behind the
+// surface is put back in front of it if it was outside at the substep's
+// start (it crossed during this substep), by no more than it travelled
+// relative to the body plus a margin, so that a vertex whose nearest
+// candidate is the far side of a limb cannot be thrown through it; one
+// already inside then is eased out by a margin more. Friction removes part of its motion relative to
+// the body.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `collide`.
 
 #import step_params
@@ -42,91 +50,157 @@
 // (self-contact); bit 31 set = the vertex was behind the triangle at the
 // frame's start, and stays there.
 @group(0) @binding(15) var<storage, read> self_candidates: array<vec4<u32>>;
+// The body's angle-weighted pseudo-normals at the frame's start and end:
+// per body vertex (start, end), and per body triangle its three edges'
+// (start e0 e1 e2, end e0 e1 e2), edge k from corner k to corner k + 1.
+@group(0) @binding(16) var<storage, read> vertex_normals: array<vec4<f32>>;
+@group(0) @binding(17) var<storage, read> edge_normals: array<vec4<f32>>;
+
+// Closest-point features (crates/c3d-core/src/geometry.rs): corner k,
+// edge k (corner k to k + 1), or the face.
+const VERTEX: u32 = 0u;
+const EDGE: u32 = 3u;
+const FACE: u32 = 6u;
 
 fn body_at(v: u32) -> vec3<f32> {
     return body_now[v].xyz;
 }
 
-// Closest point on triangle abc to q (Ericson 5.1.5).
-fn closest(q: vec3<f32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>) -> vec3<f32> {
+struct Closest {
+    point: vec3<f32>,
+    feature: u32,
+}
+
+// Closest point on triangle abc to q and the feature it lies on (Ericson
+// 5.1.5).
+fn closest_feature(q: vec3<f32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>) -> Closest {
     let ab = b - a;
     let ac = c - a;
     let ap = q - a;
     let d1 = dot(ab, ap);
     let d2 = dot(ac, ap);
-    if d1 <= 0.0 && d2 <= 0.0 { return a; }
+    if d1 <= 0.0 && d2 <= 0.0 { return Closest(a, VERTEX); }
     let bp = q - b;
     let d3 = dot(ab, bp);
     let d4 = dot(ac, bp);
-    if d3 >= 0.0 && d4 <= d3 { return b; }
+    if d3 >= 0.0 && d4 <= d3 { return Closest(b, VERTEX + 1u); }
     let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 { return a + ab * (d1 / (d1 - d3)); }
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 { return Closest(a + ab * (d1 / (d1 - d3)), EDGE); }
     let cp = q - c;
     let d5 = dot(ab, cp);
     let d6 = dot(ac, cp);
-    if d6 >= 0.0 && d5 <= d6 { return c; }
+    if d6 >= 0.0 && d5 <= d6 { return Closest(c, VERTEX + 2u); }
     let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 { return a + ac * (d2 / (d2 - d6)); }
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 { return Closest(a + ac * (d2 / (d2 - d6)), EDGE + 2u); }
     let va = d3 * d6 - d5 * d4;
     if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
-        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+        return Closest(b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))), EDGE + 1u);
     }
     let denom = 1.0 / (va + vb + vc);
-    return a + ab * (vb * denom) + ac * (vc * denom);
+    return Closest(a + ab * (vb * denom) + ac * (vc * denom), FACE);
 }
 
-// Body contact of cloth vertex i at x: the pushed-out position (or x).
-fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
+fn closest(q: vec3<f32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>) -> vec3<f32> {
+    return closest_feature(q, a, b, c).point;
+}
+
+// The pseudo-normal of body triangle t (corners a, b, c at frame fraction
+// s) at feature `feature`: the face's own normal, or its edge's or
+// corner's, interpolated between the frame's start and end.
+fn pseudo_normal(t: u32, f: vec4<u32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, feature: u32, s: f32) -> vec3<f32> {
+    if feature == FACE {
+        return normalize(cross(b - a, c - a));
+    }
+    if feature >= EDGE {
+        let k = feature - EDGE;
+        return normalize(mix(edge_normals[6u * t + k].xyz, edge_normals[6u * t + 3u + k].xyz, s));
+    }
+    let v = f[feature];
+    return normalize(mix(vertex_normals[2u * v].xyz, vertex_normals[2u * v + 1u].xyz, s));
+}
+
+// Was cloth vertex i inside the body at the substep's start: behind the
+// nearest of its candidates then (body and vertex at that instant)?
+fn inside_at_start(i: u32) -> bool {
+    let s0 = max(p.alpha - 1.0 / f32(max(p.substeps, 1u)), 0.0);
+    let x0 = prev[i].xyz;
     let cand = candidates[i];
     var best = 1e30;
-    var hit = vec3<f32>(0.0);
-    var normal = vec3<f32>(0.0);
-    var face = vec4<u32>(0u);
+    var side = 1.0;
     for (var k = 0u; k < 4u; k++) {
         let t = cand[k];
         if t >= p.body_tris {
             break;
         }
         let f = tris[t];
-        let a = body_at(f.x);
-        let b = body_at(f.y);
-        let c = body_at(f.z);
-        let q = closest(x, a, b, c);
-        let dist2 = dot(x - q, x - q);
+        let a = mix(body_from[f.x].xyz, body_to[f.x].xyz, s0);
+        let b = mix(body_from[f.y].xyz, body_to[f.y].xyz, s0);
+        let c = mix(body_from[f.z].xyz, body_to[f.z].xyz, s0);
+        let h = closest_feature(x0, a, b, c);
+        let dist2 = dot(x0 - h.point, x0 - h.point);
         if dist2 < best {
             best = dist2;
-            hit = q;
-            normal = normalize(cross(b - a, c - a));
-            face = f;
+            side = dot(x0 - h.point, pseudo_normal(t, f, a, b, c, h.feature, s0));
+        }
+    }
+    return best < 1e30 && side < 0.0;
+}
+
+// Body contact of cloth vertex i at x: the pushed-out position (or x).
+fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
+    let cand = candidates[i];
+    var best = 1e30;
+    var hit = Closest(vec3<f32>(0.0), FACE);
+    var tri = 0u;
+    for (var k = 0u; k < 4u; k++) {
+        let t = cand[k];
+        if t >= p.body_tris {
+            break;
+        }
+        let f = tris[t];
+        let h = closest_feature(x, body_at(f.x), body_at(f.y), body_at(f.z));
+        let dist2 = dot(x - h.point, x - h.point);
+        if dist2 < best {
+            best = dist2;
+            hit = h;
+            tri = t;
         }
     }
     if best >= 1e30 {
         return x;
     }
-    let depth = dot(x - hit, normal);
+    let f = tris[tri];
+    let normal = pseudo_normal(tri, f, body_at(f.x), body_at(f.y), body_at(f.z), hit.feature, p.alpha);
+    let depth = dot(x - hit.point, normal);
     if depth >= p.margin {
         return x;
     }
-    // The contact triangle's mean motion over the frame.
-    let f = face;
+    // The body contact's friction and recovery use the triangle's motion
+    // over the frame.
     let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
         - body_from[f.x].xyz - body_from[f.y].xyz - body_from[f.z].xyz) / 3.0;
-    // Push out to the margin along the normal. A vertex behind the surface
-    // also moves toward its nearest surface point, by up to two margins:
-    // keeping its whole tangential offset could leave it behind the
-    // neighbouring triangle when the nearest point is on an edge, while
-    // a vertex deep inside a limb must not jump across it in one substep.
+    let body_step = tri_motion / f32(max(p.substeps, 1u));
+    // In front: out to the margin along the normal. Behind: back to the
+    // surface point plus the margin, but never farther than the vertex
+    // travelled relative to the body this substep plus a margin: it was
+    // outside at the substep's start, so the surface lies within that
+    // reach, and a farther surface point is the far side of a limb. A
+    // vertex already inside at the substep's start is eased out instead by
+    // two margins beyond its travel, so that it gains on any pull inward.
     var y = x + normal * (p.margin - depth);
     if depth < 0.0 {
-        let t = (x - hit) - normal * depth;
-        let tl = length(t);
-        y = y - t * min(1.0, 2.0 * p.margin / max(tl, 1e-12));
+        y = hit.point + normal * p.margin;
+        var most = length(x - prev[i].xyz - body_step) + p.margin;
+        if inside_at_start(i) {
+            most += p.margin;
+        }
+        let step = y - x;
+        y = x + step * min(1.0, most / max(length(step), 1e-12));
     }
     // Friction: remove up to mu x push of the tangential motion relative to
     // the body, the push counted up to one margin: a vertex found deep
     // inside a limb must not lock onto it (an unbounded budget grows with
     // the depth and carries the vertex along with the limb).
-    let body_step = tri_motion / f32(max(p.substeps, 1u));
     let rel = (y - prev[i].xyz) - body_step;
     let tangential = rel - normal * dot(rel, normal);
     let tl = length(tangential);

@@ -320,6 +320,9 @@ pub fn run(
     let body_vertices = body.frames[0].len();
     let outer = garments.last().map_or(&req.fabric, |g| &g.fabric).clone();
     let mut solver = Solver::new(gpu, cloth, outer, req.config.clone(), &body.faces, body_vertices);
+    if let Some(model) = &body.model {
+        solver.set_body_parts(&model.parts);
+    }
     let available = body.frames.len() - body.recorded_from;
     let recorded = req.frames.map_or(available, |n| n.min(available));
     if recorded == 0 {

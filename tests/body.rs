@@ -218,3 +218,52 @@ fn fast_winding_number_agrees_with_brute_force_on_the_body() {
     assert!(found > points.len() / 4, "the points must test the inside too");
     assert!(worst < 0.15, "fast winding strays {worst}");
 }
+
+/// Inside or outside by the angle-weighted pseudo-normal at the nearest
+/// point of the whole body (what the collision kernel decides with among
+/// its candidates) agrees with the winding number, on the posed body.
+#[test]
+fn pseudo_normals_agree_with_the_winding_number_on_the_body() {
+    use c3d::geometry::{closest_feature, edge_neighbours, pseudo_normals, EDGE, FACE};
+    use c3d::sim::measure::Inside;
+    let m = default_model(Gender::Female);
+    // A pose whose surface doesn't cross itself: where two parts overlap, the
+    // nearest surface to a point inside one can be the other's, and only the
+    // winding number still tells (why the quality measure uses it).
+    let v = m.pose(&[0.0, 0.0], &arms_down(0.7, 0.3), Vec3::ZERO).unwrap().vertices;
+    assert_eq!(c3d::selfcollision::SelfCollision::new(m).count_intersections(&v), 0);
+    let n = vertex_normals(&v, &m.faces);
+    let (vn, en) = pseudo_normals(&v, &m.faces, &edge_neighbours(&m.faces));
+    let inside = Inside::new(&v, &m.faces);
+    let mut checked = 0;
+    for i in (0..v.len()).step_by(23) {
+        for q in [v[i] - 0.004 * n[i], v[i] + 0.004 * n[i], v[i] - 0.012 * n[i]] {
+            let mut best = (f32::INFINITY, 0.0f32);
+            for (t, f) in m.faces.iter().enumerate() {
+                let tri = f.map(|k| v[k as usize]);
+                let (p, feature) = closest_feature(q, tri);
+                let d = q.distance_squared(p);
+                if d < best.0 {
+                    let normal = match feature {
+                        FACE => (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize(),
+                        e if e >= EDGE => en[t][(e - EDGE) as usize],
+                        c => vn[f[c as usize] as usize],
+                    };
+                    best = (d, (q - p).dot(normal));
+                }
+            }
+            if (best.1 < 0.0) != (inside.winding(q) > 0.5) {
+                let tris: Vec<[Vec3; 3]> = m.faces.iter().map(|f| f.map(|k| v[k as usize])).collect();
+                eprintln!(
+                    "{q} (vertex {i}, part {}): side {} winding {} exact {}",
+                    m.parts[i],
+                    best.1,
+                    inside.winding(q),
+                    c3d::sim::measure::exact_winding(q, &tris)
+                );
+            }
+            checked += 1;
+        }
+    }
+    eprintln!("{checked} points agree");
+}

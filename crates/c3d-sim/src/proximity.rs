@@ -36,6 +36,12 @@ pub const NONE: u32 = u32::MAX;
 pub struct BodyBvh {
     bvh: Bvh2,
     tris: Vec<[Vec3; 3]>,
+    /// The triangles at the frame's start (swept BVHs only), world frame.
+    start: Vec<[Vec3; 3]>,
+    /// Per triangle its centroid at the frame's start and end and the
+    /// largest distance from it to a corner (swept BVHs only): a cheap bound
+    /// that skips most exact distances.
+    spheres: Vec<(Vec3, Vec3, f32)>,
     shift: Vec3,
 }
 
@@ -56,7 +62,17 @@ impl BodyBvh {
             })
             .collect();
         let bvh = build_bvh2(&boxes, BvhBuildParams::fastest_build(), &mut Default::default());
-        BodyBvh { bvh, tris, shift }
+        let start: Vec<[Vec3; 3]> = faces.iter().map(|f| f.map(|i| from[i as usize])).collect();
+        let spheres = start
+            .iter()
+            .zip(&tris)
+            .map(|(t0, t1)| {
+                let (c0, c1) = ((t0[0] + t0[1] + t0[2]) / 3.0, (t1[0] + t1[1] + t1[2]) / 3.0);
+                let r = |t: &[Vec3; 3], c: Vec3| t.iter().map(|v| v.distance(c)).fold(0.0, f32::max);
+                (c0, c1, r(t0, c0).max(r(t1, c1)))
+            })
+            .collect();
+        BodyBvh { bvh, tris, start, spheres, shift }
     }
 
     /// The body's mean motion over the frame (zero for a static body).
@@ -69,7 +85,7 @@ impl BodyBvh {
         let prims: Vec<Triangle> =
             tris.iter().map(|t| Triangle { v0: t[0].into(), v1: t[1].into(), v2: t[2].into() }).collect();
         let bvh = build_bvh2_from_tris(&prims, BvhBuildParams::fastest_build(), &mut Default::default());
-        BodyBvh { bvh, tris, shift: Vec3::ZERO }
+        BodyBvh { bvh, tris, start: Vec::new(), spheres: Vec::new(), shift: Vec3::ZERO }
     }
 
     /// The nearest triangles within distance `reach` of each point (moved by
@@ -148,6 +164,122 @@ impl BodyBvh {
     }
 }
 
+/// Instants of the frame at which a vertex's path and a triangle's are
+/// compared to rank candidates (start, middle, end).
+const SAMPLES: [f32; 3] = [0.0, 0.5, 1.0];
+
+impl BodyBvh {
+    /// Candidates over a whole frame, for each vertex moving from
+    /// `start[i]` by `motion[i]` (its predicted path) while the body moves
+    /// from the swept BVH's start to its end. A triangle ranks by the
+    /// closest it comes to the vertex at the frame's start, middle and end,
+    /// so a limb that sweeps past mid-frame (a foot through a trouser hem)
+    /// ranks by its pass, not by where it ends. With
+    /// `parts` (a body part per triangle) the four slots are the two
+    /// nearest, then the nearest triangle of each other part (nearest part
+    /// first), then the next nearest: a vertex between two limbs (an armpit,
+    /// the back of a knee) sees both; a part counts within the second
+    /// element of `parts` of the path. Triangles count within `reach(i)` of
+    /// the path.
+    pub fn path_candidates(
+        &self,
+        start: &[Vec3],
+        motion: &[Vec3],
+        reach: impl Fn(usize) -> f32 + Sync,
+        parts: Option<(&[u32], f32)>,
+    ) -> Vec<[u32; CANDIDATES]> {
+        let part_reach = parts.map_or(0.0, |p| p.1);
+        let parts = parts.map(|p| p.0);
+        start
+            .par_iter()
+            .zip(motion)
+            .enumerate()
+            .map(|(i, (&p0, &d))| {
+                let reach = reach(i);
+                // The path in the BVH's frame (moving with the body's mean).
+                let (a, b) = (Vec3A::from(p0 + self.shift), Vec3A::from(p0 + d));
+                // (The query box spans both the carried end, `a`, and the
+                // predicted one, `b`.)
+                let r = Vec3A::splat(reach);
+                let query = Aabb::new(a.min(b) - r, a.max(b) + r);
+                let mut near = [(f32::INFINITY, NONE); CANDIDATES];
+                // (part, distance², triangle): the nearest of each part.
+                let mut by_part: Vec<(u32, f32, u32)> = Vec::new();
+                self.bvh.aabb_traverse(query, |bvh, node| {
+                    let n = &bvh.nodes[node as usize];
+                    for k in n.first_index..n.first_index + n.prim_count {
+                        let t = bvh.primitive_indices[k as usize];
+                        // The corners stay within the sphere's radius of the
+                        // centroid (to within the frame's deformation).
+                        let (c0, c1, radius) = self.spheres[t as usize];
+                        let lower = SAMPLES
+                            .iter()
+                            .map(|&s| (p0 + d * s).distance(c0.lerp(c1, s)))
+                            .fold((p0 + self.shift).distance(c1), f32::min);
+                        if lower > reach + radius * 1.01 {
+                            continue;
+                        }
+                        let (t0, t1) = (self.start[t as usize], self.tris[t as usize]);
+                        // A triangle ranks by the closest it comes to the
+                        // vertex at the frame's start, middle and end on the
+                        // predicted path.
+                        let d_path = SAMPLES
+                            .iter()
+                            .map(|&s| {
+                                let tri = [t0[0].lerp(t1[0], s), t0[1].lerp(t1[1], s), t0[2].lerp(t1[2], s)];
+                                let x = p0 + d * s;
+                                x.distance_squared(closest_on_triangle(x, tri))
+                            })
+                            .fold(f32::INFINITY, f32::min);
+                        if d_path > reach * reach {
+                            continue;
+                        }
+
+                        if d_path < near[CANDIDATES - 1].0 {
+                            let mut at = CANDIDATES - 1;
+                            while at > 0 && near[at - 1].0 > d_path {
+                                near[at] = near[at - 1];
+                                at -= 1;
+                            }
+                            near[at] = (d_path, t);
+                        }
+                        let d2 = d_path;
+                        if let Some(parts) = parts.filter(|_| d2 <= part_reach * part_reach) {
+                            let part = parts.get(t as usize).copied().unwrap_or(0);
+                            match by_part.iter_mut().find(|e| e.0 == part) {
+                                Some(e) if d2 < e.1 => *e = (part, d2, t),
+                                Some(_) => {}
+                                None => by_part.push((part, d2, t)),
+                            }
+                        }
+                    }
+                    true
+                });
+                let mut out = [NONE; CANDIDATES];
+                let mut len = 0;
+                let mut take = |t: u32, out: &mut [u32; CANDIDATES]| {
+                    if t != NONE && len < CANDIDATES && !out[..len].contains(&t) {
+                        out[len] = t;
+                        len += 1;
+                    }
+                };
+                take(near[0].1, &mut out);
+                take(near[1].1, &mut out);
+                by_part.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.2.cmp(&y.2)));
+                let first = parts.and_then(|p| p.get(near[0].1 as usize)).copied();
+                for &(part, _, t) in &by_part {
+                    if Some(part) != first {
+                        take(t, &mut out);
+                    }
+                }
+                take(near[2].1, &mut out);
+                take(near[3].1, &mut out);
+                out
+            })
+            .collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,5 +299,40 @@ mod tests {
         assert_eq!(c[0], [0, NONE, NONE, NONE]);
         assert_eq!(c[1], [1, NONE, NONE, NONE]);
         assert_eq!(c[2], [NONE; 4], "nothing within reach");
+    }
+
+    /// A part's triangle that sweeps past a vertex mid-frame and ends far
+    /// away gets a slot by its pass; another part keeps a slot even when the
+    /// nearest part has four nearer triangles.
+    #[test]
+    fn path_candidates_see_a_limb_sweep_past_and_every_part() {
+        // Part 0: four triangles 1 cm below the vertex, still.
+        let mut from = Vec::new();
+        let mut faces = Vec::new();
+        for k in 0..4 {
+            let x = k as f32 * 0.01;
+            let b = from.len() as u32;
+            from.extend([Vec3::new(x, 0.0, -0.01), Vec3::new(x + 0.01, 0.0, -0.01), Vec3::new(x, 0.01, -0.01)]);
+            faces.push([b, b + 1, b + 2]);
+        }
+        let mut to = from.clone();
+        // Part 1: a triangle that starts 20 cm away on one side and ends 20
+        // cm away on the other, passing through the vertex at mid-frame.
+        let b = from.len() as u32;
+        for (dy, dx) in [(0.0, 0.0), (0.0, 0.01), (0.01, 0.0)] {
+            from.push(Vec3::new(dx, -0.2 + dy, 0.005));
+            to.push(Vec3::new(dx, 0.2 + dy, 0.005));
+        }
+        faces.push([b, b + 1, b + 2]);
+        let bvh = BodyBvh::swept(&from, &to, &faces);
+        let p = [Vec3::new(0.002, 0.002, 0.0)];
+        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.05, Some((&[0, 0, 0, 0, 1], 0.25)));
+        assert!(c[0].contains(&4), "the sweeping triangle passes within 5 mm: {:?}", c[0]);
+        // Without the sweep, the far part still gets a slot.
+        let bvh = BodyBvh::swept(&to, &to, &faces);
+        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.25, None);
+        assert!(!c[0].contains(&4), "four nearer triangles fill the slots: {:?}", c[0]);
+        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.25, Some((&[0, 0, 0, 0, 1], 0.25)));
+        assert!(c[0].contains(&4), "one slot per nearby part: {:?}", c[0]);
     }
 }

@@ -256,6 +256,8 @@ struct GpuState {
     candidates: wgpu::Buffer,
     layer_candidates: wgpu::Buffer,
     self_candidates: wgpu::Buffer,
+    vertex_normals: wgpu::Buffer,
+    edge_normals: wgpu::Buffer,
     params: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
     collide: (wgpu::ComputePipeline, wgpu::BindGroup),
@@ -276,6 +278,8 @@ struct CpuState {
     candidates: Vec<[u32; 4]>,
     layer_candidates: Vec<[u32; 4]>,
     self_candidates: Vec<[u32; 4]>,
+    vertex_normals: Vec<Vec4>,
+    edge_normals: Vec<Vec4>,
     cg: cpu::implicit::CgState,
 }
 
@@ -292,6 +296,10 @@ pub struct Solver<'g> {
     body_faces: Vec<[u32; 3]>,
     body_vertices: usize,
     tris: Vec<[u32; 4]>,
+    /// The face across each body triangle's edges (for pseudo-normals).
+    body_adjacent: Vec<[u32; 3]>,
+    /// Each body triangle's part ([`Solver::set_body_parts`]).
+    body_parts: Option<Vec<u32>>,
     /// Positions (w = inverse mass) and velocities after the last frame.
     pos: Vec<Vec4>,
     vel: Vec<Vec4>,
@@ -452,6 +460,8 @@ impl<'g> Solver<'g> {
                 candidates: vec![[NONE; 4]; n],
                 layer_candidates: vec![[NONE; 4]; n],
                 self_candidates: vec![[NONE; 4]; n],
+                vertex_normals: vec![Vec4::ZERO; 2 * body_vertices],
+                edge_normals: vec![Vec4::ZERO; 6 * tris.len()],
                 cg: cpu::implicit::CgState::new(n, cloth.springs.len(), config.cg_iterations),
             })),
             Some(gpu) => Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, &config))),
@@ -462,6 +472,8 @@ impl<'g> Solver<'g> {
             config,
             body_faces: body_faces.to_vec(),
             body_vertices,
+            body_adjacent: c3d_core::geometry::edge_neighbours(body_faces),
+            body_parts: None,
             tris,
             pos,
             vel,
@@ -509,6 +521,8 @@ impl<'g> Solver<'g> {
         let candidates = init("candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let layer_candidates = init("layer candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let self_candidates = init("self candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
+        let vertex_normals = init("body vertex normals", bytemuck::cast_slice(&vec![Vec4::ZERO; 2 * body_vertices]));
+        let edge_normals = init("body edge normals", bytemuck::cast_slice(&vec![Vec4::ZERO; 6 * tris.len()]));
         let faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
         let faces_b = init("faces", bytemuck::cast_slice(&faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
@@ -562,6 +576,8 @@ impl<'g> Solver<'g> {
                 (&goal, true),
                 (&attach, true),
                 (&self_candidates, true),
+                (&vertex_normals, true),
+                (&edge_normals, true),
             ],
         );
         let finalize =
@@ -627,6 +643,8 @@ impl<'g> Solver<'g> {
             candidates,
             layer_candidates,
             self_candidates,
+            vertex_normals,
+            edge_normals,
             params,
             predict,
             collide,
@@ -634,6 +652,27 @@ impl<'g> Solver<'g> {
             implicit,
             stride,
         }
+    }
+
+    /// Names each body vertex's part (SMPL's 24 segments, say), so that a
+    /// cloth vertex near two parts keeps candidates on both. A triangle
+    /// belongs to the part most of its corners do (its first corner's if
+    /// all differ).
+    pub fn set_body_parts(&mut self, vertex_parts: &[u8]) {
+        let part = |v: u32| u32::from(vertex_parts.get(v as usize).copied().unwrap_or(0));
+        self.body_parts = Some(
+            self.body_faces
+                .iter()
+                .map(|f| {
+                    let [a, b, c] = f.map(part);
+                    if b == c {
+                        b
+                    } else {
+                        a
+                    }
+                })
+                .collect(),
+        );
     }
 
     pub fn backend(&self) -> Backend {
@@ -806,20 +845,33 @@ impl<'g> Solver<'g> {
         }
         let t_prox = std::time::Instant::now();
         let candidates = if has_body {
-            // The body's motion is in the swept boxes; the query box covers
-            // this vertex's own motion over the frame at its current speed,
-            // relative to the body's mean motion (see proximity.rs), plus
-            // 3 cm: cloth under tension slides around a limb faster than its
-            // frame-start speed says (with 1.5 cm a vertex of the sheet
-            // dragged by the 3 m/s sphere in tests/cloth.rs slipped 3.8 mm
-            // inside past its candidates).
+            // Each vertex's path over the frame is predicted (proximity.rs):
+            // one within a centimetre of its nearest body triangle of the
+            // last frame moves with that triangle (contact and friction
+            // carry it: cloth dragged by the 3 m/s sphere in tests/cloth.rs
+            // slipped a centimetre inside when predicted by its lagging
+            // velocity), any other by its velocity. The query reaches 3 cm
+            // plus the margin beyond the path, plus twice the vertex's
+            // motion relative to the body's mean: cloth under tension
+            // slides around a limb faster than predicted.
             let (dt, margin) = (self.config.frame_dt, self.config.margin);
-            let vel = &self.vel;
             let bvh = BodyBvh::swept(body_from, body_to, &self.body_faces);
             let shift = bvh.shift();
-            let reach = |i: usize| 0.03 + margin + 2.0 * (vel[i].xyz() * dt - shift).length().min(0.25);
-            let seeds = (self.candidates.len() == self.pos.len()).then_some(&self.candidates[..]);
-            let found = bvh.candidates_within(&self.positions(), reach, seeds);
+            let positions = self.positions();
+            let motion: Vec<Vec3> = (0..positions.len())
+                .map(|i| {
+                    let carrier = self.candidates.get(i).map(|c| c[0]).filter(|&t| t != NONE).and_then(|t| {
+                        let f = self.body_faces[t as usize].map(|v| v as usize);
+                        let tri = f.map(|v| body_from[v]);
+                        let near = positions[i].distance(cpu::solver::closest_on_triangle(positions[i], tri)) < 0.01;
+                        near.then(|| f.iter().map(|&v| body_to[v] - body_from[v]).sum::<Vec3>() / 3.0)
+                    });
+                    carrier.unwrap_or(self.vel[i].xyz() * dt).clamp_length_max(0.25)
+                })
+                .collect();
+            let reach = |i: usize| 0.03 + margin + 2.0 * (motion[i] - shift).length();
+            let parts = self.body_parts.as_deref().map(|p| (p, 0.03 + margin));
+            let found = bvh.path_candidates(&positions, &motion, reach, parts);
             self.candidates.clone_from(&found);
             self.body_end.clear();
             self.body_end.extend_from_slice(body_to);
@@ -828,6 +880,19 @@ impl<'g> Solver<'g> {
             found
         } else {
             Vec::new()
+        };
+        let (vertex_normals, edge_normals) = if has_body {
+            let (from_v, from_e) = c3d_core::geometry::pseudo_normals(body_from, &self.body_faces, &self.body_adjacent);
+            let (to_v, to_e) = c3d_core::geometry::pseudo_normals(body_to, &self.body_faces, &self.body_adjacent);
+            let v: Vec<Vec4> = from_v.iter().zip(&to_v).flat_map(|(a, b)| [a.extend(0.0), b.extend(0.0)]).collect();
+            let e: Vec<Vec4> = from_e
+                .iter()
+                .zip(&to_e)
+                .flat_map(|(a, b)| [a[0], a[1], a[2], b[0], b[1], b[2]].map(|n| n.extend(0.0)))
+                .collect();
+            (v, e)
+        } else {
+            (Vec::new(), Vec::new())
         };
         let (layer_candidates, self_candidates) = self.find_cloth_candidates();
         self.prox_seconds += t_prox.elapsed().as_secs_f64();
@@ -850,6 +915,8 @@ impl<'g> Solver<'g> {
                     s.body_from = to4(body_from);
                     s.body_to = to4(body_to);
                     s.candidates = candidates;
+                    s.vertex_normals = vertex_normals;
+                    s.edge_normals = edge_normals;
                 }
                 if !layer_candidates.is_empty() {
                     s.layer_candidates = layer_candidates;
@@ -900,6 +967,7 @@ impl<'g> Solver<'g> {
                         &self.cloth.goal,
                         &self.cloth.attach,
                         &s.self_candidates,
+                        &cpu::solver::BodyNormals { vertex: &s.vertex_normals, edge: &s.edge_normals },
                     );
                 }
                 if let Some(p) = all_params.last().filter(|_| self.stages == Stages::All) {
@@ -911,6 +979,8 @@ impl<'g> Solver<'g> {
                     gpu.queue.write_buffer(&s.body_from, 0, bytemuck::cast_slice(&to4(body_from)));
                     gpu.queue.write_buffer(&s.body_to, 0, bytemuck::cast_slice(&to4(body_to)));
                     gpu.queue.write_buffer(&s.candidates, 0, bytemuck::cast_slice(&candidates));
+                    gpu.queue.write_buffer(&s.vertex_normals, 0, bytemuck::cast_slice(&vertex_normals));
+                    gpu.queue.write_buffer(&s.edge_normals, 0, bytemuck::cast_slice(&edge_normals));
                 }
                 if !layer_candidates.is_empty() {
                     gpu.queue.write_buffer(&s.layer_candidates, 0, bytemuck::cast_slice(&layer_candidates));

@@ -9,6 +9,8 @@
 use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
+use c3d_core::geometry::{closest_feature, Feature, EDGE, FACE};
+
 use crate::cloth::{Constraint, PIN_RATE};
 use crate::solver::{StepParams, FINALIZE_FIRST};
 
@@ -78,6 +80,7 @@ pub fn collide(
     goal: &[Vec4],
     attach: &[Vec4],
     self_candidates: &[[u32; 4]],
+    normals: &BodyNormals,
 ) {
     let body_at = |v: u32| body_now[v as usize].xyz();
     pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
@@ -108,8 +111,63 @@ pub fn collide(
         // Cloth contacts first, the body last: it has the final word.
         let y = self_contact(p, x, work, faces, &self_candidates[i]);
         let y = layer_contact(p, y, work, faces, &layer_candidates[i]);
-        *xi = body_contact(p, i, y, prev, body_from, body_to, tris, candidates, &body_at).extend(a.w);
+        *xi = body_contact(p, i, y, prev, body_from, body_to, tris, candidates, &body_at, normals).extend(a.w);
     });
+}
+
+/// The body's pseudo-normals for the collision kernel: per body vertex
+/// (frame start, end), per body triangle its edges' (start e0 e1 e2, end
+/// e0 e1 e2). Bindings 16 and 17 of collide.wgsl.
+pub struct BodyNormals<'a> {
+    pub vertex: &'a [Vec4],
+    pub edge: &'a [Vec4],
+}
+
+impl BodyNormals<'_> {
+    /// `pseudo_normal` in collide.wgsl.
+    fn at(&self, t: u32, f: [u32; 4], [a, b, c]: [Vec3; 3], feature: Feature, s: f32) -> Vec3 {
+        if feature == FACE {
+            return (b - a).cross(c - a).normalize();
+        }
+        if feature >= EDGE {
+            let k = (6 * t + feature - EDGE) as usize;
+            return self.edge[k].xyz().lerp(self.edge[k + 3].xyz(), s).normalize();
+        }
+        let v = 2 * f[feature as usize] as usize;
+        self.vertex[v].xyz().lerp(self.vertex[v + 1].xyz(), s).normalize()
+    }
+}
+
+/// `inside_at_start` in collide.wgsl.
+#[allow(clippy::too_many_arguments)]
+fn inside_at_start(
+    p: &StepParams,
+    i: usize,
+    prev: &[Vec4],
+    body_from: &[Vec4],
+    body_to: &[Vec4],
+    tris: &[[u32; 4]],
+    candidates: &[[u32; 4]],
+    normals: &BodyNormals,
+) -> bool {
+    let s0 = (p.alpha - 1.0 / p.substeps.max(1) as f32).max(0.0);
+    let x0 = prev[i].xyz();
+    let (mut best, mut side) = (1e30f32, 1.0f32);
+    for &t in &candidates[i] {
+        if t >= p.body_tris {
+            break;
+        }
+        let f = tris[t as usize];
+        let at = |v: u32| body_from[v as usize].xyz().lerp(body_to[v as usize].xyz(), s0);
+        let corners = [at(f[0]), at(f[1]), at(f[2])];
+        let h = closest_feature(x0, corners);
+        let d2 = (x0 - h.0).dot(x0 - h.0);
+        if d2 < best {
+            best = d2;
+            side = (x0 - h.0).dot(normals.at(t, f, corners, h.1, s0));
+        }
+    }
+    best < 1e30 && side < 0.0
 }
 
 /// `body_contact` in collide.wgsl.
@@ -124,43 +182,46 @@ fn body_contact(
     tris: &[[u32; 4]],
     candidates: &[[u32; 4]],
     body_at: &impl Fn(u32) -> Vec3,
+    normals: &BodyNormals,
 ) -> Vec3 {
-    let (mut best, mut hit, mut normal, mut face) = (1e30f32, Vec3::ZERO, Vec3::ZERO, [0u32; 4]);
+    let corners = |f: [u32; 4]| [body_at(f[0]), body_at(f[1]), body_at(f[2])];
+    let (mut best, mut hit, mut tri) = (1e30f32, (Vec3::ZERO, FACE), 0u32);
     for &t in &candidates[i] {
         if t >= p.body_tris {
             break;
         }
-        let f = tris[t as usize];
-        let (a, b, c) = (body_at(f[0]), body_at(f[1]), body_at(f[2]));
-        let q = closest_on_triangle(x, [a, b, c]);
-        let d2 = (x - q).dot(x - q);
+        let h = closest_feature(x, corners(tris[t as usize]));
+        let d2 = (x - h.0).dot(x - h.0);
         if d2 < best {
-            best = d2;
-            hit = q;
-            normal = (b - a).cross(c - a).normalize();
-            face = f;
+            (best, hit, tri) = (d2, h, t);
         }
     }
     if best >= 1e30 {
         return x;
     }
-    let depth = (x - hit).dot(normal);
+    let f = tris[tri as usize];
+    let normal = normals.at(tri, f, corners(f), hit.1, p.alpha);
+    let depth = (x - hit.0).dot(normal);
     if depth >= p.margin {
         return x;
     }
-    let f = face.map(|v| v as usize);
+    let f = f.map(|v| v as usize);
     let motion = (body_to[f[0]].xyz() + body_to[f[1]].xyz() + body_to[f[2]].xyz()
         - body_from[f[0]].xyz()
         - body_from[f[1]].xyz()
         - body_from[f[2]].xyz())
         / 3.0;
+    let body_step = motion / p.substeps.max(1) as f32;
     let mut y = x + normal * (p.margin - depth);
     if depth < 0.0 {
-        let t = (x - hit) - normal * depth;
-        let tl = t.length();
-        y -= t * (2.0 * p.margin / tl.max(1e-12)).min(1.0);
+        y = hit.0 + normal * p.margin;
+        let mut most = (x - prev[i].xyz() - body_step).length() + p.margin;
+        if inside_at_start(p, i, prev, body_from, body_to, tris, candidates, normals) {
+            most += p.margin;
+        }
+        let step = y - x;
+        y = x + step * (most / step.length().max(1e-12)).min(1.0);
     }
-    let body_step = motion / p.substeps.max(1) as f32;
     let rel = (y - prev[i].xyz()) - body_step;
     let tangential = rel - normal * rel.dot(normal);
     let tl = tangential.length();
