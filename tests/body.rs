@@ -235,7 +235,7 @@ fn pseudo_normals_agree_with_the_winding_number_on_the_body() {
     let n = vertex_normals(&v, &m.faces);
     let (vn, en) = pseudo_normals(&v, &m.faces, &edge_neighbours(&m.faces));
     let inside = Inside::new(&v, &m.faces);
-    let mut checked = 0;
+    let (mut checked, mut disagree) = (0, 0);
     for i in (0..v.len()).step_by(23) {
         for q in [v[i] - 0.004 * n[i], v[i] + 0.004 * n[i], v[i] - 0.012 * n[i]] {
             let mut best = (f32::INFINITY, 0.0f32);
@@ -253,17 +253,14 @@ fn pseudo_normals_agree_with_the_winding_number_on_the_body() {
                 }
             }
             if (best.1 < 0.0) != (inside.winding(q) > 0.5) {
-                let tris: Vec<[Vec3; 3]> = m.faces.iter().map(|f| f.map(|k| v[k as usize])).collect();
-                eprintln!(
-                    "{q} (vertex {i}, part {}): side {} winding {} exact {}",
-                    m.parts[i],
-                    best.1,
-                    inside.winding(q),
-                    c3d::sim::measure::exact_winding(q, &tris)
-                );
+                eprintln!("{q} (vertex {i}, part {}): side {}, winding {}", m.parts[i], best.1, inside.winding(q));
+                disagree += 1;
             }
             checked += 1;
         }
     }
-    eprintln!("{checked} points agree");
+    // The few that differ lie in the toes, whose surface folds through
+    // itself: there only the winding number is right.
+    eprintln!("{disagree} of {checked} points disagree");
+    assert!(disagree * 200 <= checked, "{disagree} of {checked} points disagree");
 }
