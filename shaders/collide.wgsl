@@ -43,7 +43,7 @@
 @group(0) @binding(11) var<storage, read> faces: array<vec4<u32>>;
 @group(0) @binding(12) var<storage, read> layer_candidates: array<vec4<u32>>;
 // Soft pins: goal xyz = rest position, w = pin weight (0 = none); a soft pin
-// attached to the body (attach w = body vertex) aims at the body instead.
+// attached to the body (attach w >= 0, see predict.wgsl) aims at the body instead.
 @group(0) @binding(13) var<storage, read> goal: array<vec4<f32>>;
 @group(0) @binding(14) var<storage, read> attach: array<vec4<f32>>;
 // Per vertex up to 4 triangles of its own garment beyond its two-ring
@@ -65,6 +65,8 @@ const FACE: u32 = 6u;
 fn body_at(v: u32) -> vec3<f32> {
     return body_now[v].xyz;
 }
+
+#import attach
 
 struct Closest {
     point: vec3<f32>,
@@ -333,7 +335,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         var aim = g.xyz;
         let at = attach[i];
         if at.w >= 0.0 {
-            aim = body_now[u32(at.w)].xyz + at.xyz;
+            aim = attached(at);
         }
         x = x + (aim - x) / (1.0 + 1.0 / (g.w * PIN_RATE * p.dt * p.dt));
     }

@@ -6,7 +6,8 @@
 // Then the position is saved, gravity and air drag act on the velocity, and
 // each free vertex moves by it into `work`. Pinned vertices (w = 0) stay,
 // unless they are attached to a body vertex: then they follow it
-// (interpolated within the frame) at a fixed offset.
+// (interpolated within the frame) at an offset held in the frame of one of
+// its triangles, so that it turns as the body turns.
 // The same dispatch also interpolates the body's vertices for this substep
 // into `body_now` (one thread per body vertex), which collide.wgsl reads.
 // CPU twin: crates/c3d-sim/src/cpu/solver.rs `predict`.
@@ -20,9 +21,17 @@
 @group(0) @binding(4) var<storage, read_write> work: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> body_from: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> body_to: array<vec4<f32>>;
-// xyz = offset from the body vertex, w = body vertex index, or -1 if not attached.
+// xyz = offset in the attachment's frame (see `attached`), w = 3 x body
+// triangle + corner, or -1 if not attached.
 @group(0) @binding(7) var<storage, read> attach: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> body_now: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read> tris: array<vec4<u32>>;
+
+fn body_at(v: u32) -> vec3<f32> {
+    return mix(body_from[v].xyz, body_to[v].xyz, p.alpha);
+}
+
+#import attach
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -43,8 +52,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         vel[i] = vec4<f32>(0.0);
         let a = attach[i];
         if a.w >= 0.0 {
-            let b = u32(a.w);
-            work[i] = vec4<f32>(mix(body_from[b].xyz, body_to[b].xyz, p.alpha) + a.xyz, 0.0);
+            work[i] = vec4<f32>(attached(a), 0.0);
         } else {
             work[i] = x;
         }

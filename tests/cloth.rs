@@ -592,3 +592,46 @@ fn self_contact_keeps_a_garment_from_passing_through_itself() {
     assert!((0.5..0.503).contains(&with), "the sheet does not rest on the floor ({with})");
     assert!(without < 0.4, "without self-contact the sheet falls through ({without})");
 }
+
+/// A garment attached to the body (a waistband) keeps its offsets in the
+/// body's own frame: on a body that turns 90° about the vertical, each
+/// attached vertex ends where the turn carries it, on both executors. (A
+/// world-fixed offset would leave it 1.4 cm off, pushed into the body on
+/// one side.)
+#[test]
+fn attachments_turn_with_the_body() {
+    use c3d::glam::Quat;
+    let ball = sphere(Vec3::ZERO, 0.15, 12, 24);
+    // A strip just outside the sphere's equator, each vertex attached 1 cm
+    // out from the nearest sphere vertex.
+    let mesh = grid(0.2, 0.02, 0.01, 0.0);
+    let mut mesh = mesh;
+    for p in &mut mesh.positions {
+        let dir = Vec3::new(p.x, -0.16, p.z).normalize();
+        *p = dir * 0.16;
+    }
+    let mut spec = ClothSpec::default();
+    for (v, p) in mesh.positions.iter().enumerate() {
+        let (b, q) = ball
+            .positions
+            .iter()
+            .enumerate()
+            .min_by(|x, y| x.1.distance_squared(*p).total_cmp(&y.1.distance_squared(*p)))
+            .unwrap();
+        spec.attach.push((v as u32, b as u32, *p - *q));
+    }
+    let fabric = Fabric::preset("cotton").unwrap();
+    let turn = |k: usize| Quat::from_rotation_z(std::f32::consts::FRAC_PI_2 * k as f32 / 10.0);
+    let posed = |k: usize| ball.positions.iter().map(|p| turn(k) * *p).collect::<Vec<_>>();
+    for gpu in [Some(gpu()), None] {
+        let cloth = Cloth::new(&mesh, &fabric, &spec).unwrap();
+        let mut s = Solver::new(gpu, cloth, fabric.clone(), Config::default(), &ball.faces, ball.positions.len());
+        for k in 0..10 {
+            s.step_frame(&posed(k), &posed(k + 1)).unwrap();
+        }
+        let worst =
+            s.positions().iter().zip(&mesh.positions).map(|(x, p)| x.distance(turn(10) * *p)).fold(0.0, f32::max);
+        eprintln!("{:?}: attached vertices at most {worst:.2e} m from where the turn carries them", s.backend());
+        assert!(worst < 1e-4, "an attachment strayed {worst} m");
+    }
+}

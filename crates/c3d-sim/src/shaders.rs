@@ -16,7 +16,10 @@ pub struct Shader {
 }
 
 /// Files under `shaders/shared/`, by import name.
-pub const SHARED: &[(&str, &str)] = &[("step_params", include_str!("../../../shaders/shared/step_params.wgsl"))];
+pub const SHARED: &[(&str, &str)] = &[
+    ("step_params", include_str!("../../../shaders/shared/step_params.wgsl")),
+    ("attach", include_str!("../../../shaders/shared/attach.wgsl")),
+];
 
 impl Shader {
     /// The WGSL with every `#import NAME` replaced by `shaders/shared/NAME.wgsl`.

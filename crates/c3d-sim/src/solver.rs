@@ -256,6 +256,7 @@ struct GpuState {
     candidates: wgpu::Buffer,
     layer_candidates: wgpu::Buffer,
     self_candidates: wgpu::Buffer,
+    attach: wgpu::Buffer,
     vertex_normals: wgpu::Buffer,
     edge_normals: wgpu::Buffer,
     params: wgpu::Buffer,
@@ -300,6 +301,12 @@ pub struct Solver<'g> {
     body_adjacent: Vec<[u32; 3]>,
     /// Each body triangle's part ([`Solver::set_body_parts`]).
     body_parts: Option<Vec<u32>>,
+    /// Body attachments as the kernels read them: the offset in the frame
+    /// of a triangle at the attached body vertex, w = 3 × triangle + corner
+    /// (-1: none); converted from [`Cloth::attach`]'s world offsets on the
+    /// first frame's body (`attach_local`).
+    attach: Vec<Vec4>,
+    attach_local: bool,
     /// Positions (w = inverse mass) and velocities after the last frame.
     pos: Vec<Vec4>,
     vel: Vec<Vec4>,
@@ -466,6 +473,7 @@ impl<'g> Solver<'g> {
             })),
             Some(gpu) => Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, &config))),
         };
+        let attach_world = cloth.attach.clone();
         Solver {
             cloth,
             fabric,
@@ -474,6 +482,8 @@ impl<'g> Solver<'g> {
             body_vertices,
             body_adjacent: c3d_core::geometry::edge_neighbours(body_faces),
             body_parts: None,
+            attach: attach_world,
+            attach_local: false,
             tris,
             pos,
             vel,
@@ -554,6 +564,7 @@ impl<'g> Solver<'g> {
                 (&body_to, true),
                 (&attach, true),
                 (&body_now, false),
+                (&tris_b, true),
             ],
         );
         let collide = pipeline(
@@ -643,6 +654,7 @@ impl<'g> Solver<'g> {
             candidates,
             layer_candidates,
             self_candidates,
+            attach,
             vertex_normals,
             edge_normals,
             params,
@@ -652,6 +664,40 @@ impl<'g> Solver<'g> {
             implicit,
             stride,
         }
+    }
+
+    /// Re-expresses each attachment's world offset (on `body`, the body
+    /// the garment was attached on: the first frame's start) in the frame
+    /// of the first body triangle at its body vertex, so that it turns with
+    /// the body (a waistband on a turning pelvis stays outside it).
+    fn hold_attachments(&mut self, body: &[Vec3]) {
+        let mut corner_of = vec![u32::MAX; self.body_vertices];
+        for (t, f) in self.body_faces.iter().enumerate() {
+            for (k, &v) in f.iter().enumerate() {
+                if corner_of[v as usize] == u32::MAX {
+                    corner_of[v as usize] = 3 * t as u32 + k as u32;
+                }
+            }
+        }
+        for a in &mut self.attach {
+            if a.w < 0.0 {
+                continue;
+            }
+            let code = corner_of.get(a.w as usize).copied().unwrap_or(u32::MAX);
+            if code == u32::MAX {
+                continue;
+            }
+            let f = self.body_faces[(code / 3) as usize];
+            let k = (code % 3) as usize;
+            let b = body[f[k] as usize];
+            let frame = cpu::solver::attach_frame(b, body[f[(k + 1) % 3] as usize], body[f[(k + 2) % 3] as usize]);
+            let o = a.xyz();
+            *a = Vec4::new(o.dot(frame[0]), o.dot(frame[1]), o.dot(frame[2]), code as f32);
+        }
+        if let Exec::Gpu(gpu, s) = &self.exec {
+            gpu.queue.write_buffer(&s.attach, 0, bytemuck::cast_slice(&self.attach));
+        }
+        self.attach_local = true;
     }
 
     /// Names each body vertex's part (SMPL's 24 segments, say), so that a
@@ -843,6 +889,9 @@ impl<'g> Solver<'g> {
                 expected: self.body_vertices,
             });
         }
+        if has_body && !self.attach_local {
+            self.hold_attachments(body_from);
+        }
         let t_prox = std::time::Instant::now();
         let candidates = if has_body {
             // Each vertex's path over the frame is predicted (proximity.rs):
@@ -933,8 +982,9 @@ impl<'g> Solver<'g> {
                         &mut s.work,
                         &s.body_from,
                         &s.body_to,
-                        &self.cloth.attach,
+                        &self.attach,
                         &mut s.body_now,
+                        &self.tris,
                     );
                     let stages = self.stages;
                     if stages >= Stages::Solve {
@@ -965,7 +1015,7 @@ impl<'g> Solver<'g> {
                         &self.faces4,
                         &s.layer_candidates,
                         &self.cloth.goal,
-                        &self.cloth.attach,
+                        &self.attach,
                         &s.self_candidates,
                         &cpu::solver::BodyNormals { vertex: &s.vertex_normals, edge: &s.edge_normals },
                     );

@@ -25,6 +25,7 @@ pub fn predict(
     body_to: &[Vec4],
     attach: &[Vec4],
     body_now: &mut [Vec4],
+    tris: &[[u32; 4]],
 ) {
     body_now.par_iter_mut().enumerate().take(p.body_vertices as usize).for_each(|(i, b)| {
         *b = body_from[i].xyz().lerp(body_to[i].xyz(), p.alpha).extend(0.0);
@@ -46,8 +47,8 @@ pub fn predict(
                 *v = Vec4::ZERO;
                 let a = attach[i];
                 *out = if a.w >= 0.0 {
-                    let b = a.w as usize;
-                    (body_from[b].xyz().lerp(body_to[b].xyz(), p.alpha) + a.xyz()).extend(0.0)
+                    attached(a, tris, |v| body_from[v as usize].xyz().lerp(body_to[v as usize].xyz(), p.alpha))
+                        .extend(0.0)
                 } else {
                     x
                 };
@@ -57,6 +58,25 @@ pub fn predict(
             *v = nv.extend(0.0);
             *out = (x.xyz() + nv * p.dt).extend(x.w);
         });
+}
+
+/// A body attachment's frame at corner `b` of a body triangle (b, c, d):
+/// e1 along b→c, e2 = n × e1, n the triangle's normal.
+pub fn attach_frame(b: Vec3, c: Vec3, d: Vec3) -> [Vec3; 3] {
+    let e1 = (c - b).normalize();
+    let n = (c - b).cross(d - b).normalize();
+    [e1, n.cross(e1), n]
+}
+
+/// `attached` in shaders/shared/attach.wgsl: the position of an attachment
+/// `a` (offset in its frame, w = 3 × triangle + corner) on the body
+/// `body_at`.
+pub fn attached(a: Vec4, tris: &[[u32; 4]], body_at: impl Fn(u32) -> Vec3) -> Vec3 {
+    let code = a.w as u32;
+    let (t, k) = (tris[(code / 3) as usize], (code % 3) as usize);
+    let b = body_at(t[k]);
+    let [e1, e2, n] = attach_frame(b, body_at(t[(k + 1) % 3]), body_at(t[(k + 2) % 3]));
+    b + e1 * a.x + e2 * a.y + n * a.z
 }
 
 /// The shader's `closest` is the WGSL copy of this.
@@ -105,7 +125,7 @@ pub fn collide(
         let g = goal[i];
         if g.w > 0.0 {
             let at = attach[i];
-            let target = if at.w >= 0.0 { body_now[at.w as usize].xyz() + at.xyz() } else { g.xyz() };
+            let target = if at.w >= 0.0 { attached(at, tris, body_at) } else { g.xyz() };
             x += (target - x) / (1.0 + 1.0 / (g.w * PIN_RATE * p.dt * p.dt));
         }
         // Cloth contacts first, the body last: it has the final word.
