@@ -150,11 +150,25 @@ pub fn build(
         if g.open_front {
             t = c3d_garment::open_front(&t)?;
         }
-        let mut t = resize(&t, &mean.vertices, &sized.vertices, &model.faces);
+        made.push(resize(&t, &mean.vertices, &sized.vertices, &model.faces));
+    }
+    // Cuts and necklines leave slivers where they pass near a vertex; the
+    // pieces of a sewn garment are measured against their common mean edge,
+    // with 10 % to spare (the mean grows as the slivers go).
+    let (sum, count) = made.iter().fold((0.0, 0usize), |(s, n), t| {
+        let k = t.mesh.faces.len();
+        (s + c3d_garment::remesh::mean_edge(&t.mesh.positions, &t.mesh.faces) * k as f32, n + k)
+    });
+    for t in &mut made {
+        let mean = if params.whole.is_some() {
+            sum / count.max(1) as f32
+        } else {
+            c3d_garment::remesh::mean_edge(&t.mesh.positions, &t.mesh.faces)
+        };
+        *t = c3d_garment::remesh::collapse_shorter_than(t, 1.1 * c3d_garment::template::SLIVER * mean);
         for p in &mut t.mesh.positions {
             *p += shift;
         }
-        made.push(t);
     }
     let mut out = Vec::new();
     let elastic_of = |t: &Template, names: &[LoopName]| {

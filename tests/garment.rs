@@ -38,6 +38,10 @@ fn templates_are_manifold_named_and_outside_the_body() {
             }
             let mean = edges.iter().sum::<f32>() / edges.len() as f32;
             assert!((0.005..0.02).contains(&mean), "{what}: mean edge {mean} m");
+            let shortest = edges.iter().copied().fold(f32::MAX, f32::min);
+            let slivers = edges.iter().filter(|&&e| e < 0.3 * mean).count();
+            eprintln!("{what}: shortest edge {:.1} % of the mean, {slivers} under 30 %", 100.0 * shortest / mean);
+            assert!(slivers * 1000 <= edges.len(), "{what}: {slivers} of {} edges under 30 % of the mean", edges.len());
             assert_eq!(t.mesh.uvs.len(), p.len(), "{what}: UVs");
             assert!(t.x.iter().all(|&x| x >= 0.0), "{what}: axis coordinate");
             if kind == Kind::Tshirt {
@@ -293,6 +297,36 @@ fn a_sewn_dress_is_manifold_and_holds_both_parts() {
     let gap = d.spec.sewing.iter().map(|&(a, b)| d.mesh.positions[a as usize].distance(d.mesh.positions[b as usize]));
     let widest = gap.fold(0.0, f32::max);
     assert!(widest < 0.05, "a seam spans {widest} m");
+}
+
+/// Sampled outfits, shaped, cut and resized, keep no slivers: at most one
+/// edge in a thousand is shorter than 30 % of the garment's mean edge (cuts
+/// and necklines leave them; `c3d::garment::remesh` collapses them), and
+/// each garment stays an oriented manifold.
+#[test]
+fn sampled_outfits_have_no_slivers() {
+    use c3d::garment::outfit::sample;
+    for seed in 0..12u64 {
+        let male = seed % 2 == 1;
+        let m = default_model(if male { Gender::Male } else { Gender::Female });
+        let params = sample(seed, male, None);
+        let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
+        let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
+        for g in c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap() {
+            let p = &g.mesh.positions;
+            let edges: Vec<f32> = g
+                .mesh
+                .faces
+                .iter()
+                .flat_map(|f| (0..3).map(move |k| p[f[k] as usize].distance(p[f[(k + 1) % 3] as usize])))
+                .collect();
+            let mean = edges.iter().sum::<f32>() / edges.len() as f32;
+            let slivers = edges.iter().filter(|&&e| e < 0.3 * mean).count();
+            eprintln!("seed {seed} {}: {slivers} of {} edges under 30 % of the mean", g.name, edges.len());
+            assert!(slivers * 1000 <= edges.len(), "seed {seed} {}: {slivers} slivers", g.name);
+            assert!(is_oriented_manifold(&g.mesh.faces), "seed {seed} {}: not an oriented manifold", g.name);
+        }
+    }
 }
 
 /// One short simulation per garment type on lavapipe: the template on the

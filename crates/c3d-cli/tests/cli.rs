@@ -298,6 +298,27 @@ fn auto_backend_skips_a_software_adapter() {
     }
 }
 
+/// `--record-transitions` records from the first simulated frame (the pose
+/// transition here), the body's cache beside the garment's, frame for frame.
+#[test]
+fn simulate_can_record_the_transitions() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sample");
+    c3d()
+        .args(["simulate", "--frames", "4", "--steps-per-frame", "10", "--record-transitions", "--out"])
+        .arg(&out)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("simulated 4 frames (4 recorded)"));
+    let cache = PointCache::read(out.join("Skirt.pc16")).unwrap();
+    let body = PointCache::read(out.join("Body.pc16")).unwrap();
+    assert_eq!((cache.samples(), body.samples()), (4, 4));
+    let q: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("quality.json")).unwrap()).unwrap();
+    // The first recorded frame is the skirt barely moved from rest.
+    let p99 = q["quality"][0]["garments"][0]["p99_strain"].as_f64().unwrap();
+    assert!(p99 < 0.05, "frame 0's p99 strain {p99}");
+}
+
 #[test]
 fn simulate_writes_a_sample_blender_can_load() {
     let dir = tempfile::tempdir().unwrap();

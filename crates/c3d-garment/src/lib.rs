@@ -10,10 +10,12 @@
 
 pub mod cut;
 pub mod outfit;
+pub mod remesh;
 pub mod resize;
 pub mod shape;
 pub mod template;
 
+pub use remesh::collapse_short_edges;
 pub use resize::{garment_betas, resize};
 pub use shape::{cut_neckline, cut_to, open_front, shape, CutPart, Neckline, Shaping, NECK_DEPTH, OPENING_HALF_WIDTH};
 pub use template::{axis, template, Axis, Kind, LoopName, Region, Template, TemplateError};

@@ -246,8 +246,13 @@ pub fn template(
     let centre = 0.5 * (j[L_HIP] + j[R_HIP]);
     mesh.uvs = cylinder_uvs(&mesh.positions, centre, Vec3::Z);
     mesh.uv_faces = mesh.faces.clone();
-    Ok(Template { kind, mesh, region, x, loops, body_vertex: piece.source, joints: *j })
+    let t = Template { kind, mesh, region, x, loops, body_vertex: piece.source, joints: *j };
+    Ok(crate::remesh::collapse_short_edges(&t, SLIVER))
 }
+
+/// The shortest edge a garment keeps, over the mesh's mean edge
+/// ([`crate::remesh`]).
+pub const SLIVER: f32 = 0.3;
 
 /// A skirt has no crotch: the trousers' piece is replaced by a tube from
 /// the same waist to the ankles, 1 cm between vertices, whose radius per
