@@ -17,9 +17,10 @@ use c3d_core::glam::Vec3;
 use crate::template::Template;
 
 /// `t` with its edges shorter than `ratio` × the mean edge collapsed, as
-/// far as the rules above allow.
+/// far as the rules above allow, with 10 % to spare: the mean grows as the
+/// slivers go.
 pub fn collapse_short_edges(t: &Template, ratio: f32) -> Template {
-    collapse_shorter_than(t, ratio * mean_edge(&t.mesh.positions, &t.mesh.faces))
+    collapse_shorter_than(t, 1.1 * ratio * mean_edge(&t.mesh.positions, &t.mesh.faces))
 }
 
 /// The same with an absolute length, m (pieces sewn into one garment share
