@@ -635,3 +635,90 @@ fn attachments_turn_with_the_body() {
         assert!(worst < 1e-4, "an attachment strayed {worst} m");
     }
 }
+
+/// A limb swinging relative to the body's mean: a sleeve (a cloth tube,
+/// its inner edge attached) around a forearm-sized limb that swings up and
+/// down about a shoulder pivot, its middle at up to 3 m/s, beside a still
+/// torso. At the defaults, by the
+/// independent measure (winding number of the whole body): no vertex ends
+/// deeper than 5 mm inside, no edge spans the limb, and the largest strain
+/// stays under 50 %.
+#[test]
+#[ignore = "fails today: no vertex inside and no spanning edge, but the sleeve's max strain spikes to 126 % \
+            at the swing's reversal (frame 9; under 12 % elsewhere); issue 11. Run with --ignored."]
+fn a_sleeve_stays_on_a_limb_swinging_at_3_m_s() {
+    use c3d::glam::Quat;
+    // The limb: an ellipsoid 4 cm thick, 40 cm long along x, its middle
+    // 0.3 m from the pivot; the torso: a sphere beside the pivot.
+    let pivot = Vec3::new(0.0, 0.0, 1.2);
+    let mut limb = sphere(Vec3::ZERO, 1.0, 16, 24);
+    for p in &mut limb.positions {
+        *p = pivot + Vec3::new(0.3 + 0.2 * p.z, 0.04 * p.x, 0.04 * p.y);
+    }
+    let torso = sphere(pivot - Vec3::new(0.25, 0.0, 0.0), 0.15, 16, 24);
+    let mut body = limb.clone();
+    let base = body.positions.len() as u32;
+    body.positions.extend(&torso.positions);
+    body.faces.extend(torso.faces.iter().map(|f| f.map(|v| v + base)));
+    // The sleeve: a tube of radius 5 cm around the limb's middle, 1 cm apart.
+    let (segments, rows) = (31u32, 17u32);
+    let mut sleeve = TriMesh::default();
+    for r in 0..rows {
+        for s in 0..segments {
+            let phi = std::f32::consts::TAU * s as f32 / segments as f32;
+            let x = 0.22 + 0.01 * r as f32;
+            sleeve.positions.push(pivot + Vec3::new(x, 0.05 * phi.cos(), 0.05 * phi.sin()));
+        }
+    }
+    for r in 0..rows - 1 {
+        for s in 0..segments {
+            let (a, b) = (r * segments + s, r * segments + (s + 1) % segments);
+            let (c, d) = (a + segments, b + segments);
+            sleeve.faces.extend([[a, b, d], [a, d, c]]);
+        }
+    }
+    // Its inner edge is held on the limb (as a shoulder seam holds a
+    // sleeve), attached to the nearest limb vertices.
+    let mut spec = ClothSpec::default();
+    for v in 0..segments {
+        let p = sleeve.positions[v as usize];
+        let (b, q) = limb
+            .positions
+            .iter()
+            .enumerate()
+            .min_by(|x, y| x.1.distance_squared(p).total_cmp(&y.1.distance_squared(p)))
+            .unwrap();
+        spec.attach.push((v, b as u32, p - *q));
+    }
+    let fabric = Fabric::preset("cotton").unwrap();
+    let cloth = Cloth::new(&sleeve, &fabric, &spec).unwrap();
+    let config = Config::default();
+    let mut s = Solver::new(Some(gpu()), cloth, fabric, config.clone(), &body.faces, body.positions.len());
+    // Swing about the y axis from rest, as a running arm does (1.6 Hz):
+    // angle 1.0 (1 - cos 10 t), so the middle peaks at 1.0 x 10 x 0.3 =
+    // 3 m/s, accelerating at up to 30 m/s².
+    let at = |f: usize| {
+        let q = Quat::from_rotation_y(1.0 * (1.0 - (10.0 * f as f32 * config.frame_dt).cos()));
+        let mut v: Vec<Vec3> = limb.positions.iter().map(|p| pivot + q * (*p - pivot)).collect();
+        v.extend(&torso.positions);
+        v
+    };
+    let (mut deepest, mut spanning, mut strain) = (0.0f32, 0, 0.0f32);
+    for f in 0..30 {
+        s.step_frame(&at(f), &at(f + 1)).unwrap();
+        let q = s.quality();
+        eprintln!(
+            "frame {f}: {} inside (deepest {:.1} mm), {} spanning, max strain {:.1} %",
+            q.inside_body,
+            q.deepest_inside * 1000.0,
+            q.spanning_edges,
+            q.max_strain * 100.0
+        );
+        deepest = deepest.max(q.deepest_inside);
+        spanning += q.spanning_edges;
+        strain = strain.max(q.max_strain);
+    }
+    assert!(deepest <= 0.005, "a vertex {:.1} mm inside the limb", deepest * 1000.0);
+    assert_eq!(spanning, 0, "edges span the limb");
+    assert!(strain < 0.5, "max strain {:.1} %", strain * 100.0);
+}
