@@ -722,3 +722,52 @@ fn a_sleeve_stays_on_a_limb_swinging_at_3_m_s() {
     assert_eq!(spanning, 0, "edges span the limb");
     assert!(strain < 0.5, "max strain {:.1} %", strain * 100.0);
 }
+
+/// Fabric order: the same skirt on the same walk, at the defaults, in each
+/// of Blender's presets. Lighter, softer fabric stretches more (strain at
+/// rest goes as ρ·g/Y: silk 2.0, cotton 1.3, denim 1.0, leather 0.75 ×
+/// 10⁻⁴ m), so the skirt's mean edge stretch over the walk falls from silk
+/// to leather, each measurably (by at least 5 %) below the one before.
+#[test]
+#[ignore = "fails today: silk 0.128 %, cotton 0.115 %, denim 0.120 %, leather 0.111 % mean stretch; the \
+            stretch sits on a floor of about 0.1 % that the material barely moves (ρ·g·H/Y is 0.03-0.08 %); \
+            issue 11. Run with --ignored."]
+fn fabrics_stretch_in_blenders_order() {
+    use c3d::io::default_model;
+    use c3d::motion::procedural::{generate, Params};
+    let m = default_model(c3d::Gender::Female);
+    let motion = generate("walk", &Params { seconds: 0.5, ..Default::default() }).unwrap();
+    let posed = m.pose_motion(&[], &motion).unwrap();
+    let first = &posed.frames[0];
+    let s = c3d::standin::skirt(m, &first.vertices, first.joints[0], 0.42, 0.02, 0.02);
+    let mut means = Vec::new();
+    for name in ["silk", "cotton", "denim", "leather"] {
+        let fabric = Fabric::preset(name).unwrap();
+        let spec = ClothSpec { attach: s.attach.clone(), ..Default::default() };
+        let cloth = Cloth::new(&s.mesh, &fabric, &spec).unwrap();
+        let mut sol = Solver::new(None, cloth, fabric, Config::default(), &m.faces, m.vertex_count());
+        sol.set_body_parts(&m.parts);
+        let mut sum = 0.0;
+        for f in 0..posed.frames.len() {
+            let from = &posed.frames[f.saturating_sub(1)].vertices;
+            sol.step_frame(from, &posed.frames[f].vertices).unwrap();
+            // Stretch only: a skirt also bunches, and how it folds is
+            // bending's business, not the stretch stiffness's.
+            let p = sol.positions();
+            let (mut total, mut n) = (0.0f64, 0usize);
+            for (c, &k) in sol.cloth.constraints.iter().zip(&sol.cloth.kinds) {
+                if k == 0 {
+                    total += f64::from((p[c.i as usize].distance(p[c.j as usize]) / c.rest - 1.0).max(0.0));
+                    n += 1;
+                }
+            }
+            sum += (total / n as f64) as f32;
+        }
+        let mean = sum / posed.frames.len() as f32;
+        eprintln!("{name}: mean edge stretch over the walk {:.4} %", mean * 100.0);
+        means.push((name, mean));
+    }
+    for w in means.windows(2) {
+        assert!(w[1].1 < 0.95 * w[0].1, "{} ({}) should stretch less than {} ({})", w[1].0, w[1].1, w[0].0, w[0].1);
+    }
+}
