@@ -41,8 +41,12 @@ pub fn mean_edge(p: &[Vec3], faces: &[[u32; 3]]) -> f32 {
     edges.keys().map(|&(a, b)| p[a as usize].distance(p[b as usize])).sum::<f32>() / edges.len().max(1) as f32
 }
 
-fn edges_of(faces: &[[u32; 3]]) -> std::collections::HashMap<(u32, u32), u32> {
-    let mut count = std::collections::HashMap::new();
+/// Each edge (lower index first) and how many faces hold it, in index
+/// order: sums over it then come out the same in every process (a
+/// HashMap's order is random per process, and a mean summed in that order
+/// moved the threshold and the dataset's bytes between runs).
+fn edges_of(faces: &[[u32; 3]]) -> std::collections::BTreeMap<(u32, u32), u32> {
+    let mut count = std::collections::BTreeMap::new();
     for f in faces {
         for k in 0..3 {
             let (a, b) = (f[k], f[(k + 1) % 3]);
