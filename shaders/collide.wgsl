@@ -1,11 +1,6 @@
-// Substep stage 3 of 3: bending, then body collision, from `work` into `pos`.
-// Bending springs are one Jacobi pass: each vertex gathers the corrections
-// of its own bending springs from the positions after the stretch sweep.
-// Every spring is evaluated from both ends with the same inputs, so the
-// result is symmetric and deterministic; bending springs are soft next to a
-// vertex's inertia at these substeps (α/dt² ≫ w), so summing without
-// averaging is safe. Reading `work` and writing `pos` keeps the neighbours'
-// positions unchanged while they are read.
+// Substep stage 3 of 3: soft pins, then cloth and body contact, from `work`
+// into `pos` (reading `work` and writing `pos` keeps the neighbours'
+// positions unchanged while they are read).
 // Body collision: the body moves within the frame, its vertices interpolated
 // between the frame's start and end. Each cloth vertex checks the candidate
 // triangles found for it on the CPU once per frame (unused slots last) and
@@ -26,35 +21,32 @@
 
 @group(0) @binding(0) var<uniform> p: StepParams;
 @group(0) @binding(1) var<storage, read> work: array<vec4<f32>>;
-// Vertex i's springs are bend[offsets[i] .. offsets[i + 1]], each with i first.
-@group(0) @binding(2) var<storage, read> offsets: array<u32>;
-@group(0) @binding(3) var<storage, read> bend: array<Constraint>;
-@group(0) @binding(4) var<storage, read_write> pos: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read> prev: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> body_from: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read> body_to: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read> tris: array<vec4<u32>>;
+@group(0) @binding(2) var<storage, read_write> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> prev: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> body_from: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> body_to: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> tris: array<vec4<u32>>;
 // Up to 4 candidate triangles per cloth vertex; 0xffffffff = none.
-@group(0) @binding(9) var<storage, read> candidates: array<vec4<u32>>;
+@group(0) @binding(7) var<storage, read> candidates: array<vec4<u32>>;
 // The body's vertices at this substep (predict.wgsl).
-@group(0) @binding(10) var<storage, read> body_now: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> body_now: array<vec4<f32>>;
 // The cloth's triangles, and per vertex up to 4 triangles of the garment
 // just inside its own (found on the CPU once per frame); 0xffffffff = none.
-@group(0) @binding(11) var<storage, read> faces: array<vec4<u32>>;
-@group(0) @binding(12) var<storage, read> layer_candidates: array<vec4<u32>>;
+@group(0) @binding(9) var<storage, read> faces: array<vec4<u32>>;
+@group(0) @binding(10) var<storage, read> layer_candidates: array<vec4<u32>>;
 // Soft pins: goal xyz = rest position, w = pin weight (0 = none); a soft pin
 // attached to the body (attach w >= 0, see predict.wgsl) aims at the body instead.
-@group(0) @binding(13) var<storage, read> goal: array<vec4<f32>>;
-@group(0) @binding(14) var<storage, read> attach: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read> goal: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read> attach: array<vec4<f32>>;
 // Per vertex up to 4 triangles of its own garment beyond its two-ring
 // (self-contact); bit 31 set = the vertex was behind the triangle at the
 // frame's start, and stays there.
-@group(0) @binding(15) var<storage, read> self_candidates: array<vec4<u32>>;
+@group(0) @binding(13) var<storage, read> self_candidates: array<vec4<u32>>;
 // The body's angle-weighted pseudo-normals at the frame's start and end:
 // per body vertex (start, end), and per body triangle its three edges'
 // (start e0 e1 e2, end e0 e1 e2), edge k from corner k to corner k + 1.
-@group(0) @binding(16) var<storage, read> vertex_normals: array<vec4<f32>>;
-@group(0) @binding(17) var<storage, read> edge_normals: array<vec4<f32>>;
+@group(0) @binding(14) var<storage, read> vertex_normals: array<vec4<f32>>;
+@group(0) @binding(15) var<storage, read> edge_normals: array<vec4<f32>>;
 
 // Closest-point features (crates/c3d-core/src/geometry.rs): corner k,
 // edge k (corner k to k + 1), or the face.
@@ -316,19 +308,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         pos[i] = a;
         return;
     }
-    var d = vec3<f32>(0.0);
-    for (var k = offsets[i]; k < offsets[i + 1u]; k++) {
-        let c = bend[k];
-        let b = work[c.j];
-        let e = a.xyz - b.xyz;
-        let len = length(e);
-        if len < 1e-9 {
-            continue;
-        }
-        let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
-        d += e / len * (a.w * dl);
-    }
-    var x = a.xyz + d;
+    var x = a.xyz;
     // Soft pin: an XPBD spring of weight·PIN_RATE per unit mass to the goal.
     let g = goal[i];
     if g.w > 0.0 {

@@ -6,11 +6,17 @@
 //     (M + h²·K) Δx = h·M·v + h²·f(x₀),    x = x₀ + Δx
 //
 // with v the velocity after gravity and drag (predict.wgsl), f the springs'
-// forces and K their stiffness matrix at x₀. A spring of stiffness k, rest
+// and the bending hinges' forces and K their stiffness matrix at x₀. A spring of stiffness k, rest
 // length L and length l along n contributes k·(n nᵀ + max(0, 1 − L/l)·(I − n nᵀ))
 // (the transverse term clamped so K stays positive semi-definite). At rest
 // under load the right side is zero, so an unconverged solve leaves the
 // equilibrium alone: the sag XPBD's one sweep left on long spans is gone.
+//
+// A hinge (energy ½·κ·(θ − θ̄)² in its dihedral angle θ; crates/c3d-sim/src/
+// cloth.rs) adds its force −κ·(θ − θ̄)·∇θ and its Gauss–Newton stiffness
+// κ·∇θ ∇θᵀ (positive semi-definite, zero on rigid motions) over its four
+// vertices. `bend` evaluates each hinge once per substep at x₀; each vertex
+// then gathers the hinges it is in.
 //
 // Matrix-free: each product gathers over the vertex's springs (the CSR
 // `springs`), recomputing n and the coefficients from x₀. Pinned and
@@ -22,7 +28,7 @@
 // number of iterations is encoded; once r·z ≤ tolerance²·(r·z)₀ the step
 // length is 0 and the remaining iterations change nothing.
 //
-// Entry points, in order: `init` once, then per iteration k: `product`
+// Entry points, in order: `bend` and `init` once, then per iteration k: `product`
 // (which first sets the direction d = z + β·d_old, into the other of two
 // direction buffers) and `update`.
 // CPU twin: crates/c3d-sim/src/cpu/implicit.rs.
@@ -63,6 +69,24 @@ struct CgParams {
 // Per spring entry at x₀, set by init: (n, coefficient of n nᵀ), then
 // (coefficient of I, 0, 0, 0).
 @group(0) @binding(14) var<storage, read_write> coef: array<vec4<f32>>;
+// Vertex i is in hinges hinge_refs[hinge_offsets[i] .. hinge_offsets[i + 1]],
+// each 4·hinge + its place in the hinge's v.
+@group(0) @binding(15) var<storage, read> hinge_offsets: array<u32>;
+@group(0) @binding(16) var<storage, read> hinge_refs: array<u32>;
+@group(0) @binding(17) var<storage, read> hinges: array<Hinge>;
+// Per hinge at x₀, set by `bend`: ∇θ at its four vertices, with w
+// h²·κ at the first and h²·κ·(θ − θ̄) at the second.
+@group(0) @binding(18) var<storage, read_write> hinge_grads: array<vec4<f32>>;
+
+// Keep in sync with `Hinge` in crates/c3d-sim/src/cloth.rs: (edge start,
+// edge end, opposite in the triangle that runs start → end, other
+// opposite), rest angle, κ.
+struct Hinge {
+    v: vec4<u32>,
+    rest: f32,
+    stiffness: f32,
+    pad: vec2<u32>,
+}
 
 const WG: u32 = 64u;
 // Barriers cost on lavapipe (it runs a workgroup as coroutines that switch
@@ -127,6 +151,77 @@ fn spring(x: vec3<f32>, c: Constraint) -> Spring {
     return Spring(e / len, k - across, across, len);
 }
 
+// A hinge's dihedral angle and its gradient (Bridson et al. 2003), written
+// to hinge_grads. CPU twin: `dihedral` in cloth.rs.
+@compute @workgroup_size(64)
+fn bend(@builtin(global_invocation_id) id: vec3<u32>) {
+    let k = id.x;
+    if k >= arrayLength(&hinges) {
+        return;
+    }
+    let hg = hinges[k];
+    let x0 = prev[hg.v.x].xyz;
+    let x1 = prev[hg.v.y].xyz;
+    let x2 = prev[hg.v.z].xyz;
+    let x3 = prev[hg.v.w].xyz;
+    let e = x1 - x0;
+    let len = length(e);
+    let n1 = cross(e, x2 - x0);
+    let n2 = cross(x3 - x0, e);
+    let l1 = dot(n1, n1);
+    let l2 = dot(n2, n2);
+    var g0 = vec3<f32>(0.0);
+    var g1 = vec3<f32>(0.0);
+    var g2 = vec3<f32>(0.0);
+    var g3 = vec3<f32>(0.0);
+    var theta = 0.0;
+    if len >= 1e-12 && l1 >= 1e-24 && l2 >= 1e-24 {
+        let u = e / len;
+        theta = atan2_poly(dot(cross(n1, n2), u), dot(n1, n2));
+        let a1 = n1 / l1;
+        let a2 = n2 / l2;
+        g2 = -len * a1;
+        g3 = -len * a2;
+        g0 = -(dot(x2 - x1, u) * a1 + dot(x3 - x1, u) * a2);
+        g1 = dot(x2 - x0, u) * a1 + dot(x3 - x0, u) * a2;
+    }
+    let c = p.dt * p.dt * hg.stiffness;
+    hinge_grads[4u * k] = vec4<f32>(g0, c);
+    hinge_grads[4u * k + 1u] = vec4<f32>(g1, c * wrap_angle(theta - hg.rest));
+    hinge_grads[4u * k + 2u] = vec4<f32>(g2, 0.0);
+    hinge_grads[4u * k + 3u] = vec4<f32>(g3, 0.0);
+}
+
+// atan2 within 1e-5 rad, as `atan2` in cloth.rs operation for operation
+// (the built-in rounds differently from the CPU twin's).
+fn atan2_poly(y: f32, x: f32) -> f32 {
+    let ax = abs(x);
+    let ay = abs(y);
+    let hi = max(ax, ay);
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let a = min(ax, ay) / hi;
+    let s = a * a;
+    var r = a * (0.999866 + s * (-0.3302995 + s * (0.180141 + s * (-0.085133 + s * 0.0208351))));
+    if ay > ax {
+        r = 1.5707963267948966 - r;
+    }
+    if x < 0.0 {
+        r = 3.141592653589793 - r;
+    }
+    if y < 0.0 {
+        r = -r;
+    }
+    return r;
+}
+
+// `a` wrapped into (−π, π].
+fn wrap_angle(a: f32) -> f32 {
+    let pi = 3.14159265358979;
+    return a - 2.0 * pi * ceil((a + pi) / (2.0 * pi)) + 2.0 * pi;
+}
+
 fn apply(s: Spring, v: vec3<f32>) -> vec3<f32> {
     return s.n * (s.along * dot(s.n, v)) + s.across * v;
 }
@@ -173,6 +268,20 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
                 a += mat3x3<f32>(vec3<f32>(d, 0.0, 0.0), vec3<f32>(0.0, d, 0.0), vec3<f32>(0.0, 0.0, d));
                 adx += h2 * apply(s, dxi - (work[c.j].xyz - prev[c.j].xyz));
             }
+            for (var k = hinge_offsets[i]; k < hinge_offsets[i + 1u]; k++) {
+                let ref_ = hinge_refs[k];
+                let h4 = ref_ & ~3u;
+                let g = hinge_grads[ref_].xyz;
+                let c = hinge_grads[h4].w;
+                b -= hinge_grads[h4 + 1u].w * g;
+                a += mat3x3<f32>(g * (c * g.x), g * (c * g.y), g * (c * g.z));
+                let v = hinges[ref_ >> 2u].v;
+                var s = dot(hinge_grads[h4].xyz, work[v.x].xyz - prev[v.x].xyz);
+                s += dot(hinge_grads[h4 + 1u].xyz, work[v.y].xyz - prev[v.y].xyz);
+                s += dot(hinge_grads[h4 + 2u].xyz, work[v.z].xyz - prev[v.z].xyz);
+                s += dot(hinge_grads[h4 + 3u].xyz, work[v.w].xyz - prev[v.w].xyz);
+                adx += (c * s) * g;
+            }
             r = b - adx;
             // The block is symmetric positive definite: its inverse by cofactors.
             let det = dot(a[0], cross(a[1], a[2]));
@@ -216,6 +325,16 @@ fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocati
                 let a = coef[2u * e];
                 let s = Spring(a.xyz, a.w, coef[2u * e + 1u].x, 0.0);
                 q += h2 * apply(s, d - direction_at(springs[e].j, beta));
+            }
+            for (var k = hinge_offsets[i]; k < hinge_offsets[i + 1u]; k++) {
+                let ref_ = hinge_refs[k];
+                let h4 = ref_ & ~3u;
+                let v = hinges[ref_ >> 2u].v;
+                var s = dot(hinge_grads[h4].xyz, direction_at(v.x, beta));
+                s += dot(hinge_grads[h4 + 1u].xyz, direction_at(v.y, beta));
+                s += dot(hinge_grads[h4 + 2u].xyz, direction_at(v.z, beta));
+                s += dot(hinge_grads[h4 + 3u].xyz, direction_at(v.w, beta));
+                q += (hinge_grads[h4].w * s) * hinge_grads[ref_].xyz;
             }
             dq = dot(d, q);
         }

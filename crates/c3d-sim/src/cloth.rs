@@ -3,17 +3,24 @@
 //! vertex for the implicit solve's gathers.
 //!
 //! **Model.** Stretch (and shear: Blender's presets set them equal) are
-//! springs on mesh edges, solved implicitly (shaders/implicit.wgsl). Bending uses Blender's "linear"
-//! model: springs across each interior edge between the two opposite
-//! vertices, solved as one Jacobi pass (in `collide.wgsl`). Elastic
+//! springs on mesh edges, solved implicitly (shaders/implicit.wgsl). Bending
+//! acts on the dihedral angle θ of each interior edge (a hinge), with energy
+//! ½·κ·(θ − θ̄)² about its rest angle θ̄ (discrete shells, Grinspun et al.
+//! 2003; forces as Bridson et al. 2003), so a curved rest garment keeps its
+//! shape. Blender's "linear" springs between the two opposite vertices
+//! were used before: their length changes only with θ², so they have no
+//! stiffness near flat, and a cotton strip over a ledge folded straight
+//! down (`cantilever_droops_as_peirce_says`). Elastic
 //! bands are edges between marked vertices, with a shorter rest length and a
 //! stiffer spring; sewing springs have rest length 0.
 //!
 //! **Units.** Vertex mass = density × a third of the adjacent triangle area.
 //! An edge spring's stiffness is k = 3·Y·A_e/L² (Y = stretch, N/m; A_e = a
 //! third of the adjacent area; on a regular triangle lattice this gives the
-//! membrane modulus Y), a bending spring's k = 3·B·A_e/d⁴ (B = bending
-//! rigidity, N·m; d = its rest length). Both follow the mesh's own areas and
+//! membrane modulus Y), a hinge's κ = B·|e|²/(A₁ + A₂) (B = bending
+//! rigidity, N·m; e its edge, A₁ and A₂ its triangles' areas: on an
+//! equilateral lattice bent into a cylinder of curvature k this sums to
+//! ½·B·k² per unit area in every direction, the plate's energy). Both follow the mesh's own areas and
 //! lengths, so a fabric behaves the same at any resolution.
 
 use c3d_core::glam::Vec3;
@@ -30,6 +37,76 @@ pub struct Constraint {
     pub rest: f32,
     /// Compliance, m/N.
     pub compliance: f32,
+}
+
+/// One bending hinge. `v` is (edge start, edge end, the vertex opposite in
+/// the triangle where the edge runs start → end, the other opposite
+/// vertex). Keep in sync with `Hinge` in shaders/implicit.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Hinge {
+    pub v: [u32; 4],
+    /// Rest dihedral angle, radians.
+    pub rest: f32,
+    /// κ, N·m per radian².
+    pub stiffness: f32,
+    pub pad: [u32; 2],
+}
+
+/// The signed dihedral angle of hinge `x` (ordered as [`Hinge::v`]): the
+/// angle from the first triangle's normal to the second's, about the edge
+/// (right-handed), 0 when flat; and its gradient with respect to each of
+/// the four points. The shader's `dihedral` in implicit.wgsl is the
+/// same arithmetic. Degenerate triangles give a zero gradient.
+pub fn dihedral(x: [Vec3; 4]) -> (f32, [Vec3; 4]) {
+    let e = x[1] - x[0];
+    let len = e.length();
+    let n1 = e.cross(x[2] - x[0]);
+    let n2 = (x[3] - x[0]).cross(e);
+    let (l1, l2) = (n1.length_squared(), n2.length_squared());
+    if len < 1e-12 || l1 < 1e-24 || l2 < 1e-24 {
+        return (0.0, [Vec3::ZERO; 4]);
+    }
+    let u = e / len;
+    let theta = atan2(n1.cross(n2).dot(u), n1.dot(n2));
+    let (a1, a2) = (n1 / l1, n2 / l2);
+    let g2 = -len * a1;
+    let g3 = -len * a2;
+    let g0 = -((x[2] - x[1]).dot(u) * a1 + (x[3] - x[1]).dot(u) * a2);
+    let g1 = (x[2] - x[0]).dot(u) * a1 + (x[3] - x[0]).dot(u) * a2;
+    (theta, [g0, g1, g2, g3])
+}
+
+/// atan2(y, x) within 1e-5 rad, by an odd polynomial on [0, 1] (Abramowitz
+/// and Stegun 4.4.49) and the octant. Written out, not `f32::atan2`,
+/// because the GPU's atan2 rounds differently (lavapipe's differs from
+/// Rust's in the last bits, which flipped a contact decision 1 mm away):
+/// this is the shader's `atan2_poly` operation for operation.
+pub fn atan2(y: f32, x: f32) -> f32 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let hi = ax.max(ay);
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let a = ax.min(ay) / hi;
+    let s = a * a;
+    let mut r = a * (0.999_866 + s * (-0.330_299_5 + s * (0.180_141 + s * (-0.085_133 + s * 0.020_835_1))));
+    if ay > ax {
+        r = std::f32::consts::FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = std::f32::consts::PI - r;
+    }
+    if y < 0.0 {
+        r = -r;
+    }
+    r
+}
+
+/// `a` wrapped into (−π, π].
+pub fn wrap_angle(a: f32) -> f32 {
+    use std::f32::consts::{PI, TAU};
+    a - TAU * ((a + PI) / TAU).ceil() + TAU
 }
 
 /// What the garment stage marks on a mesh.
@@ -81,10 +158,14 @@ pub struct Cloth {
     /// Stretch, elastic and sewing springs, each once (edges in order, then
     /// sewing).
     pub constraints: Vec<Constraint>,
-    /// Bending springs by vertex (CSR): vertex i's are
-    /// `bend[bend_offsets[i]..bend_offsets[i + 1]]`, each listed from both ends.
-    pub bend_offsets: Vec<u32>,
-    pub bend: Vec<Constraint>,
+    /// Bending hinges, each once (at least one: a degenerate one with
+    /// stiffness 0 when the mesh has none, as GPU bindings can't be empty).
+    pub hinges: Vec<Hinge>,
+    /// The hinges by vertex (CSR): vertex i is in hinges
+    /// `hinge_refs[hinge_offsets[i]..hinge_offsets[i + 1]]`, each given as
+    /// 4 × hinge + the vertex's place in [`Hinge::v`].
+    pub hinge_offsets: Vec<u32>,
+    pub hinge_refs: Vec<u32>,
     /// The same stretch, elastic and sewing springs by vertex (CSR), each
     /// listed from both ends with that vertex as `i`: vertex i's are
     /// `springs[spring_offsets[i]..spring_offsets[i + 1]]`, in constraint
@@ -160,14 +241,14 @@ impl Cloth {
         }
         let p = &mesh.positions;
         let mut vertex_area = vec![0.0f32; n];
-        // Edge → (area share, opposite vertices).
-        let mut edges: std::collections::BTreeMap<(u32, u32), (f32, Vec<u32>)> = Default::default();
+        // Edge → (area share, opposite vertices, the edge as the first face runs it).
+        let mut edges: std::collections::BTreeMap<(u32, u32), (f32, Vec<u32>, (u32, u32))> = Default::default();
         for f in &mesh.faces {
             let a = tri_area(p, *f);
             for k in 0..3 {
                 vertex_area[f[k] as usize] += a / 3.0;
                 let (i, j, o) = (f[k], f[(k + 1) % 3], f[(k + 2) % 3]);
-                let e = edges.entry((i.min(j), i.max(j))).or_default();
+                let e = edges.entry((i.min(j), i.max(j))).or_insert((0.0, Vec::new(), (i, j)));
                 e.0 += a / 3.0;
                 e.1.push(o);
             }
@@ -196,8 +277,9 @@ impl Cloth {
         let total_mass = vertex_area.iter().enumerate().map(|(v, a)| a * fabric_of(v as u32).density).sum();
         let elastic = |v: u32| spec.elastic.get(v as usize).copied().unwrap_or(false);
         let mut list: Vec<(Constraint, u8)> = Vec::new();
-        let mut by_vertex: Vec<Vec<Constraint>> = vec![Vec::new(); n];
-        for (&(i, j), (area, opposite)) in &edges {
+        let mut hinges = Vec::new();
+        let mut by_vertex: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for (&(i, j), (area, opposite, (a, b))) in &edges {
             let len = p[i as usize].distance(p[j as usize]);
             if len <= 0.0 {
                 continue;
@@ -208,11 +290,15 @@ impl Cloth {
             let rest = if band { len * ELASTIC_REST } else { len };
             list.push((Constraint { i, j, rest, compliance: 1.0 / k }, if band { 2 } else { 0 }));
             if let [c, d] = opposite[..] {
-                let dist = p[c as usize].distance(p[d as usize]);
-                if dist > 0.0 && fabric.bending > 0.0 {
-                    let compliance = dist.powi(4) / (3.0 * fabric.bending * area);
-                    by_vertex[c as usize].push(Constraint { i: c, j: d, rest: dist, compliance });
-                    by_vertex[d as usize].push(Constraint { i: d, j: c, rest: dist, compliance });
+                let v = [*a, *b, c, d];
+                let (rest, _) = dihedral(v.map(|k| p[k as usize]));
+                // `area` is a third of the two triangles' areas.
+                let stiffness = fabric.bending * len * len / (3.0 * area);
+                if fabric.bending > 0.0 && stiffness.is_finite() {
+                    for (role, &k) in v.iter().enumerate() {
+                        by_vertex[k as usize].push(4 * hinges.len() as u32 + role as u32);
+                    }
+                    hinges.push(Hinge { v, rest, stiffness, pad: [0; 2] });
                 }
             }
         }
@@ -229,12 +315,16 @@ impl Cloth {
             springs_of[c.j as usize].push(Constraint { i: c.j, j: c.i, ..*c });
         }
         let (spring_offsets, springs) = csr(springs_of);
-        let (bend_offsets, bend) = csr(by_vertex);
+        let (hinge_offsets, hinge_refs) = csr(by_vertex);
+        if hinges.is_empty() {
+            hinges.push(Hinge { v: [0; 4], rest: 0.0, stiffness: 0.0, pad: [0; 2] });
+        }
         Ok(Cloth {
             spring_offsets,
             springs,
-            bend_offsets,
-            bend,
+            hinges,
+            hinge_offsets,
+            hinge_refs,
             rest: p.clone(),
             inv_mass,
             kinds: list.iter().map(|c| c.1).collect(),
@@ -260,7 +350,7 @@ impl Cloth {
 
 /// Lists by vertex as (offsets, entries): vertex i's are
 /// `entries[offsets[i]..offsets[i + 1]]`.
-fn csr(lists: Vec<Vec<Constraint>>) -> (Vec<u32>, Vec<Constraint>) {
+fn csr<T>(lists: Vec<Vec<T>>) -> (Vec<u32>, Vec<T>) {
     let mut offsets = Vec::with_capacity(lists.len() + 1);
     offsets.push(0u32);
     for l in &lists {
@@ -301,6 +391,68 @@ pub fn grid(w: f32, h: f32, spacing: f32, top: f32) -> TriMesh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The analytic gradient of the dihedral angle against central
+    /// differences, on random hinges.
+    #[test]
+    fn dihedral_gradient_matches_finite_differences() {
+        let mut seed = 7u32;
+        let mut r = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f64 / (1u32 << 24) as f64 - 0.5
+        };
+        let theta = |x: [[f64; 3]; 4]| {
+            let v = x.map(|p| c3d_core::glam::DVec3::from_array(p));
+            let e = v[1] - v[0];
+            let (n1, n2) = (e.cross(v[2] - v[0]), (v[3] - v[0]).cross(e));
+            n1.cross(n2).dot(e.normalize()).atan2(n1.dot(n2))
+        };
+        for _ in 0..20 {
+            let x: [[f64; 3]; 4] = std::array::from_fn(|_| [r(), r(), r()]);
+            let (t, g) = dihedral(x.map(|p| Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32)));
+            assert!((f64::from(t) - theta(x)).abs() < 3e-5);
+            for a in 0..4 {
+                for k in 0..3 {
+                    let (mut hi, mut lo) = (x, x);
+                    hi[a][k] += 1e-6;
+                    lo[a][k] -= 1e-6;
+                    let fd = (theta(hi) - theta(lo)) / 2e-6;
+                    assert!((f64::from(g[a][k]) - fd).abs() < 1e-3 * fd.abs().max(1.0), "{a} {k}: {} vs {fd}", g[a][k]);
+                }
+            }
+        }
+        assert!((wrap_angle(3.5) - (3.5 - std::f32::consts::TAU)).abs() < 1e-6);
+        assert!((wrap_angle(-3.5) - (std::f32::consts::TAU - 3.5)).abs() < 1e-6);
+        assert_eq!(wrap_angle(0.25), 0.25);
+        for k in 0..1000 {
+            let t = -3.14 + 6.28 * k as f32 / 999.0;
+            let (y, x) = (3.0 * t.sin(), 3.0 * t.cos());
+            assert!((atan2(y, x) - y.atan2(x)).abs() < 2e-5, "{t}");
+        }
+    }
+
+    /// The hinges' energy Σ ½·κ·(θ − θ̄)² of a flat sheet rolled onto a
+    /// cylinder of curvature k is the plate's ½·B·k² per unit area.
+    #[test]
+    fn hinge_energy_is_the_plates_bending_energy() {
+        let fabric = Fabric::preset("denim").unwrap();
+        let (side, k) = (0.4, 5.0f32);
+        let flat = grid(side, side, 0.01, 0.0);
+        let cloth = Cloth::new(&flat, &fabric, &ClothSpec::default()).unwrap();
+        let bent: Vec<Vec3> =
+            flat.positions.iter().map(|p| Vec3::new((k * p.x).sin() / k, p.z, (1.0 - (k * p.x).cos()) / k)).collect();
+        let energy: f32 = cloth
+            .hinges
+            .iter()
+            .map(|h| {
+                let (t, _) = dihedral(h.v.map(|i| bent[i as usize]));
+                0.5 * h.stiffness * wrap_angle(t - h.rest).powi(2)
+            })
+            .sum();
+        let plate = 0.5 * fabric.bending * k * k * side * side;
+        // The hinges on the sheet's border are missing: about 1 in 40 per side.
+        assert!((energy / plate - 1.0).abs() < 0.06, "hinges {energy} J against the plate's {plate} J");
+    }
 
     #[test]
     fn springs_are_listed_from_both_ends_and_masses_sum_to_density_times_area() {

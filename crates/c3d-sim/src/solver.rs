@@ -4,7 +4,7 @@
 //! and CPU twin): predict (which first finalizes the previous substep's
 //! velocities) → the springs by one linearised implicit Euler step solved
 //! with block-Jacobi preconditioned conjugate gradients (shaders/implicit.wgsl)
-//! → bending (one Jacobi pass) and body and cloth contact; a frame ends with
+//! (stretch, sewing and bending hinges) → soft pins and body and cloth contact; a frame ends with
 //! finalize. The CPU prepares data once per frame only (body positions at the
 //! frame's start and end, and each cloth vertex's candidate triangles);
 //! every substep of a frame is encoded into one GPU submission.
@@ -23,7 +23,7 @@
 use c3d_core::glam::{Vec3, Vec4, Vec4Swizzles};
 use wgpu::util::DeviceExt;
 
-use crate::cloth::{Cloth, Constraint};
+use crate::cloth::{Cloth, Constraint, Hinge};
 use crate::cpu;
 use crate::device::{DeviceError, Gpu};
 use crate::fabric::Fabric;
@@ -266,7 +266,9 @@ struct GpuState {
     /// implicit.wgsl's entry points, in order: init, product, update; each
     /// with the bind groups of even and odd iterations (the two direction
     /// buffers swap roles).
-    implicit: [(wgpu::ComputePipeline, Vec<wgpu::BindGroup>); 3],
+    implicit: [(wgpu::ComputePipeline, Vec<wgpu::BindGroup>); 4],
+    /// Workgroups over the bending hinges.
+    hinge_groups: u32,
     stride: u64,
 }
 
@@ -469,7 +471,7 @@ impl<'g> Solver<'g> {
                 self_candidates: vec![[NONE; 4]; n],
                 vertex_normals: vec![Vec4::ZERO; 2 * body_vertices],
                 edge_normals: vec![Vec4::ZERO; 6 * tris.len()],
-                cg: cpu::implicit::CgState::new(n, cloth.springs.len(), config.cg_iterations),
+                cg: cpu::implicit::CgState::new(n, cloth.springs.len(), cloth.hinges.len(), config.cg_iterations),
             })),
             Some(gpu) => Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, &config))),
         };
@@ -537,8 +539,6 @@ impl<'g> Solver<'g> {
         let faces_b = init("faces", bytemuck::cast_slice(&faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
         let goal = init("goal", bytemuck::cast_slice(&cloth.goal));
-        let offsets = init("bend offsets", bytemuck::cast_slice(&cloth.bend_offsets));
-        let bend = init("bend", bytemuck::cast_slice::<Constraint, u8>(&cloth.bend));
         let work = init("work", bytemuck::cast_slice(pos));
         let stride = u64::from(d.limits().min_uniform_buffer_offset_alignment).max(256);
         let uni = |label, entries: u64| {
@@ -573,8 +573,6 @@ impl<'g> Solver<'g> {
             &[(&params, ps)],
             &[
                 (&work, true),
-                (&offsets, true),
-                (&bend, true),
                 (&pos_b, false),
                 (&prev_b, true),
                 (&body_from, true),
@@ -619,6 +617,10 @@ impl<'g> Solver<'g> {
         let spring_offsets = init("spring offsets", bytemuck::cast_slice(&cloth.spring_offsets));
         let springs = init("springs", bytemuck::cast_slice::<Constraint, u8>(&cloth.springs));
         let coef = init("spring coefficients", bytemuck::cast_slice(&vec![Vec4::ZERO; 2 * cloth.springs.len()]));
+        let hinge_offsets = init("hinge offsets", bytemuck::cast_slice(&cloth.hinge_offsets));
+        let hinge_refs = init("hinge refs", bytemuck::cast_slice(&cloth.hinge_refs));
+        let hinges = init("hinges", bytemuck::cast_slice::<Hinge, u8>(&cloth.hinges));
+        let hinge_grads = init("hinge gradients", bytemuck::cast_slice(&vec![Vec4::ZERO; 4 * cloth.hinges.len()]));
         let cs = std::mem::size_of::<CgParams>() as u64;
         // The same bindings with the two direction buffers in either role.
         macro_rules! set {
@@ -637,12 +639,16 @@ impl<'g> Solver<'g> {
                     (&dinv, false),
                     ($dir_old, true),
                     (&coef, false),
+                    (&hinge_offsets, true),
+                    (&hinge_refs, true),
+                    (&hinges, true),
+                    (&hinge_grads, false),
                 ]
             };
         }
         // Even iterations write direction b from a; odd ones a from b.
         let (even, odd) = (set!(&dir_b, &dir_a), set!(&dir_a, &dir_b));
-        let implicit = ["init", "product", "update"].map(|entry| {
+        let implicit = ["bend", "init", "product", "update"].map(|entry| {
             pipeline_at(gpu, shaders::IMPLICIT, entry, &[(&params, ps), (&cg_params, cs)], &[&even, &odd])
         });
         GpuState {
@@ -662,6 +668,7 @@ impl<'g> Solver<'g> {
             collide,
             finalize,
             implicit,
+            hinge_groups: (cloth.hinges.len() as u32).div_ceil(WG),
             stride,
         }
     }
@@ -989,9 +996,12 @@ impl<'g> Solver<'g> {
                     let stages = self.stages;
                     if stages >= Stages::Solve {
                         let (offsets, springs) = (&self.cloth.spring_offsets, &self.cloth.springs);
-                        cpu::implicit::init(p, &s.prev, &s.work, &self.vel, offsets, springs, &mut s.cg);
+                        let c = &self.cloth;
+                        let (ho, hr, hinges) = (&c.hinge_offsets, &c.hinge_refs, &c.hinges);
+                        cpu::implicit::bend(p, &s.prev, hinges, &mut s.cg);
+                        cpu::implicit::init(p, &s.prev, &s.work, &self.vel, offsets, springs, ho, hr, hinges, &mut s.cg);
                         for cg in &cg_params {
-                            cpu::implicit::product(p, cg, &s.prev, offsets, springs, &mut s.cg);
+                            cpu::implicit::product(p, cg, &s.prev, offsets, springs, ho, hr, hinges, &mut s.cg);
                             cpu::implicit::update(p, cg, &mut s.work, &mut s.cg);
                             std::mem::swap(&mut s.cg.dir, &mut s.cg.dir_old);
                         }
@@ -1003,8 +1013,6 @@ impl<'g> Solver<'g> {
                     cpu::solver::collide(
                         p,
                         &s.work,
-                        &self.cloth.bend_offsets,
-                        &self.cloth.bend,
                         &mut self.pos,
                         &s.prev,
                         &s.body_from,
@@ -1101,10 +1109,14 @@ impl<'g> Solver<'g> {
     }
 
     /// Encodes one substep's implicit solve (shaders/implicit.wgsl) at
-    /// step-parameter offset `off`: init, then per iteration product and
-    /// update.
+    /// step-parameter offset `off`: bend and init, then per iteration
+    /// product and update.
     fn encode_solve(pass: &mut wgpu::ComputePass, s: &GpuState, off: u32, groups: u32, iterations: usize) {
-        let [init, product, update] = &s.implicit;
+        let hinge_groups = s.hinge_groups;
+        let [bend, init, product, update] = &s.implicit;
+        pass.set_pipeline(&bend.0);
+        pass.set_bind_group(0, &bend.1[0], &[off, 0]);
+        pass.dispatch_workgroups(hinge_groups, 1, 1);
         pass.set_pipeline(&init.0);
         pass.set_bind_group(0, &init.1[0], &[off, 0]);
         pass.dispatch_workgroups(groups, 1, 1);

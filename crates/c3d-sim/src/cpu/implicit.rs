@@ -8,7 +8,7 @@
 use c3d_core::glam::{Mat3, Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
-use crate::cloth::Constraint;
+use crate::cloth::{dihedral, wrap_angle, Constraint, Hinge};
 use crate::solver::{CgParams, StepParams};
 
 /// Workgroup size of the shader.
@@ -27,10 +27,13 @@ pub struct CgState {
     pub dir_old: Vec<Vec4>,
     /// Per spring entry: (n, along), (across, 0, 0, 0).
     pub coef: Vec<Vec4>,
+    /// Per hinge: ∇θ at its four vertices, w = h²·κ at the first and
+    /// h²·κ·(θ − θ̄) at the second.
+    pub hinge_grads: Vec<Vec4>,
 }
 
 impl CgState {
-    pub fn new(n: usize, springs: usize, iterations: u32) -> CgState {
+    pub fn new(n: usize, springs: usize, hinges: usize, iterations: u32) -> CgState {
         let groups = n.div_ceil(WG);
         CgState {
             res: vec![Vec4::ZERO; n],
@@ -41,6 +44,7 @@ impl CgState {
             dinv: vec![Vec4::ZERO; 3 * n],
             dir_old: vec![Vec4::ZERO; n],
             coef: vec![Vec4::ZERO; 2 * springs],
+            hinge_grads: vec![Vec4::ZERO; 4 * hinges],
         }
     }
 }
@@ -105,6 +109,27 @@ fn precondition(dinv: &[Vec4], i: usize, r: Vec3) -> Vec3 {
     Vec3::new(dinv[3 * i].xyz().dot(r), dinv[3 * i + 1].xyz().dot(r), dinv[3 * i + 2].xyz().dot(r))
 }
 
+/// `bend`: each hinge's angle and gradient at the substep's start.
+pub fn bend(p: &StepParams, prev: &[Vec4], hinges: &[Hinge], s: &mut CgState) {
+    s.hinge_grads.par_chunks_mut(4).zip(hinges).for_each(|(out, hg)| {
+        let (theta, g) = dihedral(hg.v.map(|v| prev[v as usize].xyz()));
+        let c = p.dt * p.dt * hg.stiffness;
+        out[0] = g[0].extend(c);
+        out[1] = g[1].extend(c * wrap_angle(theta - hg.rest));
+        out[2] = g[2].extend(0.0);
+        out[3] = g[3].extend(0.0);
+    });
+}
+
+/// A hinge's ∇θ·u over its four vertices, with u at each vertex from `at`.
+fn hinge_dot(grads: &[Vec4], h4: usize, v: [u32; 4], at: impl Fn(usize) -> Vec3) -> f32 {
+    let mut s = grads[h4].xyz().dot(at(v[0] as usize));
+    for a in 1..4 {
+        s += grads[h4 + a].xyz().dot(at(v[a] as usize));
+    }
+    s
+}
+
 #[allow(clippy::too_many_arguments)]
 pub fn init(
     p: &StepParams,
@@ -113,6 +138,9 @@ pub fn init(
     vel: &[Vec4],
     offsets: &[u32],
     springs: &[Constraint],
+    hinge_offsets: &[u32],
+    hinge_refs: &[u32],
+    hinges: &[Hinge],
     s: &mut CgState,
 ) {
     let n = p.count as usize;
@@ -127,6 +155,7 @@ pub fn init(
             out[1] = Vec4::new(sp.across, 0.0, 0.0, 0.0);
         }
     });
+    let grads = &s.hinge_grads;
     let rows: Vec<(Vec3, Vec3, [Vec3; 3], f32)> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -147,6 +176,15 @@ pub fn init(
                 a += Mat3::from_diagonal(Vec3::splat(h2 * sp.across));
                 let j = c.j as usize;
                 adx += h2 * apply(&sp, dxi - (work[j].xyz() - prev[j].xyz()));
+            }
+            for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
+                let (r, h4) = (r as usize, r as usize & !3);
+                let g = grads[r].xyz();
+                let c = grads[h4].w;
+                b -= grads[h4 + 1].w * g;
+                a += Mat3::from_cols(g * (c * g.x), g * (c * g.y), g * (c * g.z));
+                let moved = |j: usize| work[j].xyz() - prev[j].xyz();
+                adx += (c * hinge_dot(grads, h4, hinges[r >> 2].v, moved)) * g;
             }
             let r = b - adx;
             let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
@@ -170,7 +208,18 @@ pub fn init(
 
 /// `product`; it also sets `dir` (from `pre` and `dir_old`). The caller
 /// swaps `dir` and `dir_old` after `update`, as the shader's bind groups alternate.
-pub fn product(p: &StepParams, cg: &CgParams, prev: &[Vec4], offsets: &[u32], springs: &[Constraint], s: &mut CgState) {
+#[allow(clippy::too_many_arguments)]
+pub fn product(
+    p: &StepParams,
+    cg: &CgParams,
+    prev: &[Vec4],
+    offsets: &[u32],
+    springs: &[Constraint],
+    hinge_offsets: &[u32],
+    hinge_refs: &[u32],
+    hinges: &[Hinge],
+    s: &mut CgState,
+) {
     let (k, g, n) = (cg.iter as usize, cg.groups as usize, p.count as usize);
     let mut beta = 0.0;
     if k > 0 {
@@ -181,7 +230,7 @@ pub fn product(p: &StepParams, cg: &CgParams, prev: &[Vec4], offsets: &[u32], sp
         }
     }
     let h2 = p.dt * p.dt;
-    let (pre, old, coef) = (&s.pre, &s.dir_old, &s.coef);
+    let (pre, old, coef, grads) = (&s.pre, &s.dir_old, &s.coef, &s.hinge_grads);
     let direction_at = |j: usize| pre[j].xyz() + beta * old[j].xyz();
     let out: Vec<(Vec3, Vec3, f32)> = (0..n)
         .into_par_iter()
@@ -196,6 +245,10 @@ pub fn product(p: &StepParams, cg: &CgParams, prev: &[Vec4], offsets: &[u32], sp
                 let a = coef[2 * e];
                 let sp = Spring { n: a.xyz(), along: a.w, across: coef[2 * e + 1].x, len: 0.0 };
                 q += h2 * apply(&sp, d - direction_at(springs[e].j as usize));
+            }
+            for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
+                let (r, h4) = (r as usize, r as usize & !3);
+                q += (grads[h4].w * hinge_dot(grads, h4, hinges[r >> 2].v, direction_at)) * grads[r].xyz();
             }
             (d, q, d.dot(q))
         })
@@ -216,6 +269,7 @@ pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState)
     let dq = total(cg, &s.partials, (2 * k + 1) * g);
     let rz0 = total(cg, &s.partials, 0);
     let alpha = if dq > 0.0 && rz > cg.tolerance * cg.tolerance * rz0 { rz / dq } else { 0.0 };
+    if std::env::var("CGDEBUG").is_ok() && alpha == 0.0 { eprintln!("cgstop {k}"); }
     let mut rz_next = vec![0.0f32; n];
     let (dir, prod, dinv) = (&s.dir, &s.prod, &s.dinv);
     (&mut work[..n], &mut s.res[..n], &mut s.pre[..n], &mut rz_next[..]).into_par_iter().enumerate().for_each(

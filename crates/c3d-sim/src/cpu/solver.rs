@@ -1,6 +1,6 @@
 //! CPU twins of the solver kernels, each read beside its shader:
 //! `predict` ↔ shaders/predict.wgsl (the implicit solve is in `cpu::implicit`),
-//! `collide` ↔ shaders/collide.wgsl (bending and body collision),
+//! `collide` ↔ shaders/collide.wgsl (soft pins, cloth and body contact),
 //! `finalize` ↔ shaders/finalize.wgsl.
 //! Bindings come in the shaders' `@binding` order. Per-vertex stages run in
 //! parallel with rayon.
@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use c3d_core::geometry::{closest_feature, Feature, EDGE, FACE};
 
-use crate::cloth::{Constraint, PIN_RATE};
+use crate::cloth::PIN_RATE;
 use crate::solver::{StepParams, FINALIZE_FIRST};
 
 #[allow(clippy::too_many_arguments)]
@@ -86,8 +86,6 @@ pub use c3d_core::geometry::closest_on_triangle;
 pub fn collide(
     p: &StepParams,
     work: &[Vec4],
-    offsets: &[u32],
-    bend: &[Constraint],
     pos: &mut [Vec4],
     prev: &[Vec4],
     body_from: &[Vec4],
@@ -109,19 +107,7 @@ pub fn collide(
             *xi = a;
             return;
         }
-        // Bending springs, one Jacobi pass.
-        let mut d = Vec3::ZERO;
-        for c in &bend[offsets[i] as usize..offsets[i + 1] as usize] {
-            let b = work[c.j as usize];
-            let e = a.xyz() - b.xyz();
-            let len = e.length();
-            if len < 1e-9 {
-                continue;
-            }
-            let dl = -(len - c.rest) / (a.w + b.w + c.compliance / (p.dt * p.dt));
-            d += e / len * (a.w * dl);
-        }
-        let mut x = a.xyz() + d;
+        let mut x = a.xyz();
         let g = goal[i];
         if g.w > 0.0 {
             let at = attach[i];
