@@ -58,7 +58,16 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         }
         return;
     }
+    // The solve (implicit.wgsl) takes this velocity, with gravity; it
+    // starts from the motion without gravity's kick. A cloth that hangs or
+    // rests is then already at its answer, and a falling one's fall is the
+    // one even motion, which the first CG iteration finds whole. Starting
+    // from the fall, the few iterations left part of every substep's fall
+    // in the slow modes of a held cloth: a 1 m cotton strip at 1 cm hung
+    // 4.4 mm where its weight stretches it 0.65 mm, and a denim strip over
+    // a ledge drooped 78° where Peirce says 41.5°.
+    let coast = v / (1.0 + p.drag * p.dt);
     v = (v + p.gravity * p.dt) / (1.0 + p.drag * p.dt);
     vel[i] = vec4<f32>(v, 0.0);
-    work[i] = vec4<f32>(x.xyz + v * p.dt, x.w);
+    work[i] = vec4<f32>(x.xyz + coast * p.dt, x.w);
 }

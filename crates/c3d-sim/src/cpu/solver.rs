@@ -54,9 +54,10 @@ pub fn predict(
                 };
                 return;
             }
+            let coast = nv / (1.0 + p.drag * p.dt);
             nv = (nv + g * p.dt) / (1.0 + p.drag * p.dt);
             *v = nv.extend(0.0);
-            *out = (x.xyz() + nv * p.dt).extend(x.w);
+            *out = (x.xyz() + coast * p.dt).extend(x.w);
         });
 }
 
