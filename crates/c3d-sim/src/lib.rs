@@ -7,7 +7,7 @@
 //! its bindings in the WGSL `@binding` order, so the two read side by side.
 //!
 //! The solver (`solver.rs`): predict, the springs by implicit Euler solved
-//! with preconditioned conjugate gradients, bending and contact, finalize.
+//! with preconditioned conjugate gradients (springs and bending hinges), contact, finalize.
 
 pub mod cloth;
 pub mod cpu;

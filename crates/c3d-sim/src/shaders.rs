@@ -59,9 +59,9 @@ pub const INTEGRATE: Shader = shader!("integrate.wgsl");
 
 /// Solver substep stage 1: (finalize the previous substep and) predict.
 pub const PREDICT: Shader = shader!("predict.wgsl");
-/// Solver substep stage 2: the springs by implicit Euler and PCG.
+/// Solver substep stage 2: springs and bending hinges by implicit Euler and PCG.
 pub const IMPLICIT: Shader = shader!("implicit.wgsl");
-/// Solver substep stage 3: bending (one Jacobi pass) and body collision.
+/// Solver substep stage 3: soft pins, then body and cloth contact.
 pub const COLLIDE: Shader = shader!("collide.wgsl");
 /// End of a frame: velocities and damping.
 pub const FINALIZE: Shader = shader!("finalize.wgsl");
