@@ -818,8 +818,7 @@ fn cantilever_droops_as_peirce_says() {
         let l = (2.0 * c / spacing).round() * spacing;
         let (mesh, spec) = cantilever(3.0 * spacing, l, 8.0 * spacing, spacing);
         let p = run(Some(gpu()), &mesh, fabric, &spec, Config::default(), 60);
-        let tip: Vec<Vec3> =
-            p.iter().zip(&mesh.positions).filter(|(_, r)| r.x > l - 1e-5).map(|(q, _)| *q).collect();
+        let tip: Vec<Vec3> = p.iter().zip(&mesh.positions).filter(|(_, r)| r.x > l - 1e-5).map(|(q, _)| *q).collect();
         let tip = tip.iter().sum::<Vec3>() / tip.len() as f32;
         // The hinges on the last pinned row bend over half a row on either
         // side of it (as each hinge does), so the strip is free from half a

@@ -242,7 +242,8 @@ impl Cloth {
         let p = &mesh.positions;
         let mut vertex_area = vec![0.0f32; n];
         // Edge → (area share, opposite vertices, the edge as the first face runs it).
-        let mut edges: std::collections::BTreeMap<(u32, u32), (f32, Vec<u32>, (u32, u32))> = Default::default();
+        type EdgeInfo = (f32, Vec<u32>, (u32, u32));
+        let mut edges: std::collections::BTreeMap<(u32, u32), EdgeInfo> = Default::default();
         for f in &mesh.faces {
             let a = tri_area(p, *f);
             for k in 0..3 {
@@ -402,7 +403,7 @@ mod tests {
             (seed >> 8) as f64 / (1u32 << 24) as f64 - 0.5
         };
         let theta = |x: [[f64; 3]; 4]| {
-            let v = x.map(|p| c3d_core::glam::DVec3::from_array(p));
+            let v = x.map(c3d_core::glam::DVec3::from_array);
             let e = v[1] - v[0];
             let (n1, n2) = (e.cross(v[2] - v[0]), (v[3] - v[0]).cross(e));
             n1.cross(n2).dot(e.normalize()).atan2(n1.dot(n2))
@@ -425,7 +426,7 @@ mod tests {
         assert!((wrap_angle(-3.5) - (std::f32::consts::TAU - 3.5)).abs() < 1e-6);
         assert_eq!(wrap_angle(0.25), 0.25);
         for k in 0..1000 {
-            let t = -3.14 + 6.28 * k as f32 / 999.0;
+            let t = 0.999 * std::f32::consts::PI * (2.0 * k as f32 / 999.0 - 1.0);
             let (y, x) = (3.0 * t.sin(), 3.0 * t.cos());
             assert!((atan2(y, x) - y.atan2(x)).abs() < 2e-5, "{t}");
         }

@@ -999,7 +999,9 @@ impl<'g> Solver<'g> {
                         let c = &self.cloth;
                         let (ho, hr, hinges) = (&c.hinge_offsets, &c.hinge_refs, &c.hinges);
                         cpu::implicit::bend(p, &s.prev, hinges, &mut s.cg);
-                        cpu::implicit::init(p, &s.prev, &s.work, &self.vel, offsets, springs, ho, hr, hinges, &mut s.cg);
+                        cpu::implicit::init(
+                            p, &s.prev, &s.work, &self.vel, offsets, springs, ho, hr, hinges, &mut s.cg,
+                        );
                         for cg in &cg_params {
                             cpu::implicit::product(p, cg, &s.prev, offsets, springs, ho, hr, hinges, &mut s.cg);
                             cpu::implicit::update(p, cg, &mut s.work, &mut s.cg);

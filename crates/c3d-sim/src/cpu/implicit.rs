@@ -269,7 +269,6 @@ pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState)
     let dq = total(cg, &s.partials, (2 * k + 1) * g);
     let rz0 = total(cg, &s.partials, 0);
     let alpha = if dq > 0.0 && rz > cg.tolerance * cg.tolerance * rz0 { rz / dq } else { 0.0 };
-    if std::env::var("CGDEBUG").is_ok() && alpha == 0.0 { eprintln!("cgstop {k}"); }
     let mut rz_next = vec![0.0f32; n];
     let (dir, prod, dinv) = (&s.dir, &s.prod, &s.dinv);
     (&mut work[..n], &mut s.res[..n], &mut s.pre[..n], &mut rz_next[..]).into_par_iter().enumerate().for_each(
