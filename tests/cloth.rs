@@ -657,10 +657,9 @@ fn attachments_turn_with_the_body() {
 /// torso. At the defaults, by the
 /// independent measure (winding number of the whole body): no vertex ends
 /// deeper than 5 mm inside, no edge spans the limb, and the largest strain
-/// stays under 50 %.
+/// stays under 50 % (it is 19 % at the swing's reversal; with bending
+/// springs that had no stiffness near flat the sleeve crumpled there, 126 %).
 #[test]
-#[ignore = "fails today: no vertex inside and no spanning edge, but the sleeve's max strain spikes to 126 % \
-            at the swing's reversal (frame 9; under 12 % elsewhere); issue 11. Run with --ignored."]
 fn a_sleeve_stays_on_a_limb_swinging_at_3_m_s() {
     use c3d::glam::Quat;
     // The limb: an ellipsoid 4 cm thick, 40 cm long along x, its middle
