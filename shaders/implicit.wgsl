@@ -28,7 +28,8 @@
 // number of iterations is encoded; once r·z ≤ tolerance²·(r·z)₀ the step
 // length is 0 and the remaining iterations change nothing.
 //
-// Entry points, in order: `bend` and `init` once, then per iteration k: `product`
+// Entry points, in order: `bend` and `init` once, then per iteration k:
+// `hinge_dot`, `product`
 // (which first sets the direction d = z + β·d_old, into the other of two
 // direction buffers) and `update`.
 // CPU twin: crates/c3d-sim/src/cpu/implicit.rs.
@@ -77,6 +78,9 @@ struct CgParams {
 // Per hinge at x₀, set by `bend`: ∇θ at its four vertices, with w
 // h²·κ at the first and h²·κ·(θ − θ̄) at the second.
 @group(0) @binding(18) var<storage, read_write> hinge_grads: array<vec4<f32>>;
+// Per hinge: ∇θ·Δx of the solve's start over its four vertices (set by
+// `bend`, read by `init`), then ∇θ·d (set by `hinge_dot` each iteration).
+@group(0) @binding(19) var<storage, read_write> hinge_dots: array<f32>;
 
 // Keep in sync with `Hinge` in crates/c3d-sim/src/cloth.rs: (edge start,
 // edge end, opposite in the triangle that runs start → end, other
@@ -186,6 +190,12 @@ fn bend(@builtin(global_invocation_id) id: vec3<u32>) {
         g1 = dot(x2 - x0, u) * a1 + dot(x3 - x0, u) * a2;
     }
     let c = p.dt * p.dt * hg.stiffness;
+    // ∇θ·Δx of the solve's start, for `init`.
+    var s = dot(g0, work[hg.v.x].xyz - x0);
+    s += dot(g1, work[hg.v.y].xyz - x1);
+    s += dot(g2, work[hg.v.z].xyz - x2);
+    s += dot(g3, work[hg.v.w].xyz - x3);
+    hinge_dots[k] = s;
     hinge_grads[4u * k] = vec4<f32>(g0, c);
     hinge_grads[4u * k + 1u] = vec4<f32>(g1, c * wrap_angle(theta - hg.rest));
     hinge_grads[4u * k + 2u] = vec4<f32>(g2, 0.0);
@@ -275,12 +285,7 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
                 let c = hinge_grads[h4].w;
                 b -= hinge_grads[h4 + 1u].w * g;
                 a += mat3x3<f32>(g * (c * g.x), g * (c * g.y), g * (c * g.z));
-                let v = hinges[ref_ >> 2u].v;
-                var s = dot(hinge_grads[h4].xyz, work[v.x].xyz - prev[v.x].xyz);
-                s += dot(hinge_grads[h4 + 1u].xyz, work[v.y].xyz - prev[v.y].xyz);
-                s += dot(hinge_grads[h4 + 2u].xyz, work[v.z].xyz - prev[v.z].xyz);
-                s += dot(hinge_grads[h4 + 3u].xyz, work[v.w].xyz - prev[v.w].xyz);
-                adx += (c * s) * g;
+                adx += (c * hinge_dots[ref_ >> 2u]) * g;
             }
             r = b - adx;
             // The block is symmetric positive definite: its inverse by cofactors.
@@ -300,9 +305,8 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
     write_partial(t, rz, wg.x);
 }
 
-@compute @workgroup_size(64)
-fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32,
-           @builtin(workgroup_id) wg: vec3<u32>) {
+// This iteration's β = (r·z)ₖ / (r·z)ₖ₋₁ (0 in the first); every lane must call it.
+fn beta_of(t: u32) -> f32 {
     let k = cg.iter;
     var beta = 0.0;
     if k > 0u {
@@ -312,6 +316,31 @@ fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocati
             beta = sums.x / sums.y;
         }
     }
+    return beta;
+}
+
+// Each hinge's ∇θ·d over its four vertices, once per iteration, for
+// `product` to gather (evaluated per vertex, it took four times the reads).
+@compute @workgroup_size(64)
+fn hinge_dot(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32) {
+    let beta = beta_of(t);
+    let h = id.x;
+    if h >= arrayLength(&hinges) {
+        return;
+    }
+    let v = hinges[h].v;
+    var s = dot(hinge_grads[4u * h].xyz, direction_at(v.x, beta));
+    s += dot(hinge_grads[4u * h + 1u].xyz, direction_at(v.y, beta));
+    s += dot(hinge_grads[4u * h + 2u].xyz, direction_at(v.z, beta));
+    s += dot(hinge_grads[4u * h + 3u].xyz, direction_at(v.w, beta));
+    hinge_dots[h] = s;
+}
+
+@compute @workgroup_size(64)
+fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_index) t: u32,
+           @builtin(workgroup_id) wg: vec3<u32>) {
+    let k = cg.iter;
+    let beta = beta_of(t);
     let i = id.x;
     var dq = 0.0;
     if i < p.count {
@@ -326,15 +355,9 @@ fn product(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocati
                 let s = Spring(a.xyz, a.w, coef[2u * e + 1u].x, 0.0);
                 q += h2 * apply(s, d - direction_at(springs[e].j, beta));
             }
-            for (var k = hinge_offsets[i]; k < hinge_offsets[i + 1u]; k++) {
-                let ref_ = hinge_refs[k];
-                let h4 = ref_ & ~3u;
-                let v = hinges[ref_ >> 2u].v;
-                var s = dot(hinge_grads[h4].xyz, direction_at(v.x, beta));
-                s += dot(hinge_grads[h4 + 1u].xyz, direction_at(v.y, beta));
-                s += dot(hinge_grads[h4 + 2u].xyz, direction_at(v.z, beta));
-                s += dot(hinge_grads[h4 + 3u].xyz, direction_at(v.w, beta));
-                q += (hinge_grads[h4].w * s) * hinge_grads[ref_].xyz;
+            for (var e = hinge_offsets[i]; e < hinge_offsets[i + 1u]; e++) {
+                let ref_ = hinge_refs[e];
+                q += (hinge_grads[ref_ & ~3u].w * hinge_dots[ref_ >> 2u]) * hinge_grads[ref_].xyz;
             }
             dq = dot(d, q);
         }

@@ -183,6 +183,16 @@ mod tests {
         let (members, size) = wgsl_layout(IMPLICIT, "Constraint");
         assert_eq!(members.iter().map(|m| m.1).collect::<Vec<_>>(), [0, 4, 8, 12]);
         assert_eq!(size as usize, size_of::<crate::cloth::Constraint>());
+        use crate::cloth::Hinge;
+        let (members, size) = wgsl_layout(IMPLICIT, "Hinge");
+        let want = [
+            ("v".to_string(), offset_of!(Hinge, v) as u32),
+            ("rest".to_string(), offset_of!(Hinge, rest) as u32),
+            ("stiffness".to_string(), offset_of!(Hinge, stiffness) as u32),
+            ("pad".to_string(), offset_of!(Hinge, pad) as u32),
+        ];
+        assert_eq!(members, want);
+        assert_eq!(size as usize, size_of::<Hinge>());
     }
 
     #[test]

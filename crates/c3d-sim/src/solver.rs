@@ -266,7 +266,7 @@ struct GpuState {
     /// implicit.wgsl's entry points, in order: init, product, update; each
     /// with the bind groups of even and odd iterations (the two direction
     /// buffers swap roles).
-    implicit: [(wgpu::ComputePipeline, Vec<wgpu::BindGroup>); 4],
+    implicit: [(wgpu::ComputePipeline, Vec<wgpu::BindGroup>); 5],
     /// Workgroups over the bending hinges.
     hinge_groups: u32,
     stride: u64,
@@ -621,6 +621,7 @@ impl<'g> Solver<'g> {
         let hinge_refs = init("hinge refs", bytemuck::cast_slice(&cloth.hinge_refs));
         let hinges = init("hinges", bytemuck::cast_slice::<Hinge, u8>(&cloth.hinges));
         let hinge_grads = init("hinge gradients", bytemuck::cast_slice(&vec![Vec4::ZERO; 4 * cloth.hinges.len()]));
+        let hinge_dots = init("hinge dots", bytemuck::cast_slice(&vec![0f32; cloth.hinges.len().max(4)]));
         let cs = std::mem::size_of::<CgParams>() as u64;
         // The same bindings with the two direction buffers in either role.
         macro_rules! set {
@@ -643,12 +644,13 @@ impl<'g> Solver<'g> {
                     (&hinge_refs, true),
                     (&hinges, true),
                     (&hinge_grads, false),
+                    (&hinge_dots, false),
                 ]
             };
         }
         // Even iterations write direction b from a; odd ones a from b.
         let (even, odd) = (set!(&dir_b, &dir_a), set!(&dir_a, &dir_b));
-        let implicit = ["bend", "init", "product", "update"].map(|entry| {
+        let implicit = ["bend", "init", "hinge_dot", "product", "update"].map(|entry| {
             pipeline_at(gpu, shaders::IMPLICIT, entry, &[(&params, ps), (&cg_params, cs)], &[&even, &odd])
         });
         GpuState {
@@ -998,12 +1000,11 @@ impl<'g> Solver<'g> {
                         let (offsets, springs) = (&self.cloth.spring_offsets, &self.cloth.springs);
                         let c = &self.cloth;
                         let (ho, hr, hinges) = (&c.hinge_offsets, &c.hinge_refs, &c.hinges);
-                        cpu::implicit::bend(p, &s.prev, hinges, &mut s.cg);
-                        cpu::implicit::init(
-                            p, &s.prev, &s.work, &self.vel, offsets, springs, ho, hr, hinges, &mut s.cg,
-                        );
+                        cpu::implicit::bend(p, &s.prev, &s.work, hinges, &mut s.cg);
+                        cpu::implicit::init(p, &s.prev, &s.work, &self.vel, offsets, springs, ho, hr, &mut s.cg);
                         for cg in &cg_params {
-                            cpu::implicit::product(p, cg, &s.prev, offsets, springs, ho, hr, hinges, &mut s.cg);
+                            cpu::implicit::hinge_dot(cg, hinges, &mut s.cg);
+                            cpu::implicit::product(p, cg, &s.prev, offsets, springs, ho, hr, &mut s.cg);
                             cpu::implicit::update(p, cg, &mut s.work, &mut s.cg);
                             std::mem::swap(&mut s.cg.dir, &mut s.cg.dir_old);
                         }
@@ -1112,10 +1113,10 @@ impl<'g> Solver<'g> {
 
     /// Encodes one substep's implicit solve (shaders/implicit.wgsl) at
     /// step-parameter offset `off`: bend and init, then per iteration
-    /// product and update.
+    /// hinge_dot, product and update.
     fn encode_solve(pass: &mut wgpu::ComputePass, s: &GpuState, off: u32, groups: u32, iterations: usize) {
         let hinge_groups = s.hinge_groups;
-        let [bend, init, product, update] = &s.implicit;
+        let [bend, init, hinge_dot, product, update] = &s.implicit;
         pass.set_pipeline(&bend.0);
         pass.set_bind_group(0, &bend.1[0], &[off, 0]);
         pass.dispatch_workgroups(hinge_groups, 1, 1);
@@ -1124,10 +1125,10 @@ impl<'g> Solver<'g> {
         pass.dispatch_workgroups(groups, 1, 1);
         for k in 0..iterations {
             let cg = (k as u64 * s.stride) as u32;
-            for (pipe, sets) in [product, update] {
+            for ((pipe, sets), n) in [(hinge_dot, hinge_groups), (product, groups), (update, groups)] {
                 pass.set_pipeline(pipe);
                 pass.set_bind_group(0, &sets[k % 2], &[off, cg]);
-                pass.dispatch_workgroups(groups, 1, 1);
+                pass.dispatch_workgroups(n, 1, 1);
             }
         }
     }

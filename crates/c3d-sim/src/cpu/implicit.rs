@@ -30,6 +30,8 @@ pub struct CgState {
     /// Per hinge: ∇θ at its four vertices, w = h²·κ at the first and
     /// h²·κ·(θ − θ̄) at the second.
     pub hinge_grads: Vec<Vec4>,
+    /// Per hinge: ∇θ·d this iteration.
+    pub hinge_dots: Vec<f32>,
 }
 
 impl CgState {
@@ -45,6 +47,7 @@ impl CgState {
             dir_old: vec![Vec4::ZERO; n],
             coef: vec![Vec4::ZERO; 2 * springs],
             hinge_grads: vec![Vec4::ZERO; 4 * hinges],
+            hinge_dots: vec![0.0; hinges],
         }
     }
 }
@@ -109,20 +112,29 @@ fn precondition(dinv: &[Vec4], i: usize, r: Vec3) -> Vec3 {
     Vec3::new(dinv[3 * i].xyz().dot(r), dinv[3 * i + 1].xyz().dot(r), dinv[3 * i + 2].xyz().dot(r))
 }
 
-/// `bend`: each hinge's angle and gradient at the substep's start.
-pub fn bend(p: &StepParams, prev: &[Vec4], hinges: &[Hinge], s: &mut CgState) {
-    s.hinge_grads.par_chunks_mut(4).zip(hinges).for_each(|(out, hg)| {
-        let (theta, g) = dihedral(hg.v.map(|v| prev[v as usize].xyz()));
-        let c = p.dt * p.dt * hg.stiffness;
-        out[0] = g[0].extend(c);
-        out[1] = g[1].extend(c * wrap_angle(theta - hg.rest));
-        out[2] = g[2].extend(0.0);
-        out[3] = g[3].extend(0.0);
-    });
+/// `bend`: each hinge's angle and gradient at the substep's start, and
+/// ∇θ·Δx of the solve's start.
+pub fn bend(p: &StepParams, prev: &[Vec4], work: &[Vec4], hinges: &[Hinge], s: &mut CgState) {
+    (s.hinge_grads.par_chunks_mut(4), s.hinge_dots.par_iter_mut()).into_par_iter().zip(hinges).for_each(
+        |((out, dot), hg)| {
+            let (theta, g) = dihedral(hg.v.map(|v| prev[v as usize].xyz()));
+            let c = p.dt * p.dt * hg.stiffness;
+            let moved = |j: usize| work[j].xyz() - prev[j].xyz();
+            let mut d = g[0].dot(moved(hg.v[0] as usize));
+            for a in 1..4 {
+                d += g[a].dot(moved(hg.v[a] as usize));
+            }
+            *dot = d;
+            out[0] = g[0].extend(c);
+            out[1] = g[1].extend(c * wrap_angle(theta - hg.rest));
+            out[2] = g[2].extend(0.0);
+            out[3] = g[3].extend(0.0);
+        },
+    );
 }
 
 /// A hinge's ∇θ·u over its four vertices, with u at each vertex from `at`.
-fn hinge_dot(grads: &[Vec4], h4: usize, v: [u32; 4], at: impl Fn(usize) -> Vec3) -> f32 {
+fn hinge_dot_of(grads: &[Vec4], h4: usize, v: [u32; 4], at: impl Fn(usize) -> Vec3) -> f32 {
     let mut s = grads[h4].xyz().dot(at(v[0] as usize));
     for a in 1..4 {
         s += grads[h4 + a].xyz().dot(at(v[a] as usize));
@@ -140,7 +152,6 @@ pub fn init(
     springs: &[Constraint],
     hinge_offsets: &[u32],
     hinge_refs: &[u32],
-    hinges: &[Hinge],
     s: &mut CgState,
 ) {
     let n = p.count as usize;
@@ -155,7 +166,7 @@ pub fn init(
             out[1] = Vec4::new(sp.across, 0.0, 0.0, 0.0);
         }
     });
-    let grads = &s.hinge_grads;
+    let (grads, dots) = (&s.hinge_grads, &s.hinge_dots);
     let rows: Vec<(Vec3, Vec3, [Vec3; 3], f32)> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -183,8 +194,7 @@ pub fn init(
                 let c = grads[h4].w;
                 b -= grads[h4 + 1].w * g;
                 a += Mat3::from_cols(g * (c * g.x), g * (c * g.y), g * (c * g.z));
-                let moved = |j: usize| work[j].xyz() - prev[j].xyz();
-                adx += (c * hinge_dot(grads, h4, hinges[r >> 2].v, moved)) * g;
+                adx += (c * dots[r >> 2]) * g;
             }
             let r = b - adx;
             let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
@@ -208,6 +218,31 @@ pub fn init(
 
 /// `product`; it also sets `dir` (from `pre` and `dir_old`). The caller
 /// swaps `dir` and `dir_old` after `update`, as the shader's bind groups alternate.
+/// This iteration's β (`beta_of` in the shader).
+fn beta_of(cg: &CgParams, partials: &[f32]) -> f32 {
+    let (k, g) = (cg.iter as usize, cg.groups as usize);
+    if k == 0 {
+        return 0.0;
+    }
+    let rz = total(cg, partials, 2 * k * g);
+    let rz_before = total(cg, partials, 2 * (k - 1) * g);
+    if rz_before > 0.0 {
+        rz / rz_before
+    } else {
+        0.0
+    }
+}
+
+/// `hinge_dot`: each hinge's ∇θ·d, d = z + β·d_old.
+pub fn hinge_dot(cg: &CgParams, hinges: &[Hinge], s: &mut CgState) {
+    let beta = beta_of(cg, &s.partials);
+    let (pre, old, grads) = (&s.pre, &s.dir_old, &s.hinge_grads);
+    let direction_at = |j: usize| pre[j].xyz() + beta * old[j].xyz();
+    s.hinge_dots.par_iter_mut().zip(hinges).enumerate().for_each(|(h, (out, hg))| {
+        *out = hinge_dot_of(grads, 4 * h, hg.v, direction_at);
+    });
+}
+
 #[allow(clippy::too_many_arguments)]
 pub fn product(
     p: &StepParams,
@@ -217,20 +252,12 @@ pub fn product(
     springs: &[Constraint],
     hinge_offsets: &[u32],
     hinge_refs: &[u32],
-    hinges: &[Hinge],
     s: &mut CgState,
 ) {
     let (k, g, n) = (cg.iter as usize, cg.groups as usize, p.count as usize);
-    let mut beta = 0.0;
-    if k > 0 {
-        let rz = total(cg, &s.partials, 2 * k * g);
-        let rz_before = total(cg, &s.partials, 2 * (k - 1) * g);
-        if rz_before > 0.0 {
-            beta = rz / rz_before;
-        }
-    }
+    let beta = beta_of(cg, &s.partials);
     let h2 = p.dt * p.dt;
-    let (pre, old, coef, grads) = (&s.pre, &s.dir_old, &s.coef, &s.hinge_grads);
+    let (pre, old, coef, grads, dots) = (&s.pre, &s.dir_old, &s.coef, &s.hinge_grads, &s.hinge_dots);
     let direction_at = |j: usize| pre[j].xyz() + beta * old[j].xyz();
     let out: Vec<(Vec3, Vec3, f32)> = (0..n)
         .into_par_iter()
@@ -247,8 +274,8 @@ pub fn product(
                 q += h2 * apply(&sp, d - direction_at(springs[e].j as usize));
             }
             for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
-                let (r, h4) = (r as usize, r as usize & !3);
-                q += (grads[h4].w * hinge_dot(grads, h4, hinges[r >> 2].v, direction_at)) * grads[r].xyz();
+                let r = r as usize;
+                q += (grads[r & !3].w * dots[r >> 2]) * grads[r].xyz();
             }
             (d, q, d.dot(q))
         })
