@@ -119,12 +119,7 @@ pub fn bend(p: &StepParams, prev: &[Vec4], work: &[Vec4], hinges: &[Hinge], s: &
         |((out, dot), hg)| {
             let (theta, g) = dihedral(hg.v.map(|v| prev[v as usize].xyz()));
             let c = p.dt * p.dt * hg.stiffness;
-            let moved = |j: usize| work[j].xyz() - prev[j].xyz();
-            let mut d = g[0].dot(moved(hg.v[0] as usize));
-            for a in 1..4 {
-                d += g[a].dot(moved(hg.v[a] as usize));
-            }
-            *dot = d;
+            *dot = hinge_dot_of(g, hg.v, |j| work[j].xyz() - prev[j].xyz());
             out[0] = g[0].extend(c);
             out[1] = g[1].extend(c * wrap_angle(theta - hg.rest));
             out[2] = g[2].extend(0.0);
@@ -133,11 +128,12 @@ pub fn bend(p: &StepParams, prev: &[Vec4], work: &[Vec4], hinges: &[Hinge], s: &
     );
 }
 
-/// A hinge's ∇θ·u over its four vertices, with u at each vertex from `at`.
-fn hinge_dot_of(grads: &[Vec4], h4: usize, v: [u32; 4], at: impl Fn(usize) -> Vec3) -> f32 {
-    let mut s = grads[h4].xyz().dot(at(v[0] as usize));
+/// A hinge's ∇θ·u over its four vertices `v` (gradients `g`), with u at
+/// each vertex from `at`, summed in the shader's order.
+fn hinge_dot_of(g: [Vec3; 4], v: [u32; 4], at: impl Fn(usize) -> Vec3) -> f32 {
+    let mut s = g[0].dot(at(v[0] as usize));
     for a in 1..4 {
-        s += grads[h4 + a].xyz().dot(at(v[a] as usize));
+        s += g[a].dot(at(v[a] as usize));
     }
     s
 }
@@ -239,7 +235,8 @@ pub fn hinge_dot(cg: &CgParams, hinges: &[Hinge], s: &mut CgState) {
     let (pre, old, grads) = (&s.pre, &s.dir_old, &s.hinge_grads);
     let direction_at = |j: usize| pre[j].xyz() + beta * old[j].xyz();
     s.hinge_dots.par_iter_mut().zip(hinges).enumerate().for_each(|(h, (out, hg))| {
-        *out = hinge_dot_of(grads, 4 * h, hg.v, direction_at);
+        let g = std::array::from_fn(|a| grads[4 * h + a].xyz());
+        *out = hinge_dot_of(g, hg.v, direction_at);
     });
 }
 
