@@ -135,7 +135,8 @@ pub fn build(
             c3d_garment::Region::LeftLeg | c3d_garment::Region::RightLeg => CutPart::Legs,
             c3d_garment::Region::Skirt => CutPart::Skirt,
         };
-        t = shape(&t, |r| g.shaping.iter().find(|(p, _)| *p == part_of(r)).map(|(_, s)| *s));
+        let shaping = |r| g.shaping.iter().find(|(p, _)| *p == part_of(r)).map(|(_, s)| *s);
+        t = shape(&t, shaping, &mean.vertices, &model.faces);
         for &(part, x) in &g.cuts {
             // A full-body garment's upper half ends at the waist.
             let x = if params.whole.is_some() && k == 0 && part == CutPart::Torso {

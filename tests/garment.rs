@@ -140,9 +140,14 @@ fn folded_edges(m: &c3d::TriMesh) -> usize {
 }
 
 fn tshirt() -> c3d::garment::Template {
+    let (m, body) = rest_female();
+    template(Kind::Tshirt, &body, &m.faces, &m.parts, &m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap().joints).unwrap()
+}
+
+/// The open female body and its rest-pose vertices.
+fn rest_female() -> (&'static c3d::BodyModel, Vec<Vec3>) {
     let m = default_model(Gender::Female);
-    let body = m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
-    template(Kind::Tshirt, &body.vertices, &m.faces, &m.parts, &body.joints).unwrap()
+    (m, m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap().vertices)
 }
 
 /// Mean distance from `region`'s axis of its vertices with |x − at| < 1 cm.
@@ -169,8 +174,9 @@ fn mean_radius(t: &c3d::garment::Template, region: Region, at: f32) -> f32 {
 fn shaping_changes_the_width_by_eq1() {
     use c3d::garment::{shape, Shaping};
     let t = tshirt();
+    let (m, body) = rest_female();
     let s = Shaping { alpha1: -0.04, alpha2: 0.12, x_offset: 0.2 };
-    let shaped = shape(&t, |r| (r == Region::LeftSleeve).then_some(s));
+    let shaped = shape(&t, |r| (r == Region::LeftSleeve).then_some(s), &body, &m.faces);
     for at in [0.12f32, 0.35] {
         let change = 2.0 * (mean_radius(&shaped, Region::LeftSleeve, at) - mean_radius(&t, Region::LeftSleeve, at));
         let want = s.delta_width(at);
@@ -480,5 +486,70 @@ fn necklines_and_open_fronts_cut_cleanly() {
         let span =
             zs.iter().cloned().fold(f32::NEG_INFINITY, f32::max) - zs.iter().cloned().fold(f32::INFINITY, f32::min);
         assert!(span > 0.25, "{kind:?} open: the opening spans {span} m, not neck to hem");
+    }
+}
+
+/// Eq. 1 narrowing stops at the body plus the clearance: the narrowest
+/// draw on every part (α1 at its most negative, no flare) leaves the
+/// sleeves and legs skin-tight over forearm and calf, never inside.
+#[test]
+fn narrowing_stops_at_the_body() {
+    use c3d::garment::outfit::ALPHA1_NARROW;
+    use c3d::garment::template::MIN_CLEARANCE;
+    use c3d::garment::{shape, Shaping};
+    let (m, body) = rest_female();
+    let joints = m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap().joints;
+    let inside = c3d::measure::Inside::new(&body, &m.faces);
+    let s = Shaping { alpha1: ALPHA1_NARROW.0, alpha2: 0.0, x_offset: 0.0 };
+    for kind in [Kind::Tshirt, Kind::Trousers] {
+        let t = template(kind, &body, &m.faces, &m.parts, &joints).unwrap();
+        let shaped = shape(&t, |_| Some(s), &body, &m.faces);
+        let (mut tight, mut worst) = (0, f32::INFINITY);
+        for (a, b) in shaped.mesh.positions.iter().zip(&t.mesh.positions) {
+            assert!(
+                inside.depth(*a).is_none(),
+                "{kind:?}: {a} is inside the body (from {b}: {:?} inside, {} m away)",
+                inside.depth(*b),
+                inside.distance(*b)
+            );
+            let d = inside.distance(*a);
+            worst = worst.min(d);
+            // Vertices that Eq. 1 would have taken in by 2 cm or more.
+            tight += usize::from(a.distance(*b) > 0.0 && d < MIN_CLEARANCE + 1e-3);
+        }
+        eprintln!("{kind:?}: {tight} vertices skin-tight, nearest {:.2} mm", worst * 1e3);
+        // The template's own clearance may be less in places (push_out's
+        // tangent planes); shaping never takes a vertex closer than that.
+        assert!(worst > 0.5 * MIN_CLEARANCE, "{kind:?}: a vertex {worst} m from the body");
+        assert!(tight > 100, "{kind:?}: only {tight} vertices reached the body; did narrowing stop early?");
+    }
+}
+
+/// No sampled outfit's rest garment, shaped, cut and resized, has a vertex
+/// inside the body it was sized for (β + γ in the rest pose), by the
+/// winding number of the whole body. Before narrowing stopped at the body,
+/// 8 of these 36 garments had up to 700 vertices inside, 3 cm deep.
+#[test]
+fn sampled_rest_garments_are_outside_their_body() {
+    use c3d::garment::outfit::sample;
+    for seed in 0..24u64 {
+        let male = seed % 2 == 1;
+        let m = default_model(if male { Gender::Male } else { Gender::Female });
+        let params = sample(seed, male, None);
+        let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
+        let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
+        let inside = c3d::measure::Inside::new(&body.vertices, &m.faces);
+        for g in c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap() {
+            let deep: Vec<f32> = g.mesh.positions.iter().filter_map(|p| inside.depth(*p)).collect();
+            let deepest = deep.iter().copied().fold(0.0, f32::max);
+            eprintln!("seed {seed} {}: {} inside, deepest {:.1} mm", g.name, deep.len(), deepest * 1e3);
+            assert!(
+                deep.is_empty(),
+                "seed {seed} {}: {} vertices inside, {:.1} mm deep",
+                g.name,
+                deep.len(),
+                deepest * 1e3
+            );
+        }
     }
 }

@@ -9,6 +9,7 @@
 
 pub mod body;
 pub mod geometry;
+pub mod measure;
 pub mod mesh;
 pub mod motion;
 pub mod selfcollision;

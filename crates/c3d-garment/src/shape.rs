@@ -3,7 +3,9 @@
 use c3d_core::glam::Vec3;
 
 use crate::cut::{cut, cylinder_uvs, neighbours, Piece};
-use crate::template::{axis, name_loops, LoopName, Region, Template, TemplateError};
+use c3d_core::measure::Inside;
+
+use crate::template::{axis, name_loops, LoopName, Region, Template, TemplateError, MIN_CLEARANCE};
 
 /// Eq. 1's parameters for one region: the width along the region's axis
 /// becomes W(x) = α1·x + α2·max(0, x − x_offset) + W0, W0 the template's.
@@ -28,7 +30,13 @@ const SMOOTHING: usize = 6;
 /// Applies Eq. 1 radially around each region's axis: a vertex moves away
 /// from (or toward) the axis by half the width change at its x. Regions for
 /// which `shaping` gives `None` keep their width.
-pub fn shape(t: &Template, shaping: impl Fn(Region) -> Option<Shaping>) -> Template {
+///
+/// Narrowing stops at the body: `body` (vertex positions with triangles
+/// `faces`, the body the template was made on) is kept at least
+/// [`MIN_CLEARANCE`] under every vertex that moves toward it, so that a
+/// trouser leg narrowed past the calf, or a sleeve past the forearm, ends
+/// skin-tight rather than inside the limb.
+pub fn shape(t: &Template, shaping: impl Fn(Region) -> Option<Shaping>, body: &[Vec3], faces: &[[u32; 3]]) -> Template {
     let p = &t.mesh.positions;
     let mut disp: Vec<Vec3> = p
         .iter()
@@ -49,11 +57,41 @@ pub fn shape(t: &Template, shaping: impl Fn(Region) -> Option<Shaping>) -> Templ
             }
         }
     }
+    let inside = Inside::new(body, faces);
+    for (q, d) in p.iter().zip(disp.iter_mut()) {
+        *d = stop_at_body(*q, *d, &inside);
+    }
     let mut out = t.clone();
     for (q, d) in out.mesh.positions.iter_mut().zip(&disp) {
         *q += *d;
     }
     out
+}
+
+/// `d`, a displacement of garment point `q`, cut short where its path
+/// would come within [`MIN_CLEARANCE`] of the body. The path is sphere
+/// traced: each step is the point's distance to the body less the
+/// clearance, so no point of it comes closer, whatever the body's shape
+/// (a wrist, the hand beyond it). A point already closer than the clearance
+/// may only move away.
+fn stop_at_body(q: Vec3, d: Vec3, body: &Inside) -> Vec3 {
+    let len = d.length();
+    let Some((near, dist)) = body.closest(q) else { return d };
+    if len == 0.0 || dist < MIN_CLEARANCE {
+        return if d.dot(q - near) > 0.0 { d } else { Vec3::ZERO };
+    }
+    let dir = d / len;
+    let mut t = 0.0;
+    // Steps shrink as the path nears the body; 16 bring it within a few
+    // per cent of the clearance.
+    for _ in 0..16 {
+        let step = body.distance(q + dir * t) - MIN_CLEARANCE;
+        if step <= 0.0 || t >= len {
+            break;
+        }
+        t = (t + step).min(len);
+    }
+    dir * t
 }
 
 /// What a cut shortens.

@@ -14,10 +14,13 @@ pub mod cpu;
 pub mod device;
 pub mod fabric;
 pub mod kernels;
-pub mod measure;
 pub mod proximity;
 pub mod shaders;
 pub mod solver;
+
+/// The independent penetration measure lives in `c3d-core`, where the
+/// garment stage uses it too; re-exported under its old path.
+pub use c3d_core::measure;
 
 pub use cloth::{Cloth, ClothSpec};
 pub use device::{AdapterSummary, DeviceError, Gpu};

@@ -13,8 +13,8 @@
 //! BVH; obvhs supplies the tree. `tools/quality/penetration.py` is the
 //! brute-force reference the tests and notes compare against.
 
-use c3d_core::geometry::closest_on_triangle;
-use c3d_core::glam::Vec3;
+use crate::geometry::closest_on_triangle;
+use glam::Vec3;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::bvh2::Bvh2;
 use obvhs::triangle::Triangle;
@@ -150,15 +150,21 @@ impl Inside {
 
     /// Distance from `q` to the nearest triangle.
     pub fn distance(&self, q: Vec3) -> f32 {
+        self.closest(q).map_or(f32::INFINITY, |(_, d)| d)
+    }
+
+    /// The nearest point of the mesh to `q`, and its distance (`None` for
+    /// an empty mesh).
+    pub fn closest(&self, q: Vec3) -> Option<(Vec3, f32)> {
         if self.tris.is_empty() {
-            return f32::INFINITY;
+            return None;
         }
         let box_dist2 = |n: usize| {
             let b = self.bvh.nodes[n].aabb();
-            let p = c3d_core::glam::Vec3A::from(q);
+            let p = glam::Vec3A::from(q);
             p.clamp(b.min, b.max).distance_squared(p)
         };
-        let mut best = f32::INFINITY;
+        let (mut best, mut point) = (f32::INFINITY, q);
         let mut stack = vec![(0usize, box_dist2(0))];
         while let Some((n, d2)) = stack.pop() {
             if d2 >= best {
@@ -168,8 +174,11 @@ impl Inside {
             if node.prim_count > 0 {
                 let range = node.first_index as usize..(node.first_index + node.prim_count) as usize;
                 for &t in &self.bvh.primitive_indices[range] {
-                    let tri = self.tris[t as usize];
-                    best = best.min(q.distance_squared(closest_on_triangle(q, tri)));
+                    let c = closest_on_triangle(q, self.tris[t as usize]);
+                    let d2 = q.distance_squared(c);
+                    if d2 < best {
+                        (best, point) = (d2, c);
+                    }
                 }
             } else {
                 let (l, r) = (node.first_index as usize, node.first_index as usize + 1);
@@ -184,7 +193,7 @@ impl Inside {
                 }
             }
         }
-        best.sqrt()
+        Some((point, best.sqrt()))
     }
 
     /// How deep `q` is inside the body (`None` outside).
