@@ -32,6 +32,9 @@ pub struct CgState {
     pub hinge_grads: Vec<Vec4>,
     /// Per hinge: ∇θ·d this iteration.
     pub hinge_dots: Vec<f32>,
+    /// Per vertex, this pass's term of a dot product (before its
+    /// workgroup sum); reused so that no pass allocates.
+    pub terms: Vec<f32>,
 }
 
 impl CgState {
@@ -48,6 +51,7 @@ impl CgState {
             coef: vec![Vec4::ZERO; 2 * springs],
             hinge_grads: vec![Vec4::ZERO; 4 * hinges],
             hinge_dots: vec![0.0; hinges],
+            terms: vec![0.0; n],
         }
     }
 }
@@ -163,53 +167,47 @@ pub fn init(
         }
     });
     let (grads, dots) = (&s.hinge_grads, &s.hinge_dots);
-    let rows: Vec<(Vec3, Vec3, [Vec3; 3], f32)> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let x = prev[i];
-            if x.w <= 0.0 {
-                return (Vec3::ZERO, Vec3::ZERO, [Vec3::ZERO; 3], 0.0);
-            }
-            let (h, h2, m) = (p.dt, p.dt * p.dt, 1.0 / x.w);
-            let mut b = m * h * vel[i].xyz();
-            let mut a = Mat3::from_diagonal(Vec3::splat(m));
-            let dxi = work[i].xyz() - x.xyz();
-            let mut adx = m * dxi;
-            for c in &springs[offsets[i] as usize..offsets[i + 1] as usize] {
-                let sp = spring(prev, x.xyz(), c);
-                b -= h2 * (1.0 / c.compliance) * (sp.len - c.rest) * sp.n;
-                let o = sp.along * h2;
-                a += Mat3::from_cols(sp.n * (o * sp.n.x), sp.n * (o * sp.n.y), sp.n * (o * sp.n.z));
-                a += Mat3::from_diagonal(Vec3::splat(h2 * sp.across));
-                let j = c.j as usize;
-                adx += h2 * apply(&sp, dxi - (work[j].xyz() - prev[j].xyz()));
-            }
-            for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
-                let (r, h4) = (r as usize, r as usize & !3);
-                let g = grads[r].xyz();
-                let c = grads[h4].w;
-                b -= grads[h4 + 1].w * g;
-                a += Mat3::from_cols(g * (c * g.x), g * (c * g.y), g * (c * g.z));
-                adx += (c * dots[r >> 2]) * g;
-            }
-            let r = b - adx;
-            let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
-            let det = a.x_axis.dot(c0);
-            let inv = [c0 / det, c1 / det, c2 / det];
-            let z = Vec3::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
-            (r, z, inv, r.dot(z))
-        })
-        .collect();
-    let mut rz = vec![0.0f32; n];
-    for (i, (r, z, inv, d)) in rows.into_iter().enumerate() {
-        s.res[i] = r.extend(0.0);
-        s.pre[i] = z.extend(0.0);
-        for k in 0..3 {
-            s.dinv[3 * i + k] = inv[k].extend(0.0);
+    let rows = (&mut s.res[..n], &mut s.pre[..n], s.dinv[..3 * n].par_chunks_mut(3), &mut s.terms[..n]);
+    rows.into_par_iter().enumerate().for_each(|(i, (res, pre, dinv, rz))| {
+        let x = prev[i];
+        if x.w <= 0.0 {
+            (*res, *pre, *rz) = (Vec4::ZERO, Vec4::ZERO, 0.0);
+            dinv.fill(Vec4::ZERO);
+            return;
         }
-        rz[i] = d;
-    }
-    workgroup_sums(&rz, &mut s.partials[..n.div_ceil(WG)]);
+        let (h, h2, m) = (p.dt, p.dt * p.dt, 1.0 / x.w);
+        let mut b = m * h * vel[i].xyz();
+        let mut a = Mat3::from_diagonal(Vec3::splat(m));
+        let dxi = work[i].xyz() - x.xyz();
+        let mut adx = m * dxi;
+        for c in &springs[offsets[i] as usize..offsets[i + 1] as usize] {
+            let sp = spring(prev, x.xyz(), c);
+            b -= h2 * (1.0 / c.compliance) * (sp.len - c.rest) * sp.n;
+            let o = sp.along * h2;
+            a += Mat3::from_cols(sp.n * (o * sp.n.x), sp.n * (o * sp.n.y), sp.n * (o * sp.n.z));
+            a += Mat3::from_diagonal(Vec3::splat(h2 * sp.across));
+            let j = c.j as usize;
+            adx += h2 * apply(&sp, dxi - (work[j].xyz() - prev[j].xyz()));
+        }
+        for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
+            let (r, h4) = (r as usize, r as usize & !3);
+            let g = grads[r].xyz();
+            let c = grads[h4].w;
+            b -= grads[h4 + 1].w * g;
+            a += Mat3::from_cols(g * (c * g.x), g * (c * g.y), g * (c * g.z));
+            adx += (c * dots[r >> 2]) * g;
+        }
+        let r = b - adx;
+        let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
+        let det = a.x_axis.dot(c0);
+        let inv = [c0 / det, c1 / det, c2 / det];
+        let z = Vec3::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
+        (*res, *pre, *rz) = (r.extend(0.0), z.extend(0.0), r.dot(z));
+        for k in 0..3 {
+            dinv[k] = inv[k].extend(0.0);
+        }
+    });
+    workgroup_sums(&s.terms[..n], &mut s.partials[..n.div_ceil(WG)]);
 }
 
 /// `product`; it also sets `dir` (from `pre` and `dir_old`). The caller
@@ -229,17 +227,22 @@ fn beta_of(cg: &CgParams, partials: &[f32]) -> f32 {
     }
 }
 
-/// `hinge_dot`: each hinge's ∇θ·d, d = z + β·d_old.
+/// `hinge_dot`: each hinge's ∇θ·d, d = z + β·d_old. The twin also sets
+/// `dir` here, once per vertex, where the shader's `product` sets it (each
+/// of its invocations recomputes its neighbours' d; the values are the
+/// same), so that neither pass here recomputes it per neighbour.
 pub fn hinge_dot(cg: &CgParams, hinges: &[Hinge], s: &mut CgState) {
     let beta = beta_of(cg, &s.partials);
-    let (pre, old, grads) = (&s.pre, &s.dir_old, &s.hinge_grads);
-    let direction_at = |j: usize| pre[j].xyz() + beta * old[j].xyz();
+    let (pre, old) = (&s.pre, &s.dir_old);
+    s.dir.par_iter_mut().enumerate().for_each(|(j, d)| *d = (pre[j].xyz() + beta * old[j].xyz()).extend(0.0));
+    let (dir, grads) = (&s.dir, &s.hinge_grads);
     s.hinge_dots.par_iter_mut().zip(hinges).enumerate().for_each(|(h, (out, hg))| {
         let g = std::array::from_fn(|a| grads[4 * h + a].xyz());
-        *out = hinge_dot_of(g, hg.v, direction_at);
+        *out = hinge_dot_of(g, hg.v, |j| dir[j].xyz());
     });
 }
 
+/// `product`, with the direction `hinge_dot` set.
 #[allow(clippy::too_many_arguments)]
 pub fn product(
     p: &StepParams,
@@ -252,39 +255,29 @@ pub fn product(
     s: &mut CgState,
 ) {
     let (k, g, n) = (cg.iter as usize, cg.groups as usize, p.count as usize);
-    let beta = beta_of(cg, &s.partials);
     let h2 = p.dt * p.dt;
-    let (pre, old, coef, grads, dots) = (&s.pre, &s.dir_old, &s.coef, &s.hinge_grads, &s.hinge_dots);
-    let direction_at = |j: usize| pre[j].xyz() + beta * old[j].xyz();
-    let out: Vec<(Vec3, Vec3, f32)> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let d = direction_at(i);
-            let x = prev[i];
-            if x.w <= 0.0 {
-                return (d, Vec3::ZERO, 0.0);
-            }
-            let mut q = d / x.w;
-            for e in offsets[i] as usize..offsets[i + 1] as usize {
-                let a = coef[2 * e];
-                let sp = Spring { n: a.xyz(), along: a.w, across: coef[2 * e + 1].x, len: 0.0 };
-                q += h2 * apply(&sp, d - direction_at(springs[e].j as usize));
-            }
-            for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
-                let r = r as usize;
-                q += (grads[r & !3].w * dots[r >> 2]) * grads[r].xyz();
-            }
-            (d, q, d.dot(q))
-        })
-        .collect();
-    let mut dq = vec![0.0f32; n];
-    for (i, (d, q, v)) in out.into_iter().enumerate() {
-        s.dir[i] = d.extend(0.0);
-        s.prod[i] = q.extend(0.0);
-        dq[i] = v;
-    }
+    let (dir, coef, grads, dots) = (&s.dir, &s.coef, &s.hinge_grads, &s.hinge_dots);
+    (&mut s.prod[..n], &mut s.terms[..n]).into_par_iter().enumerate().for_each(|(i, (out, term))| {
+        let d = dir[i].xyz();
+        let x = prev[i];
+        if x.w <= 0.0 {
+            (*out, *term) = (Vec4::ZERO, 0.0);
+            return;
+        }
+        let mut q = d / x.w;
+        for e in offsets[i] as usize..offsets[i + 1] as usize {
+            let a = coef[2 * e];
+            let sp = Spring { n: a.xyz(), along: a.w, across: coef[2 * e + 1].x, len: 0.0 };
+            q += h2 * apply(&sp, d - dir[springs[e].j as usize].xyz());
+        }
+        for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
+            let r = r as usize;
+            q += (grads[r & !3].w * dots[r >> 2]) * grads[r].xyz();
+        }
+        (*out, *term) = (q.extend(0.0), d.dot(q));
+    });
     let at = (2 * k + 1) * g;
-    workgroup_sums(&dq, &mut s.partials[at..at + g]);
+    workgroup_sums(&s.terms[..n], &mut s.partials[at..at + g]);
 }
 
 pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState) {
@@ -293,9 +286,8 @@ pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState)
     let dq = total(cg, &s.partials, (2 * k + 1) * g);
     let rz0 = total(cg, &s.partials, 0);
     let alpha = if dq > 0.0 && rz > cg.tolerance * cg.tolerance * rz0 { rz / dq } else { 0.0 };
-    let mut rz_next = vec![0.0f32; n];
     let (dir, prod, dinv) = (&s.dir, &s.prod, &s.dinv);
-    (&mut work[..n], &mut s.res[..n], &mut s.pre[..n], &mut rz_next[..]).into_par_iter().enumerate().for_each(
+    (&mut work[..n], &mut s.res[..n], &mut s.pre[..n], &mut s.terms[..n]).into_par_iter().enumerate().for_each(
         |(i, (x, res, pre, rz))| {
             *x = (x.xyz() + alpha * dir[i].xyz()).extend(x.w);
             let r = res.xyz() - alpha * prod[i].xyz();
@@ -306,5 +298,5 @@ pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState)
         },
     );
     let at = 2 * (k + 1) * g;
-    workgroup_sums(&rz_next, &mut s.partials[at..at + g]);
+    workgroup_sums(&s.terms[..n], &mut s.partials[at..at + g]);
 }
