@@ -180,7 +180,8 @@ impl BodyBvh {
     /// first), then the next nearest: a vertex between two limbs (an armpit,
     /// the back of a knee) sees both; a part counts within the second
     /// element of `parts` of the path. Triangles count within `reach(i)` of
-    /// the path.
+    /// the path. A triangle is measured only if a bound (below) says it
+    /// could beat the fourth nearest or its part's nearest found so far.
     pub fn path_candidates(
         &self,
         start: &[Vec3],
@@ -205,52 +206,64 @@ impl BodyBvh {
                 let mut near = [(f32::INFINITY, NONE); CANDIDATES];
                 // (part, distance², triangle): the nearest of each part.
                 let mut by_part: Vec<(u32, f32, u32)> = Vec::new();
+                let part_of = |t: u32| parts.map(|p| p.get(t as usize).copied().unwrap_or(0));
+                // A triangle ranks by the closest it comes to the vertex at
+                // the frame's start, middle and end on the predicted path.
+                let measure = |t: u32, near: &mut [(f32, u32); CANDIDATES], by_part: &mut Vec<(u32, f32, u32)>| {
+                    let (t0, t1) = (self.start[t as usize], self.tris[t as usize]);
+                    let d_path = SAMPLES
+                        .iter()
+                        .map(|&s| {
+                            let tri = [t0[0].lerp(t1[0], s), t0[1].lerp(t1[1], s), t0[2].lerp(t1[2], s)];
+                            let x = p0 + d * s;
+                            x.distance_squared(closest_on_triangle(x, tri))
+                        })
+                        .fold(f32::INFINITY, f32::min);
+                    if d_path > reach * reach {
+                        return;
+                    }
+                    if d_path < near[CANDIDATES - 1].0 {
+                        let mut at = CANDIDATES - 1;
+                        while at > 0 && near[at - 1].0 > d_path {
+                            near[at] = near[at - 1];
+                            at -= 1;
+                        }
+                        near[at] = (d_path, t);
+                    }
+                    if let Some(part) = part_of(t).filter(|_| d_path <= part_reach * part_reach) {
+                        match by_part.iter_mut().find(|e| e.0 == part) {
+                            Some(e) if d_path < e.1 => *e = (part, d_path, t),
+                            Some(_) => {}
+                            None => by_part.push((part, d_path, t)),
+                        }
+                    }
+                };
                 self.bvh.aabb_traverse(query, |bvh, node| {
                     let n = &bvh.nodes[node as usize];
                     for k in n.first_index..n.first_index + n.prim_count {
                         let t = bvh.primitive_indices[k as usize];
-                        // The corners stay within the sphere's radius of the
-                        // centroid (to within the frame's deformation).
+                        // What the triangle must beat to change anything:
+                        // the fourth nearest (within reach), or its part's
+                        // nearest (within the part's reach). A triangle
+                        // that cannot is skipped, so the candidates are
+                        // those of measuring every triangle in the box.
+                        let mut beat = near[CANDIDATES - 1].0.min(reach * reach);
+                        if let Some(part) = part_of(t) {
+                            let best = by_part.iter().find(|e| e.0 == part).map_or(f32::INFINITY, |e| e.1);
+                            beat = beat.max(best.min(part_reach * part_reach));
+                        }
+                        // Its corners stay within the sphere's radius of the
+                        // centroid, which moves on a line as they do, so no
+                        // point of it comes nearer than the centroid's
+                        // distance less the radius.
                         let (c0, c1, radius) = self.spheres[t as usize];
-                        let lower = SAMPLES
+                        let centre2 = SAMPLES
                             .iter()
-                            .map(|&s| (p0 + d * s).distance(c0.lerp(c1, s)))
-                            .fold((p0 + self.shift).distance(c1), f32::min);
-                        if lower > reach + radius * 1.01 {
-                            continue;
-                        }
-                        let (t0, t1) = (self.start[t as usize], self.tris[t as usize]);
-                        // A triangle ranks by the closest it comes to the
-                        // vertex at the frame's start, middle and end on the
-                        // predicted path.
-                        let d_path = SAMPLES
-                            .iter()
-                            .map(|&s| {
-                                let tri = [t0[0].lerp(t1[0], s), t0[1].lerp(t1[1], s), t0[2].lerp(t1[2], s)];
-                                let x = p0 + d * s;
-                                x.distance_squared(closest_on_triangle(x, tri))
-                            })
-                            .fold(f32::INFINITY, f32::min);
-                        if d_path > reach * reach {
-                            continue;
-                        }
-
-                        if d_path < near[CANDIDATES - 1].0 {
-                            let mut at = CANDIDATES - 1;
-                            while at > 0 && near[at - 1].0 > d_path {
-                                near[at] = near[at - 1];
-                                at -= 1;
-                            }
-                            near[at] = (d_path, t);
-                        }
-                        let d2 = d_path;
-                        if let Some(parts) = parts.filter(|_| d2 <= part_reach * part_reach) {
-                            let part = parts.get(t as usize).copied().unwrap_or(0);
-                            match by_part.iter_mut().find(|e| e.0 == part) {
-                                Some(e) if d2 < e.1 => *e = (part, d2, t),
-                                Some(_) => {}
-                                None => by_part.push((part, d2, t)),
-                            }
+                            .map(|&s| (p0 + d * s).distance_squared(c0.lerp(c1, s)))
+                            .fold((p0 + self.shift).distance_squared(c1), f32::min);
+                        let bound = beat.sqrt() + radius * 1.01;
+                        if centre2 < bound * bound {
+                            measure(t, &mut near, &mut by_part);
                         }
                     }
                     true
