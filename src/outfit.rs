@@ -171,6 +171,12 @@ pub fn build(
             *p += shift;
         }
     }
+    if params.whole.is_none() {
+        // The upper garment is the outer one (see below): it starts outside
+        // the lower one's waist, as the solver's layering needs.
+        let (upper, lower) = made.split_at_mut(1);
+        c3d_garment::layer::clear_of(&mut upper[0].mesh, &lower[0].mesh);
+    }
     let mut out = Vec::new();
     let elastic_of = |t: &Template, names: &[LoopName]| {
         let mut e = vec![false; t.mesh.positions.len()];

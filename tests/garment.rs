@@ -553,3 +553,103 @@ fn sampled_rest_garments_are_outside_their_body() {
         }
     }
 }
+
+/// Issue 11's check at the defaults: every garment type (t-shirt and
+/// trousers, top and skirt, jumpsuit, dress; sampled outfits on the female
+/// body, γ as drawn) on `walk`, `run`, `jump`, `turn` and `dance`, 60
+/// recorded frames after the shape and pose transitions, with body
+/// self-collisions solved as a dataset does. By the independent measure
+/// (winding number of the whole body) no vertex is deeper than 5 mm, and
+/// no garment's max strain reaches 100 %. 20 simulations: about 15 minutes
+/// on 2 cores.
+#[test]
+#[ignore = "fails today: sleeve cuffs caught at the hand exceed 100 % (see issue 11's note); 15 min"]
+fn every_garment_type_on_five_motions_at_the_defaults() {
+    use c3d::garment::outfit::{sample, Whole};
+    use c3d::garment::Kind;
+    let pick = |want: &dyn Fn(&c3d::garment::outfit::OutfitParams) -> bool| {
+        (0..500).map(|s| sample(s, false, None)).find(|o| want(o)).expect("a seed draws it")
+    };
+    let kinds = |o: &c3d::garment::outfit::OutfitParams| o.garments.iter().map(|g| g.kind).collect::<Vec<_>>();
+    let outfits = [
+        pick(&|o| o.whole.is_none() && kinds(o) == [Kind::Tshirt, Kind::Trousers]),
+        pick(&|o| o.whole.is_none() && kinds(o) == [Kind::Top, Kind::Skirt]),
+        pick(&|o| o.whole == Some(Whole::Jumpsuit)),
+        pick(&|o| o.whole == Some(Whole::Dress)),
+    ];
+    let out = tempfile::tempdir().unwrap();
+    let mut failures = Vec::new();
+    for motion in ["walk", "run", "jump", "turn", "dance"] {
+        for outfit in &outfits {
+            let req = c3d::simulate::Request {
+                fabric: c3d::sim::Fabric::preset("cotton").unwrap(),
+                garments: Vec::new(),
+                generated: Vec::new(),
+                outfit: Some(outfit.clone()),
+                motion: c3d::human::MotionRequest::new(motion),
+                gender: Gender::Female,
+                shape: &[],
+                body_model: None,
+                collider: None,
+                frames: Some(60),
+                record_transitions: false,
+                skirt_spacing: 0.02,
+                config: c3d::sim::solver::Config::default(),
+                self_collision: true,
+                stop_if: None,
+                out: out.path(),
+            };
+            let s = c3d::simulate::run(&req, None, &mut |_, _| {}).unwrap_or_else(|e| panic!("{motion}: {e}"));
+            for (k, g) in s.garments.iter().enumerate() {
+                let deepest = s.report.quality.iter().map(|f| f.q.garments[k].deepest_inside).fold(0.0, f32::max);
+                let strain = s.report.quality.iter().map(|f| f.q.garments[k].max_strain).fold(0.0, f32::max);
+                let what = format!("{motion} {} (seed {})", g.name, outfit.seed);
+                eprintln!("{what}: deepest {:.1} mm, max strain {:.0} %", deepest * 1e3, strain * 100.0);
+                if deepest > 0.005 || strain >= 1.0 {
+                    failures.push(format!("{what}: {:.1} mm deep, max strain {:.0} %", deepest * 1e3, strain * 100.0));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{} of 30 garment runs fail:\n{}", failures.len(), failures.join("\n"));
+}
+
+/// An outer garment starts outside the inner one: in 24 sampled two-piece
+/// outfits no upper-garment vertex lies under the lower garment (behind its
+/// nearest triangle within 1 cm and over it: the rule of the solver's layer
+/// check, `inside_inner`). Before `layer::clear_of`, 12 of these 24 had up
+/// to 684 vertices (7.5 %) under it, 1 cm deep, and the dataset rejected
+/// such draws at frame 0 ("outer vertices through the inner garment").
+#[test]
+fn layered_rest_garments_start_outside_the_inner_one() {
+    use c3d::garment::outfit::sample;
+    let mut outfits = 0;
+    for seed in 0..40u64 {
+        let male = seed % 2 == 1;
+        let m = default_model(if male { Gender::Male } else { Gender::Female });
+        let params = sample(seed, male, None);
+        if params.whole.is_some() {
+            continue;
+        }
+        outfits += 1;
+        let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
+        let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
+        let built = c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap();
+        let (inner, outer) = (&built[0], &built[1]);
+        let near = c3d::measure::Inside::new(&inner.mesh.positions, &inner.mesh.faces);
+        let under = outer
+            .mesh
+            .positions
+            .iter()
+            .filter(|o| {
+                let (q, d, t) = near.closest(**o).unwrap();
+                let f = near.triangle(t);
+                let s = (**o - q).dot((f[1] - f[0]).cross(f[2] - f[0]).normalize_or_zero());
+                d < 0.01 && s < 0.0 && s * s >= 0.25 * d * d
+            })
+            .count();
+        eprintln!("seed {seed}: {} over {}: {under} vertices under it", outer.name, inner.name);
+        assert_eq!(under, 0, "seed {seed}: {under} of the {}'s vertices under the {}", outer.name, inner.name);
+    }
+    assert!(outfits >= 20, "{outfits} two-piece outfits");
+}

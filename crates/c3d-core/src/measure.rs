@@ -150,12 +150,17 @@ impl Inside {
 
     /// Distance from `q` to the nearest triangle.
     pub fn distance(&self, q: Vec3) -> f32 {
-        self.closest(q).map_or(f32::INFINITY, |(_, d)| d)
+        self.closest(q).map_or(f32::INFINITY, |(_, d, _)| d)
     }
 
-    /// The nearest point of the mesh to `q`, and its distance (`None` for
-    /// an empty mesh).
-    pub fn closest(&self, q: Vec3) -> Option<(Vec3, f32)> {
+    /// Triangle `t` (in the order of the faces given to [`Inside::new`]).
+    pub fn triangle(&self, t: usize) -> [Vec3; 3] {
+        self.tris[t]
+    }
+
+    /// The nearest point of the mesh to `q`, its distance and its triangle
+    /// (`None` for an empty mesh).
+    pub fn closest(&self, q: Vec3) -> Option<(Vec3, f32, usize)> {
         if self.tris.is_empty() {
             return None;
         }
@@ -164,7 +169,7 @@ impl Inside {
             let p = glam::Vec3A::from(q);
             p.clamp(b.min, b.max).distance_squared(p)
         };
-        let (mut best, mut point) = (f32::INFINITY, q);
+        let (mut best, mut point, mut tri) = (f32::INFINITY, q, 0);
         let mut stack = vec![(0usize, box_dist2(0))];
         while let Some((n, d2)) = stack.pop() {
             if d2 >= best {
@@ -177,7 +182,7 @@ impl Inside {
                     let c = closest_on_triangle(q, self.tris[t as usize]);
                     let d2 = q.distance_squared(c);
                     if d2 < best {
-                        (best, point) = (d2, c);
+                        (best, point, tri) = (d2, c, t as usize);
                     }
                 }
             } else {
@@ -193,7 +198,7 @@ impl Inside {
                 }
             }
         }
-        Some((point, best.sqrt()))
+        Some((point, best.sqrt(), tri))
     }
 
     /// How deep `q` is inside the body (`None` outside).

@@ -4,11 +4,13 @@
 //! Templates are built on the open body's mean shape ([`template`]); the
 //! generation steps each take a template and their sampled parameters:
 //! [`shape`] (Eq. 1), [`cut_to`], [`cut_neckline`], [`open_front`],
-//! [`resize`]. Outfit sampling ([`outfit::sample`]) draws those parameters;
+//! [`resize`], then [`layer::clear_of`] for an outer garment over an inner
+//! one. Outfit sampling ([`outfit::sample`]) draws those parameters;
 //! sewing into a jumpsuit or dress happens where the garments meet the
 //! solver (`c3d::outfit::build`), as sewing springs.
 
 pub mod cut;
+pub mod layer;
 pub mod outfit;
 pub mod remesh;
 pub mod resize;

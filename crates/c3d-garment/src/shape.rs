@@ -76,7 +76,7 @@ pub fn shape(t: &Template, shaping: impl Fn(Region) -> Option<Shaping>, body: &[
 /// may only move away.
 fn stop_at_body(q: Vec3, d: Vec3, body: &Inside) -> Vec3 {
     let len = d.length();
-    let Some((near, dist)) = body.closest(q) else { return d };
+    let Some((near, dist, _)) = body.closest(q) else { return d };
     if len == 0.0 || dist < MIN_CLEARANCE {
         return if d.dot(q - near) > 0.0 { d } else { Vec3::ZERO };
     }
