@@ -134,6 +134,11 @@ pub enum TemplateError {
     Body(String),
 }
 
+/// How far the longest sleeve ends before the wrist joint, m. Ended at the
+/// joint, the cuff sat in the corner where the hand widens, and the hand
+/// swept into it whenever the wrist turned.
+const CUFF_SHORT_OF_WRIST: f32 = 0.03;
+
 // SMPL joint indices used here.
 const PELVIS: usize = 0;
 const L_HIP: usize = 1;
@@ -186,8 +191,8 @@ pub fn template(
             let p = cut(&p, |p| hip_z + 0.02 - p.z);
             let (dl, dr) = (arm(L_WRIST, L_ELBOW), arm(R_WRIST, R_ELBOW));
             if kind == Kind::Tshirt {
-                let p = cut(&p, |p| (p - j[L_WRIST]).dot(dl));
-                cut(&p, |p| (p - j[R_WRIST]).dot(dr))
+                let p = cut(&p, |p| (p - j[L_WRIST]).dot(dl) + CUFF_SHORT_OF_WRIST);
+                cut(&p, |p| (p - j[R_WRIST]).dot(dr) + CUFF_SHORT_OF_WRIST)
             } else {
                 // Sleeveless: armholes just inside the shoulder joints.
                 let p = cut(&p, |p| (p - j[L_SHOULDER]).dot(dl) + 0.02);
