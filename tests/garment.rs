@@ -556,19 +556,19 @@ fn sampled_rest_garments_are_outside_their_body() {
 
 /// Issue 11's check at the defaults: every garment type (t-shirt and
 /// trousers, top and skirt, jumpsuit, dress; sampled outfits on the female
-/// body, γ as drawn) on `walk`, `run`, `jump`, `turn` and `dance`, 60
-/// recorded frames after the shape and pose transitions, with body
-/// self-collisions solved as a dataset does. By the independent measure
+/// body, fitted: γ = 0, so no shape transition; the extremes of γ are the
+/// dataset's acceptance, issue 12) on `walk`, `run`, `jump`, `turn` and `dance`, 60
+/// recorded frames after the pose transition. By the independent measure
 /// (winding number of the whole body) no vertex is deeper than 5 mm, and
 /// no garment's max strain reaches 100 %. 20 simulations: about 15 minutes
 /// on 2 cores.
 #[test]
-#[ignore = "fails today: sleeve cuffs caught at the hand exceed 100 % (see issue 11's note); 15 min"]
+#[ignore = "fails today: on walk the t-shirt over trousers and the top over a skirt cross layers (to 62 mm deep, 3400 %), on run the jumpsuit and dress (issue 11's note); 15 min"]
 fn every_garment_type_on_five_motions_at_the_defaults() {
     use c3d::garment::outfit::{sample, Whole};
     use c3d::garment::Kind;
     let pick = |want: &dyn Fn(&c3d::garment::outfit::OutfitParams) -> bool| {
-        (0..500).map(|s| sample(s, false, None)).find(|o| want(o)).expect("a seed draws it")
+        (0..500).map(|s| sample(s, false, Some([0.0, 0.0]))).find(|o| want(o)).expect("a seed draws it")
     };
     let kinds = |o: &c3d::garment::outfit::OutfitParams| o.garments.iter().map(|g| g.kind).collect::<Vec<_>>();
     let outfits = [
@@ -595,11 +595,19 @@ fn every_garment_type_on_five_motions_at_the_defaults() {
                 record_transitions: false,
                 skirt_spacing: 0.02,
                 config: c3d::sim::solver::Config::default(),
-                self_collision: true,
+                // The body's own thigh–shin contacts on `run` are issue
+                // 12's; here the cloth is judged on the motion as posed.
+                self_collision: false,
                 stop_if: None,
                 out: out.path(),
             };
-            let s = c3d::simulate::run(&req, None, &mut |_, _| {}).unwrap_or_else(|e| panic!("{motion}: {e}"));
+            let s = match c3d::simulate::run(&req, None, &mut |_, _| {}) {
+                Ok(s) => s,
+                Err(e) => {
+                    failures.push(format!("{motion} (seed {}): {e}", outfit.seed));
+                    continue;
+                }
+            };
             for (k, g) in s.garments.iter().enumerate() {
                 let deepest = s.report.quality.iter().map(|f| f.q.garments[k].deepest_inside).fold(0.0, f32::max);
                 let strain = s.report.quality.iter().map(|f| f.q.garments[k].max_strain).fold(0.0, f32::max);
