@@ -217,20 +217,12 @@ pub fn build(
             mesh.uvs.extend(&low.mesh.uvs);
             let uv_base = up.mesh.uvs.len() as u32;
             mesh.uv_faces.extend(low.mesh.uv_faces.iter().map(|f| f.map(|v| v + uv_base)));
-            // Each waist vertex sewn to the nearest hem vertex.
-            let sewing: Vec<(u32, u32)> = waist
-                .iter()
-                .map(|&w| {
-                    let p = low.mesh.positions[w as usize];
-                    let h = hem
-                        .iter()
-                        .min_by(|a, b| {
-                            let (pa, pb) = (up.mesh.positions[**a as usize], up.mesh.positions[**b as usize]);
-                            pa.distance_squared(p).total_cmp(&pb.distance_squared(p))
-                        })
-                        .expect("the hem has vertices");
-                    (*h, w + base)
-                })
+            // Hem and waist sewn one to one along their arc length.
+            let hem_at: Vec<Vec3> = hem.iter().map(|&v| up.mesh.positions[v as usize]).collect();
+            let waist_at: Vec<Vec3> = waist.iter().map(|&v| low.mesh.positions[v as usize]).collect();
+            let sewing: Vec<(u32, u32)> = c3d_garment::sew::sew_loops(&hem_at, &waist_at)
+                .into_iter()
+                .map(|(h, w)| (hem[h], waist[w] + base))
                 .collect();
             let mut elastic = elastic_of(up, &ends(&params.garments[0]));
             elastic.extend(elastic_of(low, &ends(&params.garments[1])));

@@ -303,6 +303,13 @@ fn a_sewn_dress_is_manifold_and_holds_both_parts() {
     let gap = d.spec.sewing.iter().map(|&(a, b)| d.mesh.positions[a as usize].distance(d.mesh.positions[b as usize]));
     let widest = gap.fold(0.0, f32::max);
     assert!(widest < 0.05, "a seam spans {widest} m");
+    // One to one: no vertex in two sewing springs (several pulled onto one
+    // point collapse the edges between them and stretch the next ones).
+    let mut ends: Vec<u32> = d.spec.sewing.iter().flat_map(|&(a, b)| [a, b]).collect();
+    ends.sort_unstable();
+    let n = ends.len();
+    ends.dedup();
+    assert_eq!(ends.len(), n, "a vertex is in two sewing springs");
 }
 
 /// Sampled outfits, shaped, cut and resized, keep no slivers: at most one

@@ -14,6 +14,7 @@ pub mod layer;
 pub mod outfit;
 pub mod remesh;
 pub mod resize;
+pub mod sew;
 pub mod shape;
 pub mod template;
 
