@@ -312,20 +312,29 @@ fn a_sewn_dress_is_manifold_and_holds_both_parts() {
     assert_eq!(ends.len(), n, "a vertex is in two sewing springs");
 }
 
+/// Sampled outfit `seed` (male for odd seeds) built on the rest body it is
+/// sized for (β = 0 plus its drawn γ): the model, the draw, that body's
+/// vertices, and the garments.
+fn sampled_on_rest_body(
+    seed: u64,
+) -> (&'static c3d::BodyModel, c3d::garment::outfit::OutfitParams, Vec<Vec3>, Vec<c3d::outfit::Built>) {
+    let male = seed % 2 == 1;
+    let m = default_model(if male { Gender::Male } else { Gender::Female });
+    let params = c3d::garment::outfit::sample(seed, male, None);
+    let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
+    let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap().vertices;
+    let built = c3d::outfit::build(m, &shape, &params, &body).unwrap();
+    (m, params, body, built)
+}
+
 /// Sampled outfits, shaped, cut and resized, keep no slivers: at most one
 /// edge in a thousand is shorter than 30 % of the garment's mean edge (cuts
 /// and necklines leave them; `c3d::garment::remesh` collapses them), and
 /// each garment stays an oriented manifold.
 #[test]
 fn sampled_outfits_have_no_slivers() {
-    use c3d::garment::outfit::sample;
     for seed in 0..12u64 {
-        let male = seed % 2 == 1;
-        let m = default_model(if male { Gender::Male } else { Gender::Female });
-        let params = sample(seed, male, None);
-        let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
-        let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
-        for g in c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap() {
+        for g in sampled_on_rest_body(seed).3 {
             let p = &g.mesh.positions;
             let edges: Vec<f32> = g
                 .mesh
@@ -538,15 +547,10 @@ fn narrowing_stops_at_the_body() {
 /// 8 of these 36 garments had up to 700 vertices inside, 3 cm deep.
 #[test]
 fn sampled_rest_garments_are_outside_their_body() {
-    use c3d::garment::outfit::sample;
     for seed in 0..24u64 {
-        let male = seed % 2 == 1;
-        let m = default_model(if male { Gender::Male } else { Gender::Female });
-        let params = sample(seed, male, None);
-        let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
-        let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
-        let inside = c3d::measure::Inside::new(&body.vertices, &m.faces);
-        for g in c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap() {
+        let (m, _, body, built) = sampled_on_rest_body(seed);
+        let inside = c3d::measure::Inside::new(&body, &m.faces);
+        for g in built {
             let deep: Vec<f32> = g.mesh.positions.iter().filter_map(|p| inside.depth(*p)).collect();
             let deepest = deep.iter().copied().fold(0.0, f32::max);
             eprintln!("seed {seed} {}: {} inside, deepest {:.1} mm", g.name, deep.len(), deepest * 1e3);
@@ -637,19 +641,13 @@ fn every_garment_type_on_five_motions_at_the_defaults() {
 /// such draws at frame 0 ("outer vertices through the inner garment").
 #[test]
 fn layered_rest_garments_start_outside_the_inner_one() {
-    use c3d::garment::outfit::sample;
     let mut outfits = 0;
     for seed in 0..40u64 {
-        let male = seed % 2 == 1;
-        let m = default_model(if male { Gender::Male } else { Gender::Female });
-        let params = sample(seed, male, None);
+        let (_, params, _, built) = sampled_on_rest_body(seed);
         if params.whole.is_some() {
             continue;
         }
         outfits += 1;
-        let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
-        let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
-        let built = c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap();
         let (inner, outer) = (&built[0], &built[1]);
         let near = c3d::measure::Inside::new(&inner.mesh.positions, &inner.mesh.faces);
         let under = outer
