@@ -530,7 +530,7 @@ fn narrowing_stops_at_the_body() {
             );
             let d = inside.distance(*a);
             worst = worst.min(d);
-            // Vertices that Eq. 1 would have taken in by 2 cm or more.
+            // Vertices that shaping moved and that now sit at the clearance.
             tight += usize::from(a.distance(*b) > 0.0 && d < MIN_CLEARANCE + 1e-3);
         }
         eprintln!("{kind:?}: {tight} vertices skin-tight, nearest {:.2} mm", worst * 1e3);

@@ -28,17 +28,17 @@ pub fn sew_loops(a: &[Vec3], b: &[Vec3]) -> Vec<(usize, usize)> {
     let a1 = a[1 % a.len()];
     let step = if fwd.distance_squared(a1) <= back.distance_squared(a1) { 1 } else { b.len() - 1 };
     let order: Vec<usize> = (0..b.len()).map(|k| (start + k * step) % b.len()).collect();
-    let fractions = |p: &mut dyn Iterator<Item = Vec3>, n: usize| {
-        let pts: Vec<Vec3> = p.collect();
-        let mut t = vec![0.0f32; n];
-        for k in 1..n {
+    // Arc length from the start, as a share of the loop's length.
+    let fractions = |pts: &[Vec3]| {
+        let mut t = vec![0.0f32; pts.len()];
+        for k in 1..pts.len() {
             t[k] = t[k - 1] + pts[k].distance(pts[k - 1]);
         }
-        let total = t[n - 1] + pts[n - 1].distance(pts[0]);
+        let total = t[pts.len() - 1] + pts[pts.len() - 1].distance(pts[0]);
         t.iter().map(|x| x / total.max(1e-12)).collect::<Vec<f32>>()
     };
-    let ta = fractions(&mut a.iter().copied(), a.len());
-    let tb = fractions(&mut order.iter().map(|&k| b[k]), b.len());
+    let ta = fractions(a);
+    let tb = fractions(&order.iter().map(|&k| b[k]).collect::<Vec<_>>());
     let mut pairs = Vec::with_capacity(a.len());
     let mut j = 0usize;
     for (i, &t) in ta.iter().enumerate() {

@@ -145,12 +145,20 @@ mod tests {
         (members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect(), layouter[handle].size)
     }
 
+    /// Asserts that WGSL struct `name` in `shader` has exactly the members
+    /// `want` (name, Rust offset) and the Rust type's `size`.
+    fn assert_layout(shader: Shader, name: &str, want: &[(&str, usize)], size: usize) {
+        let (members, wgsl_size) = wgsl_layout(shader, name);
+        let want: Vec<(String, u32)> = want.iter().map(|(n, o)| (n.to_string(), *o as u32)).collect();
+        assert_eq!(members, want, "{} {name}", shader.name);
+        assert_eq!(wgsl_size as usize, size, "{} {name}", shader.name);
+    }
+
     #[test]
     fn solver_structs_match_wgsl_layout() {
         use crate::solver::{CgParams, StepParams};
         use std::mem::{offset_of, size_of};
         for shader in [PREDICT, IMPLICIT, COLLIDE, FINALIZE] {
-            let (members, size) = wgsl_layout(shader, "StepParams");
             let want = [
                 ("gravity", offset_of!(StepParams, gravity)),
                 ("dt", offset_of!(StepParams, dt)),
@@ -167,32 +175,26 @@ mod tests {
                 ("layer_gap", offset_of!(StepParams, layer_gap)),
                 ("cloth_faces", offset_of!(StepParams, cloth_faces)),
             ];
-            let want: Vec<(String, u32)> = want.iter().map(|(n, o)| (n.to_string(), *o as u32)).collect();
-            assert_eq!(members, want, "{}", shader.name);
-            assert_eq!(size as usize, size_of::<StepParams>(), "{}", shader.name);
+            assert_layout(shader, "StepParams", &want, size_of::<StepParams>());
         }
-        let (members, size) = wgsl_layout(IMPLICIT, "CgParams");
         let want = [
-            ("iter".to_string(), offset_of!(CgParams, iter) as u32),
-            ("groups".to_string(), offset_of!(CgParams, groups) as u32),
-            ("tolerance".to_string(), offset_of!(CgParams, tolerance) as u32),
-            ("pad".to_string(), offset_of!(CgParams, pad) as u32),
+            ("iter", offset_of!(CgParams, iter)),
+            ("groups", offset_of!(CgParams, groups)),
+            ("tolerance", offset_of!(CgParams, tolerance)),
+            ("pad", offset_of!(CgParams, pad)),
         ];
-        assert_eq!(members, want);
-        assert_eq!(size as usize, size_of::<CgParams>());
+        assert_layout(IMPLICIT, "CgParams", &want, size_of::<CgParams>());
         let (members, size) = wgsl_layout(IMPLICIT, "Constraint");
         assert_eq!(members.iter().map(|m| m.1).collect::<Vec<_>>(), [0, 4, 8, 12]);
         assert_eq!(size as usize, size_of::<crate::cloth::Constraint>());
         use crate::cloth::Hinge;
-        let (members, size) = wgsl_layout(IMPLICIT, "Hinge");
         let want = [
-            ("v".to_string(), offset_of!(Hinge, v) as u32),
-            ("rest".to_string(), offset_of!(Hinge, rest) as u32),
-            ("stiffness".to_string(), offset_of!(Hinge, stiffness) as u32),
-            ("pad".to_string(), offset_of!(Hinge, pad) as u32),
+            ("v", offset_of!(Hinge, v)),
+            ("rest", offset_of!(Hinge, rest)),
+            ("stiffness", offset_of!(Hinge, stiffness)),
+            ("pad", offset_of!(Hinge, pad)),
         ];
-        assert_eq!(members, want);
-        assert_eq!(size as usize, size_of::<Hinge>());
+        assert_layout(IMPLICIT, "Hinge", &want, size_of::<Hinge>());
     }
 
     #[test]
