@@ -4,7 +4,7 @@
 //!
 //! **Slots and attempts.** A dataset of N sequences has slots 0..N. Slot s,
 //! attempt a draws everything from one seed, `mix(seed, s, a)`: gender
-//! (female:male 2:1), β uniform in [−3, 3]¹⁰, zrot uniform in [0, 2π), a
+//! (female:male 2:1), β uniform in [−3, 3]¹⁰, zrot uniform in (−π, π], a
 //! motion, an outfit. A rejected attempt is followed by attempt a + 1, so
 //! N slots give N samples; the same seed gives the same samples, in any
 //! order, on any number of machines (`--shard i/n` takes the slots with
@@ -39,7 +39,6 @@ use std::time::Instant;
 use c3d_core::body::{Gender, Theta};
 use c3d_core::glam::{Mat3, Vec3};
 use c3d_core::motion::{procedural, Motion, CHUNK_FRAMES, FPS};
-use c3d_core::TriMesh;
 use c3d_garment::outfit::{OutfitParams, Texture};
 use c3d_io::mat::MatValue;
 use c3d_sim::solver::Config;
@@ -149,6 +148,15 @@ pub enum Event<'a> {
     Skipped {
         file: &'a Path,
         reason: &'a str,
+    },
+    /// What `--resume` found: slots done (or failed) and rejected draws in
+    /// the manifest, temporary folders removed, and the bytes of a line cut
+    /// by a kill that were dropped.
+    Resumed {
+        done: usize,
+        rejected: usize,
+        temporaries: usize,
+        cut_bytes: u64,
     },
 }
 
@@ -286,7 +294,9 @@ fn draw(plan: &Plan, chunks: &[Chunk], slot: usize, attempt: u32) -> (Draw, Opti
     let mut rng = StdRng::seed_from_u64(seed);
     let gender = if rng.random_bool(2.0 / 3.0) { Gender::Female } else { Gender::Male };
     let shape: Vec<f32> = (0..10).map(|_| rng.random_range(-3.0..=3.0)).collect();
+    // Drawn in [0, 2π) and written in (−π, π], as real CLOTH3D samples are.
     let zrot = rng.random_range(0.0..std::f32::consts::TAU);
+    let zrot = if zrot > std::f32::consts::PI { zrot - std::f32::consts::TAU } else { zrot };
     let (motion, loaded, sequence, sample) = if chunks.is_empty() {
         let names = procedural::names();
         let name = names[rng.random_range(0..names.len())].to_string();
@@ -413,10 +423,8 @@ fn info_mat(d: &Draw, s: &Simulated, names: &[String]) -> Vec<(&'static str, Mat
             ("type".into(), MatValue::Char("color".into())),
             ("data".into(), MatValue::row(&c.map(f64::from))),
         ]),
-        Texture::Pattern => MatValue::Struct(vec![
-            ("type".into(), MatValue::Char("pattern".into())),
-            ("data".into(), MatValue::Double { dims: vec![0, 0], data: vec![] }),
-        ]),
+        // The image is `<Garment>.png`, mapped by the OBJ's UVs.
+        Texture::Pattern => MatValue::Struct(vec![("type".into(), MatValue::Char("pattern".into()))]),
     };
     let garments: Vec<(String, MatValue)> = names
         .iter()
@@ -431,14 +439,17 @@ fn info_mat(d: &Draw, s: &Simulated, names: &[String]) -> Vec<(&'static str, Mat
             )
         })
         .collect();
-    // A camera 4 m in front of the body (it faces −Y before zrot), at chest
-    // height, and a sun from above and behind it, as CLOTH3D's renders had.
-    let root = s.roots.first().copied().unwrap_or(Vec3::ZERO);
-    let cam = rz(d.zrot) * (root + Vec3::new(0.0, -4.0, 0.3));
+    // The kit's camera (on +X, looking along −X) placed to see the body on
+    // every frame, and a sun from above, as CLOTH3D's renders had.
+    let r = rz(d.zrot);
+    let root = r * s.roots.first().copied().unwrap_or(Vec3::ZERO);
+    let world: Vec<Vec3> =
+        s.body_cache.frames().zip(&s.roots).flat_map(|(f, t)| f.iter().map(move |p| r * (*p + *t))).collect();
+    let cam = c3d_core::camera::place(&world, root);
     vec![
         ("poses", MatValue::matrix(72, n, poses)),
         ("shape", MatValue::row(&d.shape.iter().map(|&b| b as f64).collect::<Vec<_>>())),
-        ("gender", MatValue::scalar(if d.gender == Gender::Male { 1.0 } else { 0.0 })),
+        ("gender", MatValue::int(i64::from(d.gender == Gender::Male))),
         ("trans", MatValue::matrix(3, n, trans)),
         ("zrot", MatValue::scalar(d.zrot as f64)),
         ("tightness", MatValue::row(&d.outfit.tightness.map(f64::from))),
@@ -500,8 +511,9 @@ struct GarmentInfo<'a> {
 
 const CONVENTIONS: &str = "Z up. <Garment>.pc16 frame f holds positions relative to the root joint, before zrot: \
 world = Rz(zrot) (pc16[f] + trans[:, f]). <Garment>.obj is the rest-pose garment, fitted to the garments' shape \
-(shape + tightness), relative to the root joint of the first simulated frame and rotated by zrot. poses and shape are \
-in the open body model's spaces (SMPL layout), not SMPL's.";
+(shape + tightness), relative to its rest body's root joint, before zrot (the frame of the .pc16 values). camLoc is \
+the kit's camera (on +X, looking along -X, Z up, 640 x 480, 50 mm lens on a 36 mm sensor), placed to see the body on \
+every frame. poses and shape are in the open body model's spaces (SMPL layout), not SMPL's.";
 
 /// Writes one accepted sample into `<out>/<split>/<sample>` atomically.
 fn write_sample(out: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds) -> Result<PathBuf, DatasetError> {
@@ -511,12 +523,16 @@ fn write_sample(out: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds
     let tmp = tempfile::Builder::new().prefix(".tmp-").tempdir_in(out).map_err(io_err(out))?;
     let dir = tmp.path();
     let names: Vec<String> = s.garments.iter().map(|g| g.name.clone()).collect();
-    let r = rz(d.zrot);
-    let root0 = s.body_rest_root;
     for (g, cache) in s.garments.iter().zip(&s.caches) {
-        let mesh = TriMesh { positions: g.mesh.positions.iter().map(|p| r * (*p - root0)).collect(), ..g.mesh.clone() };
-        c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &mesh)?;
+        c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &crate::outfit::at_root(&g.mesh, s.body_rest_root))?;
         cache.write(dir.join(format!("{}.pc16", g.name)))?;
+    }
+    for name in &names {
+        if params_of(&d.outfit, name).texture == Texture::Pattern {
+            let p = c3d_garment::pattern::image(d.outfit.seed, name);
+            let image = c3d_io::preview::Image { width: p.width, height: p.height, rgb: p.rgb };
+            c3d_io::preview::write_png(dir.join(format!("{name}.png")), &image)?;
+        }
     }
     let vars = info_mat(d, s, &names);
     c3d_io::mat::write_mat(dir.join("info.mat"), &vars)?;
@@ -608,6 +624,30 @@ fn read_manifest(path: &Path) -> Result<Vec<Entry>, DatasetError> {
     Ok(out)
 }
 
+/// Cuts `path` back to its last whole line (a kill can leave part of one,
+/// which the next entry would fuse with), fsyncs it, and returns how many
+/// bytes went.
+fn cut_to_last_line(path: &Path) -> Result<u64, DatasetError> {
+    if !path.exists() {
+        return Ok(0);
+    }
+    let bytes = std::fs::read(path).map_err(io_err(path))?;
+    let keep = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
+    if keep == bytes.len() {
+        return Ok(0);
+    }
+    let f = std::fs::OpenOptions::new().write(true).open(path).map_err(io_err(path))?;
+    f.set_len(keep as u64).and_then(|_| f.sync_all()).map_err(io_err(path))?;
+    Ok((bytes.len() - keep) as u64)
+}
+
+/// The manifest as `--resume` continues it: cut to its last whole line,
+/// then read.
+fn resume_manifest(path: &Path) -> Result<(Vec<Entry>, u64), DatasetError> {
+    let cut = cut_to_last_line(path)?;
+    Ok((read_manifest(path)?, cut))
+}
+
 struct Manifest {
     file: Mutex<std::fs::File>,
     path: PathBuf,
@@ -663,18 +703,29 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
                 old.shard
             )));
         }
-        // Temporary folders of a killed run.
-        for e in std::fs::read_dir(out).map_err(io_err(out))?.flatten() {
-            if e.file_name().to_string_lossy().starts_with(".tmp-") {
-                std::fs::remove_dir_all(e.path()).map_err(io_err(&e.path()))?;
-            }
-        }
     } else {
         let json = serde_json::to_string_pretty(&record).map_err(|e| DatasetError::Input(e.to_string()))?;
         std::fs::write(&record_path, json).map_err(io_err(&record_path))?;
     }
     let manifest_path = out.join("manifest.jsonl");
-    let previous = read_manifest(&manifest_path)?;
+    let (previous, cut_bytes) = resume_manifest(&manifest_path)?;
+    if non_empty {
+        // Temporary folders of a killed run.
+        let mut temporaries = 0;
+        for e in std::fs::read_dir(out).map_err(io_err(out))?.flatten() {
+            if e.file_name().to_string_lossy().starts_with(".tmp-") {
+                std::fs::remove_dir_all(e.path()).map_err(io_err(&e.path()))?;
+                temporaries += 1;
+            }
+        }
+        let count = |status: &str| previous.iter().filter(|e| e.status == status).count();
+        on(Event::Resumed {
+            done: count("done") + count("failed"),
+            rejected: count("rejected"),
+            temporaries,
+            cut_bytes,
+        });
+    }
     let file =
         std::fs::OpenOptions::new().create(true).append(true).open(&manifest_path).map_err(io_err(&manifest_path))?;
     let manifest = Manifest { file: Mutex::new(file), path: manifest_path.clone() };
@@ -873,11 +924,23 @@ fn samples_of(dir: &Path) -> Result<Vec<(String, String, PathBuf)>, DatasetError
     Ok(out)
 }
 
-fn mat_dims(v: Option<&MatValue>) -> Option<(Vec<usize>, &[f64])> {
-    match v {
-        Some(MatValue::Double { dims, data }) => Some((dims.clone(), data.as_slice())),
-        _ => None,
+fn mat_dims(v: Option<&MatValue>) -> Option<(Vec<usize>, Vec<f64>)> {
+    v.and_then(MatValue::numbers).map(|(dims, data)| (dims.to_vec(), data))
+}
+
+/// How far `b` is turned about Z from `a` (the same points, moved), by
+/// the least-squares rotation of their centred xy, and how far apart their
+/// centres are (m).
+fn turn_between(a: &[Vec3], b: &[Vec3]) -> (f32, f32) {
+    let n = a.len().max(1) as f32;
+    let (ca, cb) = (a.iter().sum::<Vec3>() / n, b.iter().sum::<Vec3>() / n);
+    let (mut cross, mut dot) = (0.0f32, 0.0f32);
+    for (p, q) in a.iter().zip(b) {
+        let (p, q) = (*p - ca, *q - cb);
+        cross += p.x * q.y - p.y * q.x;
+        dot += p.x * q.x + p.y * q.y;
     }
+    (cross.atan2(dot), ca.distance(cb))
 }
 
 /// Checks one sample folder; returns its sequence name and frame count.
@@ -911,6 +974,40 @@ fn verify_sample(dir: &Path, v: &mut Verified) -> Option<(String, usize)> {
     if !matches!(get("lights"), Some(MatValue::Struct(_))) {
         problem(&mat_path, "lights is missing or not a struct".into());
     }
+    // CLOTH3D's conventions (formats.md, "Conventions seen in real samples").
+    match get("gender") {
+        Some(MatValue::Int64 { data, .. }) if data.len() == 1 && (0..=1).contains(&data[0]) => {}
+        _ => problem(&mat_path, "gender is not an integer 0 or 1 (CLOTH3D's is int64: 0 female, 1 male)".into()),
+    }
+    let scalar = |name: &str| mat_dims(get(name)).and_then(|(_, d)| d.first().copied());
+    let zrot = scalar("zrot").unwrap_or(0.0);
+    if !(zrot > -std::f64::consts::PI && zrot <= std::f64::consts::PI) {
+        problem(&mat_path, format!("zrot {zrot} is outside (-π, π], CLOTH3D's range"));
+    }
+    let rz = rz(zrot as f32);
+    let roots: Vec<Vec3> = match mat_dims(get("trans")) {
+        Some((_, t)) if t.len() == 3 * frames => {
+            t.chunks_exact(3).map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32)).collect()
+        }
+        _ => vec![Vec3::ZERO; frames],
+    };
+    let cam = match mat_dims(get("camLoc")) {
+        Some((_, c)) if c.len() == 3 => Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32),
+        _ => Vec3::ZERO,
+    };
+    // The rest OBJ is in the PC16's frame: its first frame is the rest
+    // garment turned only by the root's heading between the rest pose and
+    // the first pose.
+    let heading = mat_dims(get("poses"))
+        .filter(|(_, p)| p.len() >= 3)
+        .map(|(_, p)| {
+            let root = Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32);
+            let turn = c3d_core::glam::Quat::from_scaled_axis(root)
+                * c3d_core::glam::Quat::from_scaled_axis(c3d_core::motion::rest_pose()[0]).inverse();
+            let front = turn * Vec3::NEG_Y;
+            front.x.atan2(-front.y)
+        })
+        .unwrap_or(0.0);
     let Some(MatValue::Struct(outfit)) = get("outfit") else {
         problem(&mat_path, "outfit is missing or not a struct".into());
         return None;
@@ -920,9 +1017,19 @@ fn verify_sample(dir: &Path, v: &mut Verified) -> Option<(String, usize)> {
         {
             problem(&mat_path, format!("outfit.{garment}.fabric is not cotton, silk, denim or leather"));
         }
-        if !matches!(g.field("texture").and_then(|t| t.field("type")), Some(MatValue::Char(t)) if t == "color" || t == "pattern")
-        {
-            problem(&mat_path, format!("outfit.{garment}.texture.type is not color or pattern"));
+        let texture = g.field("texture");
+        match texture.and_then(|t| t.field("type")) {
+            Some(MatValue::Char(t)) if t == "color" => {}
+            Some(MatValue::Char(t)) if t == "pattern" => {
+                if texture.and_then(|t| t.field("data")).is_some() {
+                    problem(&mat_path, format!("outfit.{garment}.texture is a pattern with a data field"));
+                }
+                let png = dir.join(format!("{garment}.png"));
+                if let Err(e) = c3d_io::preview::read_png(&png) {
+                    problem(&png, format!("the pattern image does not read: {}", e.kind));
+                }
+            }
+            _ => problem(&mat_path, format!("outfit.{garment}.texture.type is not color or pattern")),
         }
         v.garments += 1;
         let (obj_path, pc_path) = (dir.join(format!("{garment}.obj")), dir.join(format!("{garment}.pc16")));
@@ -956,6 +1063,44 @@ fn verify_sample(dir: &Path, v: &mut Verified) -> Option<(String, usize)> {
                     "a non-finite value {p} at frame {}, vertex {}",
                     k / cache.points().max(1),
                     k % cache.points().max(1)
+                ),
+            );
+        }
+        if mesh.uv_faces.is_empty()
+            || mesh.uvs.iter().any(|t| !(0.0..=1.0).contains(&t.x) || !(0.0..=1.0).contains(&t.y))
+        {
+            problem(&obj_path, "no per-corner UVs in [0, 1] (f v/vt), as CLOTH3D's OBJs have".into());
+        }
+        if let (true, Ok(first)) = (cache.points() == mesh.positions.len(), cache.frame(0)) {
+            let (turn, apart) = turn_between(&mesh.positions, first);
+            let off = (turn - heading + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
+            if off.abs() > 25f32.to_radians() || apart > 0.3 {
+                problem(
+                    &obj_path,
+                    format!(
+                        "not in the PC16's frame (relative to the root, before zrot): frame 0 is turned {:.0}° \
+                         and {apart:.2} m away from it, where the root's heading is {:.0}°",
+                        turn.to_degrees(),
+                        heading.to_degrees()
+                    ),
+                );
+            }
+        }
+        if let Some((f, out)) = cache.frames().zip(&roots).enumerate().find_map(|(f, (p, root))| {
+            let seen = |q: Vec3| {
+                c3d_core::camera::project(cam, rz * q).is_some_and(|(px, _)| {
+                    (0.0..c3d_core::camera::WIDTH as f32).contains(&px.x)
+                        && (0.0..c3d_core::camera::HEIGHT as f32).contains(&px.y)
+                })
+            };
+            let out = p.iter().filter(|q| !seen(**q + *root)).count() + usize::from(!seen(*root));
+            (out > 0).then_some((f, out))
+        }) {
+            problem(
+                &mat_path,
+                format!(
+                    "camLoc {cam}: the kit's camera (looking along -X) sees {out} of {garment}'s points and the root \
+                     outside its 640 × 480 frame at frame {f}"
                 ),
             );
         }
@@ -1154,6 +1299,54 @@ mod tests {
         for (bad, why) in cases {
             let got = frame_problem(&record(vec![clean.clone(), bad]), &names, &t).expect(why);
             assert!(got.starts_with("frame 7: the Tshirt: ") && got.contains(why), "{got}");
+        }
+    }
+
+    /// A manifest cut by a kill at every byte of its last line, resumed
+    /// (cut to its last whole line, the lost entry appended again, as the
+    /// rerun does) and resumed a second time, ends byte-identical to the
+    /// uninterrupted one. Before the cut, the appended entry fused with the
+    /// fragment and the second resume called the file damaged.
+    #[test]
+    fn a_manifest_cut_at_any_byte_of_its_last_line_resumes_twice_to_the_same_bytes() {
+        let entries = [
+            Entry {
+                slot: Some(0),
+                attempt: Some(0),
+                status: "rejected".into(),
+                reason: Some("x".into()),
+                ..Default::default()
+            },
+            Entry {
+                slot: Some(0),
+                attempt: Some(1),
+                status: "done".into(),
+                sample: Some("walk00000_s0".into()),
+                ..Default::default()
+            },
+        ];
+        let lines: Vec<String> = entries.iter().map(|e| serde_json::to_string(e).unwrap() + "\n").collect();
+        let whole = lines.concat();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("manifest.jsonl");
+        let start = lines[0].len();
+        for cut in start..=whole.len() {
+            std::fs::write(&path, &whole.as_bytes()[..cut]).unwrap();
+            for _ in 0..2 {
+                let before = std::fs::metadata(&path).unwrap().len();
+                let (got, dropped) = resume_manifest(&path).unwrap();
+                let kept = std::fs::metadata(&path).unwrap().len();
+                assert_eq!(kept + dropped, before, "cut at {cut}");
+                // Only whole lines survive: the first one, or both.
+                assert_eq!(kept as usize, lines[..got.len()].concat().len(), "cut at {cut}");
+                assert_eq!(got[..], entries[..got.len()], "cut at {cut}");
+                let file = std::fs::OpenOptions::new().append(true).open(&path).unwrap();
+                let m = Manifest { file: Mutex::new(file), path: path.clone() };
+                for e in &entries[got.len()..] {
+                    m.append(e).unwrap();
+                }
+            }
+            assert_eq!(std::fs::read_to_string(&path).unwrap(), whole, "cut at {cut}");
         }
     }
 }

@@ -21,9 +21,9 @@ pub fn gltf(sample: &Path, out: &Path, model: Option<&BodyModel>) -> Result<(usi
     let mat_path = sample.join("info.mat");
     let vars = c3d_io::mat::read_mat(&mat_path)?;
     let get = |name: &str| vars.iter().find(|(n, _)| n == name).map(|(_, v)| v);
-    let nums = |name: &str| match get(name) {
-        Some(MatValue::Double { dims, data }) => Ok((dims.clone(), data.clone())),
-        _ => Err(bad(&mat_path, format!("no numeric {name}"))),
+    let nums = |name: &str| match get(name).and_then(MatValue::numbers) {
+        Some((dims, data)) => Ok((dims.to_vec(), data)),
+        None => Err(bad(&mat_path, format!("no numeric {name}"))),
     };
     let (pdims, poses) = nums("poses")?;
     let (tdims, trans) = nums("trans")?;

@@ -8,6 +8,7 @@ use std::path::Path;
 use c3d_core::body::BodyModel;
 use c3d_core::glam::Vec3;
 use c3d_core::motion::rest_pose;
+use c3d_core::TriMesh;
 use c3d_garment::{template, Kind, LoopName, Template, TemplateError};
 use c3d_sim::cloth::ClothSpec;
 
@@ -123,9 +124,10 @@ pub fn build(
     let pose = |b: &[f32]| model.pose(b, &rest_pose(), Vec3::ZERO).map_err(|e| TemplateError::Body(e.to_string()));
     let mean = pose(&[])?;
     let sized = pose(garment_betas)?;
-    // The simulation's body differs from `sized` by a translation (grounding).
-    let n = target.len().min(sized.vertices.len()).max(1) as f32;
-    let shift = target.iter().zip(&sized.vertices).fold(Vec3::ZERO, |s, (a, b)| s + (*a - *b)) / n;
+    // The simulation's body differs from `sized` by a translation (grounding),
+    // bar the few vertices its self-collision solving moved: the median
+    // difference, per axis, is that translation.
+    let shift = median_offset(target, &sized.vertices);
     let mut made = Vec::new();
     for (k, g) in params.garments.iter().enumerate() {
         let mut t = template(g.kind, &mean.vertices, &model.faces, &model.parts, &mean.joints)?;
@@ -167,9 +169,6 @@ pub fn build(
             c3d_garment::remesh::mean_edge(&t.mesh.positions, &t.mesh.faces)
         };
         *t = c3d_garment::remesh::collapse_shorter_than(t, 1.1 * c3d_garment::template::SLIVER * mean);
-        for p in &mut t.mesh.positions {
-            *p += shift;
-        }
     }
     if params.whole.is_none() {
         // The upper garment is the outer one (see below): it starts outside
@@ -201,7 +200,7 @@ pub fn build(
             // Inner to outer, as the solver layers them: the lower garment
             // first, so the upper one's hem hangs over its waist.
             for (t, g) in made.iter().zip(&params.garments).rev() {
-                let mut spec = cloth_spec(t, target);
+                let mut spec = cloth_spec(t, &sized.vertices);
                 spec.elastic = elastic_of(t, &ends(g));
                 out.push(Built { name: t.kind.name().into(), mesh: t.mesh.clone(), spec, fabric: g.fabric.clone() });
             }
@@ -240,7 +239,31 @@ pub fn build(
             out.push(Built { name: name.into(), mesh, spec, fabric: params.garments[0].fabric.clone() });
         }
     }
+    // Per-corner UVs around the hips, as CLOTH3D's OBJs have; then onto the
+    // simulation's body. (Everything before is in the model's frame, so an
+    // outfit comes out the same, bar this translation, on any placement.)
+    let hips = 0.5 * (sized.joints[1] + sized.joints[2]);
+    for b in &mut out {
+        c3d_garment::uv::wrap(&mut b.mesh, hips);
+        for p in &mut b.mesh.positions {
+            *p += shift;
+        }
+    }
     Ok(out)
+}
+
+/// The per-axis median of `a[k] − b[k]`.
+fn median_offset(a: &[Vec3], b: &[Vec3]) -> Vec3 {
+    let d: Vec<Vec3> = a.iter().zip(b).map(|(p, q)| *p - *q).collect();
+    if d.is_empty() {
+        return Vec3::ZERO;
+    }
+    let median = |axis: usize| {
+        let mut v: Vec<f32> = d.iter().map(|p| p[axis]).collect();
+        let mid = v.len() / 2;
+        *v.select_nth_unstable_by(mid, f32::total_cmp).1
+    };
+    Vec3::new(median(0), median(1), median(2))
 }
 
 /// `outfit.json`: everything needed to rebuild an outfit.
@@ -335,7 +358,7 @@ pub fn sample_to(
     std::fs::create_dir_all(&parent).map_err(io)?;
     let tmp = tempfile::Builder::new().prefix(".c3d-outfit.").tempdir_in(&parent).map_err(io)?;
     for b in &built {
-        c3d_io::write_obj(tmp.path().join(format!("{}.obj", b.name)), &b.mesh)?;
+        c3d_io::write_obj(tmp.path().join(format!("{}.obj", b.name)), &at_root(&b.mesh, body.joints[0]))?;
     }
     let json = serde_json::to_string_pretty(&file).map_err(|e| fail(e.to_string()))?;
     std::fs::write(tmp.path().join("outfit.json"), json).map_err(io)?;
@@ -346,6 +369,13 @@ pub fn sample_to(
     }
     std::fs::rename(tmp.keep(), dir).map_err(io)?;
     Ok((file, built))
+}
+
+/// `mesh` in the frame every rest OBJ is written in, CLOTH3D's: relative to
+/// the root joint of the rest body it is fitted to, before zrot (the frame
+/// of the `.pc16` values).
+pub fn at_root(mesh: &TriMesh, root: Vec3) -> TriMesh {
+    TriMesh { positions: mesh.positions.iter().map(|p| *p - root).collect(), ..mesh.clone() }
 }
 
 /// Reads `<dir>/outfit.json`.

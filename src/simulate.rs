@@ -220,7 +220,9 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
     let sched = Schedule::new(motion, &from, req.shape, shape_frames, POSE_TRANSITION_FRAMES);
     let all = Motion::new(motion.name.clone(), motion.fps, sched.poses.clone(), sched.trans.clone())
         .map_err(HumanError::from)?;
-    let mut posed = model.pose_motion(req.shape, &all).map_err(|e| SimulateError::Input(e.to_string()))?;
+    // The shape transition: each frame posed with its own β (β + γ on the
+    // first, which the garments are made for, to β).
+    let mut posed = model.pose_schedule(&sched.betas, &all).map_err(|e| SimulateError::Input(e.to_string()))?;
     if req.self_collision {
         let (_, report) = c3d_core::selfcollision::SelfCollision::new(&model).solve_frames(&mut posed.frames);
         if let Some((frame, reason)) = report.first_unsolvable {
@@ -440,10 +442,13 @@ fn write_sample(out: &Path, s: &Simulated) -> Result<(), SimulateError> {
     let tmp = tempfile::Builder::new().prefix(".c3d-sample.").tempdir_in(&parent).map_err(io)?;
     let dir = tmp.path();
     for (g, cache) in garments.iter().zip(caches) {
-        c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &g.mesh)?;
+        c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &crate::outfit::at_root(&g.mesh, s.body_rest_root))?;
         cache.write(dir.join(format!("{}.pc16", g.name)))?;
     }
-    let body_mesh = TriMesh { positions: s.body_rest.clone(), faces: s.body_faces.clone(), ..Default::default() };
+    let body_mesh = crate::outfit::at_root(
+        &TriMesh { positions: s.body_rest.clone(), faces: s.body_faces.clone(), ..Default::default() },
+        s.body_rest_root,
+    );
     c3d_io::write_obj(dir.join("Body.obj"), &body_mesh)?;
     body_cache.write(dir.join("Body.pc16"))?;
     let image = preview(s);

@@ -31,5 +31,5 @@ cargo test --workspace --doc --locked
 # Independent readers: numpy decodes c3d's files as CLOTH3D users do.
 echo "== Python checks (numpy)"
 [ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/pip install --quiet --disable-pip-version-check numpy pytest scipy
+.venv/bin/pip install --quiet --disable-pip-version-check numpy pytest scipy pillow
 .venv/bin/python -m pytest -q tests/python

@@ -31,6 +31,33 @@ def obj_vertices(path):
     return np.array([line.split()[1:4] for line in open(path) if line.startswith("v ")], dtype=np.float64)
 
 
+def obj_uvs(path):
+    """The OBJ's texture coordinates and, per face, the vt index of each corner."""
+    lines = open(path).read().splitlines()
+    uvs = np.array([l.split()[1:3] for l in lines if l.startswith("vt ")], dtype=np.float64)
+    corners = [[int(c.split("/")[1]) - 1 for c in l.split()[1:]] for l in lines if l.startswith("f ")]
+    return uvs, corners
+
+
+def camera_pixels(cam_loc, points):
+    """The kit's camera: P = K [R | -R camLoc], R taking world (x, y, z) to
+    camera (y, -z, -x); 640 x 480, a 50 mm lens on a 36 mm sensor."""
+    f = 50.0 / 36.0 * 640
+    k = np.array([[f, 0, 320], [0, f, 240], [0, 0, 1]])
+    r = np.array([[0, 1, 0], [0, 0, -1], [-1, 0, 0]], dtype=np.float64)
+    p = k @ np.hstack([r, -(r @ cam_loc)[:, None]])
+    h = p @ np.vstack([points.T, np.ones(len(points))])
+    assert (h[2] > 0).all(), "everything in front of the camera"
+    return (h[:2] / h[2]).T
+
+
+def png_pixels(path):
+    from PIL import Image
+
+    with Image.open(path) as im:
+        return np.asarray(im.convert("RGB"))
+
+
 def standing_npz(path):
     n = 121  # 2 s at 60 fps
     poses = np.zeros((n, 156))
@@ -71,8 +98,12 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
         n = poses.shape[1]
         assert poses.shape == (72, 3) and trans.shape == (3, 3), (poses.shape, trans.shape)
         assert info["shape"].shape == (10,) and info["tightness"].shape == (2,)
-        assert int(info["gender"]) in (0, 1)
-        assert info["camLoc"].shape == (3,)
+        # CLOTH3D's conventions: an integer gender, zrot in (-pi, pi], and a
+        # camLoc on +X at the body's height, where the kit's camera sees it.
+        assert isinstance(info["gender"], (int, np.integer)) and int(info["gender"]) in (0, 1), type(info["gender"])
+        assert -np.pi < zrot <= np.pi
+        cam = info["camLoc"]
+        assert cam.shape == (3,) and cam[0] >= 4.3 and cam[2] == 1.0, cam
         assert info["lights"].type == "sun" and float(info["lights"].data.pwr) > 0
         # The root is upright, as AMASS's first three values say.
         assert np.allclose(poses[:3, 0], [np.pi / 2, 0, 0], atol=1e-5)
@@ -86,6 +117,18 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
             assert g.texture.type in ("color", "pattern")
             if g.texture.type == "color":
                 assert g.texture.data.shape == (3,) and ((0 <= g.texture.data) & (g.texture.data <= 1)).all()
+            else:
+                assert "data" not in g.texture._fieldnames
+                # The kit colours vertices from <Garment>.png through the UVs.
+                image = png_pixels(d / f"{name}.png")
+                uvs, corners = obj_uvs(d / f"{name}.obj")
+                h, w, _ = image.shape
+                rows = ((1 - uvs[:, 1]) * (h - 1)).round().astype(int)
+                cols = (uvs[:, 0] * (w - 1)).round().astype(int)
+                assert len(np.unique(image[rows, cols].reshape(-1, 3), axis=0)) == 2, "both colours of the print"
+            uvs, corners = obj_uvs(d / f"{name}.obj")
+            assert ((0 <= uvs) & (uvs <= 1)).all() and all(len(c) == 3 for c in corners)
+            assert max(max(c) for c in corners) < len(uvs)
             rest = obj_vertices(d / f"{name}.obj")
             pc = read_pc16(d / f"{name}.pc16")
             assert pc.shape == (n, len(rest), 3)
@@ -97,9 +140,16 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
                 assert world[:, 2].min() > -0.1 and world[:, 2].max() < 2.2, (name, f)
                 centre = (rz @ trans[:, f])[:2]
                 assert np.linalg.norm(world[:, :2].mean(axis=0) - centre) < 0.3, (name, f)
-            # The rest OBJ is relative to the root and already rotated by zrot:
-            # its front (the body faces -Y before zrot) points along Rz·(0,-1).
-            forward = rz @ np.array([0.0, -1.0, 0.0])
-            spread = rest @ forward
+                px = camera_pixels(cam, np.vstack([world, rz @ trans[:, f]]))
+                assert ((px >= 0) & (px < [640, 480])).all(), (name, f, px.min(axis=0), px.max(axis=0))
+            # The rest OBJ is in the PC16's frame (relative to the root, not
+            # rotated by zrot), and this motion stands facing -Y: frame 0 is
+            # the rest garment, barely moved.
             assert np.abs(rest.mean(axis=0)).max() < 0.6
-            assert spread.max() - spread.min() < 0.8
+            assert np.linalg.norm(rest.mean(axis=0) - pc[0].mean(axis=0)) < 0.1
+            a, b = rest[:, :2] - rest[:, :2].mean(axis=0), pc[0, :, :2] - pc[0, :, :2].mean(axis=0)
+            turn = np.arctan2((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum(), (a * b).sum())
+            assert abs(turn) < np.radians(10), np.degrees(turn)
+            # Its width runs along x and its depth along y, as in real samples.
+            extent = rest.max(axis=0) - rest.min(axis=0)
+            assert extent[0] > extent[1], extent

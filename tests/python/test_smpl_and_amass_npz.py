@@ -58,5 +58,5 @@ def test_truncated_npz_is_one_line_error(tmp_path):
     tiny_smpl(path)
     path.write_bytes(path.read_bytes()[:200])
     r = subprocess.run([C3D, "body", "--body-model", str(path), "--out", str(tmp_path / "x.obj")], capture_output=True, text=True)
-    assert r.returncode == 1 and r.stderr.count("\n") == 1 and str(path) in r.stderr, r.stderr
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and str(path) in r.stderr, r.stderr
     assert "panicked" not in r.stderr

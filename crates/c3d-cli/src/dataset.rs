@@ -144,6 +144,7 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let per_slot: Mutex<std::collections::HashMap<usize, ProgressBar>> = Mutex::default();
     let start = Instant::now();
     let (done, rejected) = (Mutex::new(0usize), Mutex::new(0usize));
+    let resumed: Mutex<Option<String>> = Mutex::default();
     // Stage totals over the accepted samples, and the time rejected draws took.
     let stages = Mutex::new((c3d::simulate::Timings::default(), 0.0f64, 0.0f64));
     let on = |e: Event| match e {
@@ -188,6 +189,16 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             }
             let _ = bars.println(format!("slot {slot} attempt {attempt} rejected: {reason}"));
         }
+        Event::Resumed { done, rejected, temporaries, cut_bytes } => {
+            let cut =
+                if cut_bytes > 0 { format!("; dropped a {cut_bytes}-byte line cut by a kill") } else { String::new() };
+            let line = format!(
+                "resumed: {done} slots already finished, {rejected} draws already rejected; removed {temporaries} \
+                 unfinished samples{cut}"
+            );
+            let _ = bars.println(&line);
+            *resumed.lock().unwrap_or_else(|p| p.into_inner()) = Some(line);
+        }
         Event::Skipped { file, reason } => {
             let _ = bars.println(format!("skipped {}: {reason}", file.display()));
         }
@@ -199,6 +210,9 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let done = done.into_inner().unwrap_or_else(|p| p.into_inner());
     let rejected = rejected.into_inner().unwrap_or_else(|p| p.into_inner());
     let secs = start.elapsed().as_secs_f64();
+    if let Some(line) = resumed.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        writeln!(w, "{line}")?;
+    }
     writeln!(
         w,
         "made {done} samples in {secs:.1} s ({:.1} samples/hour), {rejected} draws rejected and replaced",

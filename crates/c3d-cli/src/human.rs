@@ -28,6 +28,45 @@ pub struct BodyArgs {
     body_model: Option<PathBuf>,
 }
 
+/// `c3d body`'s subcommands.
+#[derive(clap::Subcommand)]
+pub enum BodyCmd {
+    /// Write a body model as an SMPL-layout pickle (v_template, shapedirs,
+    /// posedirs, J_regressor, weights, kintree_table, f as numpy arrays),
+    /// which CLOTH3D-style Python readers load with pickle.load and pose
+    /// with SMPL's LBS: the body c3d's garments were simulated on.
+    #[command(after_help = "Examples:\n  c3d body export-model --gender female --out model_f.pkl\n  \
+        python3 -c \"import pickle; m = pickle.load(open('model_f.pkl', 'rb')); print(m['v_template'].shape)\"")]
+    ExportModel {
+        /// female or male.
+        #[arg(long, default_value = "female", value_parser = parse_gender)]
+        gender: Gender,
+        /// A user's SMPL-layout .npz instead of c3d's open body.
+        #[arg(long, value_name = "FILE")]
+        body_model: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+pub fn body_cmd(cmd: BodyCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
+    match cmd {
+        BodyCmd::ExportModel { gender, body_model: path, out } => {
+            let model = body_model(gender, path.as_deref())?;
+            c3d::io::pickle::write_model_pickle(&out, &model)?;
+            writeln!(
+                w,
+                "wrote {} ({}, {} vertices, {} shape coefficients)",
+                out.display(),
+                gender.name(),
+                model.vertex_count(),
+                model.num_betas
+            )?;
+            Ok(Outcome::Success)
+        }
+    }
+}
+
 /// How to make a motion.
 #[derive(Args, Clone)]
 pub struct MotionArgs {

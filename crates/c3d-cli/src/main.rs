@@ -1,6 +1,9 @@
 //! `c3d`: a thin command line over the `c3d` library. It parses, calls the
-//! library, and prints. Errors print once as `error: <path>: <reason>` and
-//! exit 1; usage errors exit 2 (clap); a closed pipe exits 0.
+//! library, and prints. Exit codes follow ripgrep's convention: 0 success;
+//! 1 when a check finds problems (`dataset verify`, `pc16 diff`, or a
+//! `dataset generate` that ends with slots whose every draw was rejected);
+//! 2 for errors, printed once as `error: <path>: <reason>`, and usage
+//! errors (clap). A closed pipe exits 0.
 
 mod dataset;
 mod human;
@@ -15,7 +18,13 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "c3d", version, about = "CLOTH3D-style data of clothed 3D humans")]
+#[command(
+    name = "c3d",
+    version,
+    about = "CLOTH3D-style data of clothed 3D humans",
+    after_help = "Exit codes: 0 success; 1 a check found problems (dataset verify, pc16 diff, a dataset with \
+        failed slots); 2 an error (one line: error: <path>: <reason>) or a usage error."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -27,10 +36,17 @@ enum Command {
     #[command(subcommand)]
     Pc16(pc16::Pc16),
     /// Write a posed body as OBJ: rest pose, or one frame of a motion.
-    #[command(after_help = "Examples:\n  c3d body --out body.obj\n  \
+    #[command(
+        after_help = "Examples:\n  c3d body --out body.obj\n  \
         c3d body --gender male --shape 1.5,-0.5 --motion walk --frame 30 --out walk30.obj\n  \
-        c3d body --body-model SMPL_FEMALE.npz --motion 01_01.bvh --frame 10 --out smpl.obj")]
+        c3d body --body-model SMPL_FEMALE.npz --motion 01_01.bvh --frame 10 --out smpl.obj\n  \
+        c3d body export-model --gender female --out model_f.pkl",
+        args_conflicts_with_subcommands = true,
+        subcommand_negates_reqs = true
+    )]
     Body {
+        #[command(subcommand)]
+        export: Option<human::BodyCmd>,
         #[command(flatten)]
         body: human::BodyArgs,
         /// A built-in motion name, an AMASS .npz or a CMU .bvh.
@@ -41,14 +57,19 @@ enum Command {
         frame: Option<usize>,
         #[command(flatten)]
         motion_args: human::MotionArgs,
-        #[arg(long)]
-        out: PathBuf,
+        // Optional only for the derive's sake: clap requires it unless a
+        // subcommand is given.
+        #[arg(long, required = true)]
+        out: Option<PathBuf>,
     },
     /// Simulate a garment on a moving body and write a CLOTH3D-style sample.
-    #[command(after_help = "Writes <Garment>.obj (rest), <Garment>.pc16 and Body.pc16 (relative to the root joint), \
-        Body.obj, quality.json and preview.png.\nFor Blender: c3d pc16 convert Skirt.pc16 Skirt.pc2, import Skirt.obj, add a Mesh Cache modifier.\n\n\
+    #[command(
+        after_help = "Writes <Garment>.obj and Body.obj (rest, relative to the rest body's root joint: CLOTH3D's frame, \
+        the same as `c3d outfit sample` writes), <Garment>.pc16 and Body.pc16 (each frame relative to that frame's root \
+        joint), quality.json and preview.png.\nFor Blender: c3d pc16 convert Skirt.pc16 Skirt.pc2, import Skirt.obj, add a Mesh Cache modifier.\n\n\
         Examples:\n  c3d simulate --fabric denim\n  c3d simulate --fabric silk --motion dance --frames 90 --out out/silk\n  \
-        c3d simulate --garment-obj shirt.obj --collider-obj char.obj --collider-cache char.pc2 --out out/mine")]
+        c3d simulate --garment-obj shirt.obj --collider-obj char.obj --collider-cache char.pc2 --out out/mine"
+    )]
     Simulate(simulate::SimulateArgs),
     /// Garments: raw templates, and sampled outfits (shaped, cut, resized, sewn).
     #[command(subcommand)]
@@ -84,7 +105,9 @@ pub enum Outcome {
 fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {
     match cli.command {
         Command::Pc16(cmd) => pc16::run(cmd, out),
-        Command::Body { body, motion, frame, motion_args, out: path } => {
+        Command::Body { export: Some(cmd), .. } => human::body_cmd(cmd, out),
+        Command::Body { export: None, body, motion, frame, motion_args, out: path } => {
+            let path = anyhow::Context::context(path, "--out is required")?;
             human::body(&body, motion.as_deref(), frame, &motion_args, &path, out)
         }
         Command::Motion(cmd) => human::motion(cmd, out),
@@ -125,7 +148,7 @@ fn main() -> ExitCode {
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::from(1)
+            ExitCode::from(2)
         }
     }
 }

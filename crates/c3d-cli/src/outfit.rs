@@ -14,7 +14,9 @@ pub enum OutfitCmd {
     /// Sample an outfit (garments, shaping, cuts, tightness, fabrics,
     /// elastics, textures) for a seed and write its rest-pose OBJs and
     /// outfit.json, from which `c3d simulate --outfit DIR` rebuilds it.
-    #[command(after_help = "Examples:\n  c3d outfit sample --seed 7 --out out/outfit7\n  \
+    #[command(after_help = "The OBJs are relative to the root joint of the rest body they fit (shape + tightness), \
+        CLOTH3D's frame, the same as `c3d simulate` and `c3d dataset generate` write.\n\n\
+        Examples:\n  c3d outfit sample --seed 7 --out out/outfit7\n  \
         c3d outfit sample --seed 3 --gender male --shape 1,-0.5 --tightness 0.2,-0.5 --out out/o3")]
     Sample {
         #[arg(long, default_value_t = 0)]

@@ -104,7 +104,7 @@ fn convert_refuses_values_beyond_f16_and_writes_nothing() {
         .arg(&pc2)
         .arg(&pc16)
         .assert()
-        .code(1)
+        .code(2)
         .stderr(one_line_error(&pc16, "beyond f16's finite range"));
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no output or temp file left");
 }
@@ -125,7 +125,7 @@ fn diff_exit_codes_follow_tolerance() {
 
     let c = dir.path().join("c.pc2");
     write_cache(&c, 21, 3, 1.0);
-    c3d().args(["pc16", "diff"]).arg(&a).arg(&c).assert().code(1).stderr(one_line_error(&c, "vertex count mismatch"));
+    c3d().args(["pc16", "diff"]).arg(&a).arg(&c).assert().code(2).stderr(one_line_error(&c, "vertex count mismatch"));
 }
 
 #[test]
@@ -137,7 +137,7 @@ fn malformed_files_get_one_line_errors() {
     let case = |name: &str, data: &[u8], reason: &str| {
         let p: PathBuf = dir.path().join(name);
         std::fs::write(&p, data).unwrap();
-        c3d().args(["pc16", "inspect"]).arg(&p).assert().code(1).stderr(one_line_error(&p, reason));
+        c3d().args(["pc16", "inspect"]).arg(&p).assert().code(2).stderr(one_line_error(&p, reason));
     };
     case("cut.pc16", &bytes[..bytes.len() - 7], "truncated payload");
     case("short.pc16", &bytes[..10], "truncated header");
@@ -153,13 +153,13 @@ fn malformed_files_get_one_line_errors() {
     case("long.pc16", &long, "matches neither precision");
     case("a.txt", &bytes, "unknown point-cache extension");
     let missing = dir.path().join("missing.pc16");
-    c3d().args(["pc16", "inspect"]).arg(&missing).assert().code(1).stderr(one_line_error(&missing, ""));
+    c3d().args(["pc16", "inspect"]).arg(&missing).assert().code(2).stderr(one_line_error(&missing, ""));
     // Garbage of every length up to 100 bytes: errors, never panics.
     for n in 0..100 {
         let garbage: Vec<u8> = (0..n).map(|i| (i * 37 + 11) as u8).collect();
         let p = dir.path().join(format!("g{n}.pc2"));
         std::fs::write(&p, &garbage).unwrap();
-        c3d().args(["pc16", "inspect"]).arg(&p).assert().code(1).stderr(one_line_error(&p, ""));
+        c3d().args(["pc16", "inspect"]).arg(&p).assert().code(2).stderr(one_line_error(&p, ""));
     }
 }
 
@@ -231,7 +231,7 @@ fn body_and_motion_bad_input_is_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.obj");
     let fails = |args: &[&str], reason: &str| {
-        let a = c3d().args(args).arg("--out").arg(&out).assert().code(1);
+        let a = c3d().args(args).arg("--out").arg(&out).assert().code(2);
         let err = String::from_utf8(a.get_output().stderr.clone()).unwrap();
         assert!(err.lines().count() == 1 && err.starts_with("error: ") && err.contains(reason), "{err}");
     };
@@ -359,7 +359,7 @@ fn simulate_writes_a_sample_blender_can_load() {
         .args(["simulate", "--frames", "1", "--out"])
         .arg(&out)
         .assert()
-        .code(1)
+        .code(2)
         .stderr(predicate::str::contains("not empty"));
 }
 
@@ -368,7 +368,7 @@ fn simulate_bad_input_is_one_line() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("s");
     let e =
-        c3d().args(["simulate", "--fabric", "tweed", "--out"]).arg(&out).assert().code(1).get_output().stderr.clone();
+        c3d().args(["simulate", "--fabric", "tweed", "--out"]).arg(&out).assert().code(2).get_output().stderr.clone();
     let e = String::from_utf8(e).unwrap();
     assert!(e.lines().count() == 1 && e.contains("unknown fabric \"tweed\"; fabrics: cotton, denim"), "{e}");
     let toml = dir.path().join("bad.toml");
@@ -383,7 +383,7 @@ fn simulate_bad_input_is_one_line() {
         .arg("--out")
         .arg(&out)
         .assert()
-        .code(1)
+        .code(2)
         .stderr(one_line_error(&toml, "density must be positive"));
     let obj = dir.path().join("c.obj");
     std::fs::write(&obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
@@ -399,7 +399,7 @@ fn simulate_bad_input_is_one_line() {
         .arg("--out")
         .arg(&out)
         .assert()
-        .code(1)
+        .code(2)
         .get_output()
         .stderr
         .clone();
@@ -423,6 +423,24 @@ fn outfit_sample_is_deterministic_and_templates_are_written() {
     assert!(names.iter().any(|n| n.ends_with(".obj")), "{names:?}");
     for n in &names {
         assert_eq!(std::fs::read(a.join(n)).unwrap(), std::fs::read(b.join(n)).unwrap(), "{n} differs");
+    }
+    // `c3d simulate --outfit` writes the same rest garments, in the same
+    // frame (relative to the rest body's root joint), as `outfit sample`.
+    let sim = dir.path().join("sim");
+    c3d()
+        .args(["simulate", "--frames", "1", "--steps-per-frame", "2", "--outfit"])
+        .arg(&a)
+        .arg("--out")
+        .arg(&sim)
+        .assert()
+        .success();
+    for n in names.iter().filter(|n| n.ends_with(".obj")) {
+        let (x, y) = (c3d::io::read_obj(a.join(n)).unwrap(), c3d::io::read_obj(sim.join(n)).unwrap());
+        assert_eq!((x.faces.len(), x.uv_faces.len()), (y.faces.len(), y.uv_faces.len()), "{n}");
+        let off = x.positions.iter().zip(&y.positions).map(|(p, q)| p.distance(*q)).fold(0.0f32, f32::max);
+        assert!(off < 1e-5, "{n}: {off} m apart");
+        let centre = x.positions.iter().sum::<Vec3>() / x.positions.len() as f32;
+        assert!(centre.length() < 0.6, "{n}: relative to the root joint, not the world ({centre})");
     }
     c3d()
         .args(["outfit", "sample", "--tightness", "3,0", "--out"])

@@ -73,6 +73,7 @@ fn generate_verify_shard_merge_and_resume() {
     }
     c3d().args(["dataset", "verify"]).arg(&whole).assert().success().stdout(predicate::str::contains("3 samples"));
     exports_as_gltf(&whole, tmp.path());
+    verify_finds_each_break_of_cloth3d_conventions(&whole, tmp.path());
 
     // A full folder without --resume is refused, and nothing changes.
     generate(&whole, &[]).failure().stderr(predicate::str::contains("not empty; pass --resume"));
@@ -128,6 +129,34 @@ fn generate_verify_shard_merge_and_resume() {
     generate(&killed, &["--resume"]).success();
     c3d().args(["dataset", "verify"]).arg(&killed).assert().success();
     same_dataset(&whole, &killed);
+
+    // A manifest cut inside its last line (as a kill mid-write leaves it),
+    // resumed twice: the fragment is dropped and said so, the lost slot
+    // redone, and the second resume finds nothing to do. Cut mid-line, and
+    // just before the final newline (a whole JSON object without its end).
+    let text = std::fs::read(whole.join("manifest.jsonl")).unwrap();
+    let last = text[..text.len() - 1].iter().rposition(|&b| b == b'\n').map_or(0, |k| k + 1);
+    for (k, cut) in [(last + text.len()) / 2, text.len() - 1].into_iter().enumerate() {
+        let dir = tmp.path().join(format!("cut{k}"));
+        copy_dir(&whole, &dir);
+        std::fs::write(dir.join("manifest.jsonl"), &text[..cut]).unwrap();
+        let dropped = format!("dropped a {}-byte line cut by a kill", cut - last);
+        generate(&dir, &["--resume"]).success().stdout(predicate::str::contains(dropped));
+        generate(&dir, &["--resume"]).success().stdout(predicate::str::contains("made 0 samples"));
+        c3d().args(["dataset", "verify"]).arg(&dir).assert().success();
+        same_dataset(&whole, &dir);
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        if e.path().is_dir() {
+            copy_dir(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
 }
 
 /// `c3d export gltf` on one sample, read back with the `gltf` crate: the
@@ -178,6 +207,77 @@ fn exports_as_gltf(dataset: &Path, tmp: &Path) {
             .map(|(b, q)| c3d::glam::Vec3::from(*b).distance(rz * (*q + root)))
             .fold(0.0f32, f32::max);
         assert!(worst < 1e-5, "{name}: frame 0 is {worst} m off");
+    }
+}
+
+/// A sample of `dataset` copied and broken in one of CLOTH3D's conventions
+/// at a time (formats.md, "Conventions seen in real samples"): `verify`
+/// names each break and fails.
+fn verify_finds_each_break_of_cloth3d_conventions(dataset: &Path, tmp: &Path) {
+    use c3d::io::mat::MatValue;
+    let sample = ["train", "test"]
+        .iter()
+        .filter_map(|s| std::fs::read_dir(dataset.join(s)).ok())
+        .flatten()
+        .flatten()
+        .next()
+        .expect("a sample")
+        .path();
+    let vars = c3d::io::mat::read_mat(sample.join("info.mat")).unwrap();
+    let MatValue::Struct(outfit) = &vars.iter().find(|v| v.0 == "outfit").unwrap().1 else { panic!("outfit") };
+    let garment = outfit[0].0.clone();
+    type Break = Box<dyn Fn(&Path, &mut Vec<(String, MatValue)>)>;
+    let set = |vars: &mut Vec<(String, MatValue)>, name: &str, v: MatValue| {
+        vars.iter_mut().find(|x| x.0 == name).unwrap().1 = v;
+    };
+    let obj = sample.join(format!("{garment}.obj"));
+    let mesh = c3d::io::read_obj(&obj).unwrap();
+    let g = garment.clone();
+    let breaks: Vec<(&str, Break)> = vec![
+        ("gender is not an integer", Box::new(move |_, v| set(v, "gender", MatValue::scalar(0.0)))),
+        ("outside (-π, π]", Box::new(move |_, v| set(v, "zrot", MatValue::scalar(4.0)))),
+        ("the kit's camera", Box::new(move |_, v| set(v, "camLoc", MatValue::row(&[0.0, -4.0, 1.3])))),
+        ("not in the PC16's frame", {
+            let (mesh, g) = (mesh.clone(), g.clone());
+            Box::new(move |dir, _| {
+                let r = c3d::glam::Mat3::from_rotation_z(1.2);
+                let turned =
+                    c3d::TriMesh { positions: mesh.positions.iter().map(|p| r * *p).collect(), ..mesh.clone() };
+                c3d::io::write_obj(dir.join(format!("{g}.obj")), &turned).unwrap();
+            })
+        }),
+        ("no per-corner UVs", {
+            let (mesh, g) = (mesh.clone(), g.clone());
+            Box::new(move |dir, _| {
+                let bare = c3d::TriMesh { uvs: Vec::new(), uv_faces: Vec::new(), ..mesh.clone() };
+                c3d::io::write_obj(dir.join(format!("{g}.obj")), &bare).unwrap();
+            })
+        }),
+        ("the pattern image does not read", {
+            let g = g.clone();
+            Box::new(move |dir, v| {
+                let _ = std::fs::remove_file(dir.join(format!("{g}.png")));
+                let MatValue::Struct(outfit) = &mut v.iter_mut().find(|x| x.0 == "outfit").unwrap().1 else {
+                    panic!("outfit")
+                };
+                let MatValue::Struct(fields) = &mut outfit[0].1 else { panic!("garment") };
+                fields.iter_mut().find(|f| f.0 == "texture").unwrap().1 =
+                    MatValue::Struct(vec![("type".into(), MatValue::Char("pattern".into()))]);
+            })
+        }),
+    ];
+    for (k, (want, apply)) in breaks.iter().enumerate() {
+        let root = tmp.join(format!("broken{k}"));
+        let dir = root.join("train").join(sample.file_name().unwrap());
+        std::fs::create_dir_all(&dir).unwrap();
+        for f in std::fs::read_dir(&sample).unwrap().flatten() {
+            std::fs::copy(f.path(), dir.join(f.file_name())).unwrap();
+        }
+        let mut v = vars.clone();
+        apply(&dir, &mut v);
+        let named: Vec<(&str, MatValue)> = v.iter().map(|(n, x)| (n.as_str(), x.clone())).collect();
+        c3d::io::mat::write_mat(dir.join("info.mat"), &named).unwrap();
+        c3d().args(["dataset", "verify"]).arg(&root).assert().code(1).stdout(predicate::str::contains(*want));
     }
 }
 

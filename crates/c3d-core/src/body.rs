@@ -107,6 +107,8 @@ pub enum BodyError {
     NonFinitePose { joint: usize },
     #[error("invalid body model: {0}")]
     Invalid(String),
+    #[error("{shapes} shapes for {frames} frames")]
+    ShapesPerFrame { shapes: usize, frames: usize },
 }
 
 /// Sparse rows: for each row, (column, weight) pairs.
@@ -308,12 +310,39 @@ impl BodyModel {
     /// over the whole motion touches z = 0 (see `crate::motion`).
     pub fn pose_motion(&self, betas: &[f32], motion: &crate::motion::Motion) -> Result<PosedMotion, BodyError> {
         let shaped = self.shape(betas)?;
-        let root = shaped.joints[0];
+        self.pose_motion_with(motion, |_| &shaped)
+    }
+
+    /// As [`BodyModel::pose_motion`], with shape `betas[f]` on frame `f`
+    /// (a [`crate::motion::Schedule`]'s shape transition); the root joint
+    /// of each frame's shape follows `motion.trans`.
+    pub fn pose_schedule(&self, betas: &[Vec<f32>], motion: &crate::motion::Motion) -> Result<PosedMotion, BodyError> {
+        if betas.len() != motion.poses.len() {
+            return Err(BodyError::ShapesPerFrame { shapes: betas.len(), frames: motion.poses.len() });
+        }
+        // Shape each distinct β once (a schedule repeats its last one).
+        let mut shapes: Vec<Shaped> = Vec::new();
+        let mut which = Vec::with_capacity(betas.len());
+        for (f, b) in betas.iter().enumerate() {
+            if f == 0 || *b != betas[f - 1] {
+                shapes.push(self.shape(b)?);
+            }
+            which.push(shapes.len() - 1);
+        }
+        self.pose_motion_with(motion, |f| &shapes[which[f]])
+    }
+
+    fn pose_motion_with<'s>(
+        &self,
+        motion: &crate::motion::Motion,
+        shaped: impl Fn(usize) -> &'s Shaped + Sync,
+    ) -> Result<PosedMotion, BodyError> {
         let mut frames: Vec<Posed> = motion
             .poses
             .par_iter()
             .zip(&motion.trans)
-            .map(|(theta, &t)| self.pose_shaped(&shaped, theta, t - root))
+            .enumerate()
+            .map(|(f, (theta, &t))| self.pose_shaped(shaped(f), theta, t - shaped(f).joints[0]))
             .collect::<Result<_, _>>()?;
         let lowest = frames.iter().flat_map(|f| f.vertices.iter().map(|v| v.z)).fold(f32::INFINITY, f32::min);
         let lift = Vec3::new(0.0, 0.0, -lowest);
@@ -321,7 +350,7 @@ impl BodyModel {
             f.vertices.iter_mut().for_each(|v| *v += lift);
             f.joints.iter_mut().for_each(|j| *j += lift);
         });
-        let smpl_trans = motion.trans.iter().map(|&t| t - root + lift).collect();
+        let smpl_trans = motion.trans.iter().enumerate().map(|(f, &t)| t - shaped(f).joints[0] + lift).collect();
         Ok(PosedMotion { frames, smpl_trans })
     }
 }

@@ -8,6 +8,7 @@
 //! and never on each other.
 
 pub mod body;
+pub mod camera;
 pub mod geometry;
 pub mod measure;
 pub mod mesh;

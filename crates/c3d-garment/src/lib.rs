@@ -12,11 +12,13 @@
 pub mod cut;
 pub mod layer;
 pub mod outfit;
+pub mod pattern;
 pub mod remesh;
 pub mod resize;
 pub mod sew;
 pub mod shape;
 pub mod template;
+pub mod uv;
 
 pub use remesh::collapse_short_edges;
 pub use resize::{garment_betas, resize};

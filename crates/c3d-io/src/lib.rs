@@ -11,6 +11,7 @@ pub mod glb;
 pub mod mat;
 pub mod npz;
 pub mod obj;
+pub mod pickle;
 pub mod pointcache;
 pub mod preview;
 pub mod smpl;

@@ -20,6 +20,8 @@ use crate::error::{AtPath, ErrorKind, Result};
 pub enum MatValue {
     /// A double array of `dims` (column-major `data`).
     Double { dims: Vec<usize>, data: Vec<f64> },
+    /// An int64 array of `dims` (column-major `data`): CLOTH3D's `gender`.
+    Int64 { dims: Vec<usize>, data: Vec<i64> },
     /// A 1 × n character array.
     Char(String),
     /// A 1 × 1 struct, its fields in order.
@@ -32,6 +34,11 @@ impl MatValue {
         MatValue::Double { dims: vec![1, 1], data: vec![v] }
     }
 
+    /// A 1 × 1 int64.
+    pub fn int(v: i64) -> MatValue {
+        MatValue::Int64 { dims: vec![1, 1], data: vec![v] }
+    }
+
     /// A 1 × n row of doubles.
     pub fn row(v: &[f64]) -> MatValue {
         MatValue::Double { dims: vec![1, v.len()], data: v.to_vec() }
@@ -40,6 +47,15 @@ impl MatValue {
     /// A rows × cols matrix from column-major data.
     pub fn matrix(rows: usize, cols: usize, data: Vec<f64>) -> MatValue {
         MatValue::Double { dims: vec![rows, cols], data }
+    }
+
+    /// A numeric array's dimensions and values as doubles (int64 too).
+    pub fn numbers(&self) -> Option<(&[usize], Vec<f64>)> {
+        match self {
+            MatValue::Double { dims, data } => Some((dims, data.clone())),
+            MatValue::Int64 { dims, data } => Some((dims, data.iter().map(|&x| x as f64).collect())),
+            _ => None,
+        }
     }
 
     pub fn field(&self, name: &str) -> Option<&MatValue> {
@@ -67,6 +83,7 @@ const MI_UTF16: u32 = 17;
 const MX_STRUCT: u32 = 2;
 const MX_CHAR: u32 = 4;
 const MX_DOUBLE: u32 = 6;
+const MX_INT64: u32 = 14;
 /// Struct field names are stored in fixed slots of this many bytes (31
 /// characters and a NUL), MATLAB's limit.
 const FIELD_SLOT: usize = 32;
@@ -96,6 +113,12 @@ fn matrix(out: &mut Vec<u8>, name: &str, v: &MatValue) -> std::result::Result<()
             }
             (MX_DOUBLE, dims.clone())
         }
+        MatValue::Int64 { dims, data } => {
+            if dims.iter().product::<usize>() != data.len() || dims.len() < 2 {
+                return Err(ErrorKind::Format(format!("{name}: dimensions {dims:?} for {} values", data.len())));
+            }
+            (MX_INT64, dims.clone())
+        }
         MatValue::Char(s) => {
             if !s.is_ascii() {
                 return Err(ErrorKind::Format(format!("{name}: only ASCII text is written")));
@@ -115,6 +138,10 @@ fn matrix(out: &mut Vec<u8>, name: &str, v: &MatValue) -> std::result::Result<()
         MatValue::Double { data, .. } => {
             let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
             element(&mut body, MI_DOUBLE, &bytes);
+        }
+        MatValue::Int64 { data, .. } => {
+            let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
+            element(&mut body, MI_INT64, &bytes);
         }
         MatValue::Char(s) => {
             let bytes: Vec<u8> = s.encode_utf16().flat_map(|c| c.to_le_bytes()).collect();
@@ -266,7 +293,21 @@ fn parse_matrix(d: &[u8]) -> std::result::Result<(String, MatValue), ErrorKind> 
             };
             MatValue::Char(text)
         }
-        // Numeric classes: double, single, the integers.
+        MX_INT64 => {
+            let (ty, data) = r.element()?;
+            if ty != MI_INT64 || data.len() != 8 * count {
+                return Err(ErrorKind::Format(format!(
+                    "{name}: int64 array of element type {ty}, {} bytes",
+                    data.len()
+                )));
+            }
+            if complex {
+                return Err(ErrorKind::Format(format!("{name}: complex values")));
+            }
+            let data = data.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
+            MatValue::Int64 { dims, data }
+        }
+        // The other numeric classes: double, single, the integers.
         6..=15 => {
             let (ty, data) = r.element()?;
             let data = numbers(ty, data)?;
@@ -322,7 +363,8 @@ mod tests {
     fn sample() -> Vec<(&'static str, MatValue)> {
         vec![
             ("poses", MatValue::matrix(2, 3, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0])),
-            ("gender", MatValue::scalar(1.0)),
+            ("gender", MatValue::int(1)),
+            ("zrot", MatValue::scalar(1.0)),
             ("name", MatValue::Char("walk".into())),
             (
                 "outfit",

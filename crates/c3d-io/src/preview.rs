@@ -38,6 +38,7 @@ impl View {
 }
 
 /// An RGB8 image.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Image {
     pub width: u32,
     pub height: u32,
@@ -120,6 +121,24 @@ pub fn write_png(path: impl AsRef<Path>, image: &Image) -> Result<()> {
     })
 }
 
+/// Reads an 8-bit RGB or RGBA PNG (as `write_png` and pattern images are).
+pub fn read_png(path: impl AsRef<Path>) -> Result<Image> {
+    let path = path.as_ref();
+    let file = std::fs::File::open(path).map_err(|e| crate::Error::new(path, e))?;
+    let bad = |e: String| crate::Error::new(path, ErrorKind::Format(format!("PNG: {e}")));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().map_err(|e| bad(e.to_string()))?;
+    let mut buf = vec![0u8; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).map_err(|e| bad(e.to_string()))?;
+    let channels = match (info.color_type, info.bit_depth) {
+        (png::ColorType::Rgb, png::BitDepth::Eight) => 3,
+        (png::ColorType::Rgba, png::BitDepth::Eight) => 4,
+        other => return Err(bad(format!("{other:?}, not 8-bit RGB or RGBA"))),
+    };
+    buf.truncate(info.buffer_size());
+    let rgb = buf.chunks_exact(channels).flat_map(|c| [c[0], c[1], c[2]]).collect();
+    Ok(Image { width: info.width, height: info.height, rgb })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -153,5 +172,18 @@ mod tests {
         assert_eq!(px(50, 50), [255, 0, 0]);
         assert_eq!(px(20, 50), [0, 0, 255]);
         assert_eq!(px(1, 1), [255, 255, 255], "outside the fitted bounds");
+    }
+
+    #[test]
+    fn a_written_png_reads_back_and_a_cut_one_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.png");
+        let img = Image { width: 3, height: 2, rgb: (0..18).map(|k| k * 10).collect() };
+        write_png(&path, &img).unwrap();
+        assert_eq!(read_png(&path).unwrap(), img);
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+        let e = read_png(&path).unwrap_err();
+        assert!(e.to_string().contains("p.png") && e.to_string().contains("PNG"), "{e}");
     }
 }

@@ -175,7 +175,7 @@ pub struct Schedule {
 }
 
 impl Schedule {
-    /// `shape_frames` frames from `from` to `to` (both padded to the same
+    /// `shape_frames` frames from `from` to `to`, both included (padded to the same
     /// length with zeros), then `pose_frames` frames from [`rest_pose`] to the
     /// motion's first frame, then the motion with shape `to`.
     pub fn new(motion: &Motion, from: &[f32], to: &[f32], shape_frames: usize, pose_frames: usize) -> Schedule {
@@ -186,7 +186,9 @@ impl Schedule {
         let (first_pose, first_trans) = (motion.poses[0], motion.trans[0]);
         let mut s = Schedule { betas: vec![], poses: vec![], trans: vec![], recorded_from: 0 };
         for k in 0..shape_frames {
-            let a = (k + 1) as f32 / shape_frames as f32;
+            // From exactly `from` on the first frame (the garments are made
+            // for it) to exactly `to` on the last.
+            let a = if shape_frames > 1 { k as f32 / (shape_frames - 1) as f32 } else { 1.0 };
             s.betas.push(from.iter().zip(&to).map(|(f, t)| f + (t - f) * a).collect());
             s.poses.push(rest);
             s.trans.push(first_trans);
@@ -253,7 +255,10 @@ mod tests {
         let m = ramp(5, 30.0);
         let s = Schedule::new(&m, &[1.0, -1.0], &[0.0, 0.0, 0.5], 4, 3);
         assert_eq!((s.poses.len(), s.recorded_from), (12, 7));
-        assert_eq!(s.betas[0], vec![0.75, -0.75, 0.125]);
+        assert_eq!(s.betas[0], vec![1.0, -1.0, 0.0]);
+        for (got, want) in s.betas[1].iter().zip([2.0 / 3.0, -2.0 / 3.0, 0.5 / 3.0]) {
+            assert!((got - want).abs() < 1e-6, "{:?}", s.betas[1]);
+        }
         assert_eq!(s.betas[3], vec![0.0, 0.0, 0.5]);
         assert_eq!(s.poses[3], rest_pose());
         assert_eq!(s.poses[6], m.poses[0]);
