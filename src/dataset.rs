@@ -105,6 +105,61 @@ pub struct Plan {
     /// `--motions DIR`.
     pub motions: Option<PathBuf>,
     pub substeps: u32,
+    /// The user's SMPL-layout models (default: c3d's open body).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_models: Option<BodyModels>,
+}
+
+/// A pair of SMPL-layout body models, one per gender: the whole dataset
+/// (shapes, poses, self-collision, garments) is made on them.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+pub struct BodyModels {
+    pub female: PathBuf,
+    pub male: PathBuf,
+}
+
+impl BodyModels {
+    pub fn path(&self, g: Gender) -> &Path {
+        if g == Gender::Male {
+            &self.male
+        } else {
+            &self.female
+        }
+    }
+
+    /// The two `.npz` files in `dir` whose names say female and male (as
+    /// SMPL's `SMPL_FEMALE.npz` and `SMPL_MALE.npz` do), case aside.
+    pub fn in_folder(dir: &Path) -> Result<BodyModels, DatasetError> {
+        let mut female = Vec::new();
+        let mut male = Vec::new();
+        for e in std::fs::read_dir(dir).map_err(io_err(dir))?.flatten() {
+            let name = e.file_name().to_string_lossy().to_lowercase();
+            if !name.ends_with(".npz") {
+                continue;
+            }
+            if name.contains("female") {
+                female.push(e.path());
+            } else if name.contains("male") {
+                male.push(e.path());
+            }
+        }
+        female.sort();
+        male.sort();
+        match (female.as_slice(), male.as_slice()) {
+            ([f], [m]) => Ok(BodyModels { female: f.clone(), male: m.clone() }),
+            (f, m) => Err(DatasetError::Input(format!(
+                "{}: want one .npz named *female* and one named *male*, found {} and {}",
+                dir.display(),
+                f.len(),
+                m.len()
+            ))),
+        }
+    }
+
+    /// The models' names for info.json: their file names.
+    fn name(&self, g: Gender) -> String {
+        self.path(g).file_name().map_or_else(|| self.path(g).display().to_string(), |n| n.to_string_lossy().into())
+    }
 }
 
 /// How to run it.
@@ -482,7 +537,7 @@ struct InfoJson<'a> {
     slot: usize,
     attempt: u32,
     seed: u64,
-    body_model: &'static str,
+    body_model: String,
     gender: u8,
     shape: &'a [f32],
     zrot: f32,
@@ -513,7 +568,8 @@ const CONVENTIONS: &str = "Z up. <Garment>.pc16 frame f holds positions relative
 world = Rz(zrot) (pc16[f] + trans[:, f]). <Garment>.obj is the rest-pose garment, fitted to the garments' shape \
 (shape + tightness), relative to its rest body's root joint, before zrot (the frame of the .pc16 values). camLoc is \
 the kit's camera (on +X, looking along -X, Z up, 640 x 480, 50 mm lens on a 36 mm sensor), placed to see the body on \
-every frame. poses and shape are in the open body model's spaces (SMPL layout), not SMPL's.";
+every frame. poses and shape are in the spaces of the body model info.json names (c3d's open body, SMPL layout, \
+unless the dataset was made on the user's SMPL).";
 
 /// Writes one accepted sample into `<out>/<split>/<sample>` atomically.
 fn write_sample(out: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds) -> Result<PathBuf, DatasetError> {
@@ -536,8 +592,7 @@ fn write_sample(out: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds
     }
     let vars = info_mat(d, s, &names);
     c3d_io::mat::write_mat(dir.join("info.mat"), &vars)?;
-    let garment_shape =
-        c3d_garment::garment_betas(&d.shape, d.outfit.tightness, c3d_io::default_model(d.gender).beta_grows(0));
+    let garment_shape = c3d_garment::garment_betas(&d.shape, d.outfit.tightness, s.beta1_grows);
     let outfit = s
         .garments
         .iter()
@@ -563,7 +618,10 @@ fn write_sample(out: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds
         slot: d.slot,
         attempt: d.attempt,
         seed: d.seed,
-        body_model: if d.gender == Gender::Male { "c3d-open-male" } else { "c3d-open-female" },
+        body_model: match &plan.body_models {
+            Some(m) => m.name(d.gender),
+            None => (if d.gender == Gender::Male { "c3d-open-male" } else { "c3d-open-female" }).into(),
+        },
         gender: u8::from(d.gender == Gender::Male),
         shape: &d.shape,
         zrot: d.zrot,
@@ -680,6 +738,12 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
     }
     if opts.plan.frames == 0 {
         return Err(DatasetError::Input("--frames must be at least 1".into()));
+    }
+    if let Some(m) = &opts.plan.body_models {
+        // Read both up front: a bad file is one error, not eight rejections per slot.
+        for g in [Gender::Female, Gender::Male] {
+            c3d_io::read_body_model(m.path(g))?;
+        }
     }
     let record = DatasetJson { c3d_version: env!("CARGO_PKG_VERSION").into(), plan: opts.plan.clone(), shard: [i, n] };
     let record_path = out.join("dataset.json");
@@ -871,7 +935,7 @@ fn simulate_draw(
         motion,
         gender: d.gender,
         shape: &d.shape,
-        body_model: None,
+        body_model: plan.body_models.as_ref().map(|m| m.path(d.gender)),
         collider: None,
         frames: Some(plan.frames),
         record_transitions: false,

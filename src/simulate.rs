@@ -85,6 +85,9 @@ pub struct Simulated {
     /// Per garment: the recorded frames relative to the root joint.
     pub caches: Vec<c3d_io::PointCache>,
     pub body_faces: Vec<[u32; 3]>,
+    /// Whether the body model's β1 grows the body (for γ's sign; see
+    /// `c3d_garment::garment_betas`).
+    pub beta1_grows: bool,
     /// The body at the first simulated frame, and its root joint.
     pub body_rest: Vec<Vec3>,
     pub body_rest_root: Vec3,
@@ -396,6 +399,7 @@ pub fn run(
     Ok(Simulated {
         garments,
         caches,
+        beta1_grows: body.model.as_ref().is_none_or(|m| m.beta_grows(0)),
         body_rest: body.frames[0].clone(),
         body_rest_root: body.roots[0],
         body_cache,

@@ -2,6 +2,7 @@
 plain pickle and numpy load it, and SMPL's LBS written here in numpy poses
 it to the same vertices `c3d body` writes (up to the grounding
 translation c3d adds)."""
+import json
 import pickle
 import subprocess
 
@@ -73,3 +74,40 @@ def test_exported_model_poses_like_c3d_body(tmp_path):
     assert np.abs(c3d - ours - offset).max() < 1e-5, np.abs(c3d - ours - offset).max()
     # The offset is the grounding: a translation only.
     assert np.linalg.norm(offset[:2]) < 1.0
+
+
+def test_a_dataset_is_made_on_the_users_models(tmp_path):
+    """The user's models (here the open body, exported and grown 1.5x, saved
+    as SMPL's npz files) make the dataset: info.json names them, and the
+    root stands at the grown body's height, above any open body's."""
+    models = tmp_path / "models"
+    models.mkdir()
+    for gender, name in [("female", "SMPL_FEMALE.npz"), ("male", "SMPL_MALE.npz")]:
+        pkl = tmp_path / f"{gender}.pkl"
+        subprocess.run([C3D, "body", "export-model", "--gender", gender, "--out", str(pkl)], check=True,
+                       capture_output=True)
+        with open(pkl, "rb") as f:
+            m = pickle.load(f)
+        m["v_template"] = m["v_template"] * 1.5
+        m["shapedirs"] = m["shapedirs"] * 1.5
+        m["posedirs"] = m["posedirs"] * 1.5
+        m["f"] = m["f"].astype(np.int64)
+        np.savez(models / name, **m)
+    out = tmp_path / "data"
+    r = subprocess.run([C3D, "dataset", "generate", "--out", str(out), "--body-models", str(models), "--sequences", "1",
+                        "--frames", "1", "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (sample,) = [p for p in (out / "train").glob("*")] + [p for p in (out / "test").glob("*")]
+    info = json.loads((sample / "info.json").read_text())
+    assert info["body_model"] in ("SMPL_FEMALE.npz", "SMPL_MALE.npz"), info["body_model"]
+    assert info["body_model"] == ("SMPL_MALE.npz" if info["gender"] == 1 else "SMPL_FEMALE.npz")
+    # The open bodies' roots stand 0.75-1.0 m up; 1.5x grown, above 1.1 m.
+    assert info["trans"][0][2] > 1.1, info["trans"][0]
+    # A model file that is not one: a one-line error naming it.
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "SMPL_FEMALE.npz").write_bytes(b"not a zip")
+    (bad / "SMPL_MALE.npz").write_bytes(b"not a zip")
+    r = subprocess.run([C3D, "dataset", "generate", "--out", str(tmp_path / "x"), "--body-models", str(bad),
+                        "--sequences", "1", "--frames", "1", "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "SMPL_FEMALE.npz" in r.stderr, r.stderr

@@ -71,6 +71,16 @@ pub struct GenerateArgs {
     steps_per_frame: u32,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
+    /// The user's female SMPL-layout .npz (with --body-model-male): the
+    /// whole dataset is made on the user's models.
+    #[arg(long, value_name = "FILE", requires = "body_model_male", conflicts_with = "body_models")]
+    body_model_female: Option<PathBuf>,
+    #[arg(long, value_name = "FILE", requires = "body_model_female")]
+    body_model_male: Option<PathBuf>,
+    /// A folder holding both models: one .npz named *female* and one *male*
+    /// (SMPL's SMPL_FEMALE.npz and SMPL_MALE.npz).
+    #[arg(long, value_name = "DIR", conflicts_with = "body_model_male")]
+    body_models: Option<PathBuf>,
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -115,7 +125,6 @@ pub fn run(cmd: DatasetCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
 }
 
 fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
-    let gpu = crate::simulate::device(a.backend, w)?;
     let opts = Options {
         out: &a.out,
         plan: Plan {
@@ -124,12 +133,23 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             frames: a.frames as usize,
             motions: a.motions.clone(),
             substeps: a.steps_per_frame,
+            body_models: match (&a.body_model_female, &a.body_model_male, &a.body_models) {
+                (Some(f), Some(m), _) => Some(c3d::dataset::BodyModels { female: f.clone(), male: m.clone() }),
+                (_, _, Some(dir)) => Some(c3d::dataset::BodyModels::in_folder(dir)?),
+                _ => None,
+            },
         },
         shard: a.shard,
         jobs: a.jobs as usize,
         resume: a.resume,
         thresholds: Thresholds::default(),
     };
+    if let Some(m) = &opts.plan.body_models {
+        // Before the device: a bad model file is reported at once.
+        c3d::io::read_body_model(&m.female)?;
+        c3d::io::read_body_model(&m.male)?;
+    }
+    let gpu = crate::simulate::device(a.backend, w)?;
     let bars = MultiProgress::with_draw_target(if a.quiet {
         ProgressDrawTarget::hidden()
     } else {
