@@ -59,45 +59,30 @@ struct TemplateInfo {
 /// Writes `<dir>/<Garment>.obj` per template and `templates.json`
 /// (loops, regions), atomically: a temporary folder renamed into place.
 pub fn write_templates(dir: &Path, templates: &[Template]) -> Result<(), c3d_io::Error> {
-    let io = |e: std::io::Error| c3d_io::Error::new(dir, e);
-    if dir.exists() && std::fs::read_dir(dir).map_err(io)?.next().is_some() {
-        return Err(c3d_io::Error::new(
-            dir,
-            c3d_io::ErrorKind::Format("the output folder exists and is not empty".into()),
-        ));
-    }
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(io)?;
-    let tmp = tempfile::Builder::new().prefix(".c3d-templates.").tempdir_in(&parent).map_err(io)?;
-    let mut info = Vec::new();
-    for t in templates {
-        c3d_io::write_obj(tmp.path().join(format!("{}.obj", t.kind.name())), &t.mesh)?;
-        let mut regions: Vec<(c3d_garment::Region, usize)> = Vec::new();
-        for r in &t.region {
-            match regions.iter_mut().find(|(q, _)| q == r) {
-                Some(e) => e.1 += 1,
-                None => regions.push((*r, 1)),
+    c3d_io::atomic::write_dir(dir, None, c3d_io::atomic::Existing::RefuseUnlessEmpty, |tmp| {
+        let mut info = Vec::new();
+        for t in templates {
+            c3d_io::write_obj(tmp.join(format!("{}.obj", t.kind.name())), &t.mesh)?;
+            let mut regions: Vec<(c3d_garment::Region, usize)> = Vec::new();
+            for r in &t.region {
+                match regions.iter_mut().find(|(q, _)| q == r) {
+                    Some(e) => e.1 += 1,
+                    None => regions.push((*r, 1)),
+                }
             }
+            info.push(TemplateInfo {
+                garment: t.kind.name(),
+                vertices: t.mesh.positions.len(),
+                faces: t.mesh.faces.len(),
+                loops: t.loops.iter().map(|(n, l)| (*n, l.len())).collect(),
+                regions,
+            });
         }
-        info.push(TemplateInfo {
-            garment: t.kind.name(),
-            vertices: t.mesh.positions.len(),
-            faces: t.mesh.faces.len(),
-            loops: t.loops.iter().map(|(n, l)| (*n, l.len())).collect(),
-            regions,
-        });
-    }
-    let json = serde_json::to_string_pretty(&info)
-        .map_err(|e| c3d_io::Error::new(dir, c3d_io::ErrorKind::Format(e.to_string())))?;
-    std::fs::write(tmp.path().join("templates.json"), json).map_err(io)?;
-    if dir.exists() {
-        std::fs::remove_dir(dir).map_err(io)?;
-    }
-    std::fs::rename(tmp.keep(), dir).map_err(io)?;
-    Ok(())
+        let json = serde_json::to_string_pretty(&info)
+            .map_err(|e| c3d_io::Error::new(dir, c3d_io::ErrorKind::Format(e.to_string())))?;
+        std::fs::write(tmp.join("templates.json"), json).map_err(|e| c3d_io::Error::new(dir, e))?;
+        Ok(())
+    })
 }
 
 /// One garment ready for the solver, in the coordinates of the body it was
@@ -347,27 +332,15 @@ pub fn sample_to(
         outfit: params,
         fabrics,
     };
-    let io = |e: std::io::Error| c3d_io::Error::new(dir, e);
-    if dir.exists() && std::fs::read_dir(dir).map_err(io)?.next().is_some() {
-        return Err(fail("the output folder exists and is not empty".into()));
-    }
-    let parent = match dir.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(io)?;
-    let tmp = tempfile::Builder::new().prefix(".c3d-outfit.").tempdir_in(&parent).map_err(io)?;
-    for b in &built {
-        c3d_io::write_obj(tmp.path().join(format!("{}.obj", b.name)), &at_root(&b.mesh, body.joints[0]))?;
-    }
-    let json = serde_json::to_string_pretty(&file).map_err(|e| fail(e.to_string()))?;
-    std::fs::write(tmp.path().join("outfit.json"), json).map_err(io)?;
-    let shown: Vec<_> = built.iter().map(|b| &b.mesh).zip(colours).collect();
-    c3d_io::preview::write_png(tmp.path().join("preview.png"), &preview(&model.faces, &body.vertices, &shown))?;
-    if dir.exists() {
-        std::fs::remove_dir(dir).map_err(io)?;
-    }
-    std::fs::rename(tmp.keep(), dir).map_err(io)?;
+    c3d_io::atomic::write_dir(dir, None, c3d_io::atomic::Existing::RefuseUnlessEmpty, |tmp| {
+        for b in &built {
+            c3d_io::write_obj(tmp.join(format!("{}.obj", b.name)), &at_root(&b.mesh, body.joints[0]))?;
+        }
+        let json = serde_json::to_string_pretty(&file).map_err(|e| fail(e.to_string()))?;
+        std::fs::write(tmp.join("outfit.json"), json).map_err(|e| c3d_io::Error::new(dir, e))?;
+        let shown: Vec<_> = built.iter().map(|b| &b.mesh).zip(colours).collect();
+        c3d_io::preview::write_png(tmp.join("preview.png"), &preview(&model.faces, &body.vertices, &shown))
+    })?;
     Ok((file, built))
 }
 

@@ -6,7 +6,7 @@
 //! are recorded. Garment and body caches hold positions relative to the root
 //! joint (world = value + root path), so they stay inside f16's safe range.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use c3d_core::body::{BodyModel, Gender};
@@ -38,20 +38,23 @@ impl Garment {
     }
 }
 
+/// What the body wears.
+#[derive(Clone, Debug)]
+pub enum Dressing {
+    /// The built-in tube skirt of `fabric`, its vertices `spacing` apart.
+    Skirt { fabric: Fabric, spacing: f32 },
+    /// Templates of `kinds` made on the body at frame 0 (of `fabric`, a
+    /// lower garment's waist held to the body), then `meshes`; all inner
+    /// to outer, simulated together, each kept outside the one before it.
+    Garments { kinds: Vec<c3d_garment::Kind>, fabric: Fabric, meshes: Vec<Garment> },
+    /// A sampled outfit, each garment of its own fabric: the body runs the
+    /// shape transition from β + γ to β, then the pose transition.
+    Outfit(c3d_garment::outfit::OutfitParams),
+}
+
 /// What to simulate.
 pub struct Request<'a> {
-    /// The fabric of the built-in skirt. (With several garments the solver
-    /// takes damping, drag and friction from the outermost one's fabric.)
-    pub fabric: Fabric,
-    /// The garments, inner to outer (they are simulated together, each kept
-    /// outside the one before it); empty uses the built-in skirt.
-    pub garments: Vec<Garment>,
-    /// Generated garments (templates on the body at frame 0), inner to
-    /// outer, simulated inside `garments`.
-    pub generated: Vec<c3d_garment::Kind>,
-    /// A sampled outfit (replaces `generated` and `garments`): the body runs
-    /// the shape transition from β + γ to β, then the pose transition.
-    pub outfit: Option<c3d_garment::outfit::OutfitParams>,
+    pub dressing: Dressing,
     pub motion: MotionRequest<'a>,
     pub gender: Gender,
     pub shape: &'a [f32],
@@ -64,8 +67,6 @@ pub struct Request<'a> {
     /// simulated frame), so that a run can be replayed frame for frame,
     /// e.g. in Blender over the written Body.pc16.
     pub record_transitions: bool,
-    /// Vertex spacing of the built-in skirt, m.
-    pub skirt_spacing: f32,
     pub config: Config,
     /// Solve body self-collisions on every frame (unsolvable: `Rejected`).
     pub self_collision: bool,
@@ -210,15 +211,15 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
     let model = human::body_model(req.gender, req.body_model)?.into_owned();
     if req.shape.len() > model.num_betas {
         return Err(SimulateError::Input(format!(
-            "--shape: {} values, but the body model has {} shape coefficients",
+            "shape: {} values, but the body model has {} shape coefficients",
             req.shape.len(),
             model.num_betas
         )));
     }
     let motion = motion.expect("a motion without a collider");
-    let (from, shape_frames) = match &req.outfit {
-        Some(o) => (garment_shape(req, &model, o), c3d_core::motion::SHAPE_TRANSITION_FRAMES),
-        None => (req.shape.to_vec(), 0),
+    let (from, shape_frames) = match &req.dressing {
+        Dressing::Outfit(o) => (garment_shape(req, &model, o), c3d_core::motion::SHAPE_TRANSITION_FRAMES),
+        _ => (req.shape.to_vec(), 0),
     };
     let sched = Schedule::new(motion, &from, req.shape, shape_frames, POSE_TRANSITION_FRAMES);
     let all = Motion::new(motion.name.clone(), motion.fps, sched.poses.clone(), sched.trans.clone())
@@ -272,43 +273,50 @@ pub fn run(
     let motion = if req.collider.is_none() { Some(human::load_motion(&req.motion)?) } else { None };
     let body = body_frames(req, motion.as_ref())?;
     let t_body = start.elapsed().as_secs_f64();
-    let mut generated = Vec::new();
-    if let Some(o) = &req.outfit {
-        let Some(model) = &body.model else {
-            return Err(SimulateError::Input("--outfit needs the body model, not --collider-obj".into()));
-        };
-        let built = crate::outfit::build(model, &garment_shape(req, model, o), o, &body.frames[0])
-            .map_err(|e| SimulateError::Input(format!("outfit: {e}")))?;
-        for b in built {
-            let fabric = Fabric::preset(&b.fabric).map_err(|e| SimulateError::Input(e.to_string()))?;
-            generated.push(Garment { name: b.name, mesh: b.mesh, spec: b.spec, fabric });
+    let model = body.model.as_ref();
+    let garments = match &req.dressing {
+        Dressing::Outfit(o) => {
+            let Some(model) = model else {
+                return Err(SimulateError::Input("an outfit needs the body model, not a collider mesh".into()));
+            };
+            let built = crate::outfit::build(model, &garment_shape(req, model, o), o, &body.frames[0])
+                .map_err(|e| SimulateError::Input(format!("outfit: {e}")))?;
+            let mut out = Vec::new();
+            for b in built {
+                let fabric = Fabric::preset(&b.fabric).map_err(|e| SimulateError::Input(e.to_string()))?;
+                out.push(Garment { name: b.name, mesh: b.mesh, spec: b.spec, fabric });
+            }
+            out
         }
-    }
-    for &kind in &req.generated {
-        let Some(model) = &body.model else {
-            return Err(SimulateError::Input(
-                "--collider-obj needs --garment-obj (generated garments fit the body model)".into(),
-            ));
-        };
-        let t = crate::outfit::template_on(model, &body.frames[0], kind)
-            .map_err(|e| SimulateError::Input(format!("{}: {e}", kind.name())))?;
-        let spec = crate::outfit::cloth_spec(&t, &body.frames[0]);
-        generated.push(Garment { name: kind.name().into(), mesh: t.mesh, spec, fabric: req.fabric.clone() });
-    }
-    let garments = if !generated.is_empty() {
-        generated.extend(req.garments.iter().cloned());
-        generated
-    } else if req.garments.is_empty() {
-        let Some(model) = &body.model else {
-            return Err(SimulateError::Input(
-                "--collider-obj needs --garment-obj (the built-in skirt fits the body model)".into(),
-            ));
-        };
-        let s = crate::standin::skirt(model, &body.frames[0], body.roots[0], 0.42, req.skirt_spacing, 0.02);
-        let spec = ClothSpec { elastic: s.elastic, attach: s.attach, ..Default::default() };
-        vec![Garment { name: "Skirt".into(), mesh: s.mesh, spec, fabric: req.fabric.clone() }]
-    } else {
-        req.garments.clone()
+        Dressing::Garments { kinds, fabric, meshes } => {
+            let mut out = Vec::new();
+            for &kind in kinds {
+                let Some(model) = model else {
+                    return Err(SimulateError::Input(
+                        "a collider mesh needs garments given as meshes (generated garments fit the body model)".into(),
+                    ));
+                };
+                let t = crate::outfit::template_on(model, &body.frames[0], kind)
+                    .map_err(|e| SimulateError::Input(format!("{}: {e}", kind.name())))?;
+                let spec = crate::outfit::cloth_spec(&t, &body.frames[0]);
+                out.push(Garment { name: kind.name().into(), mesh: t.mesh, spec, fabric: fabric.clone() });
+            }
+            out.extend(meshes.iter().cloned());
+            if out.is_empty() {
+                return Err(SimulateError::Input("no garments to simulate".into()));
+            }
+            out
+        }
+        Dressing::Skirt { fabric, spacing } => {
+            let Some(model) = model else {
+                return Err(SimulateError::Input(
+                    "a collider mesh needs garments given as meshes (the built-in skirt fits the body model)".into(),
+                ));
+            };
+            let s = crate::standin::skirt(model, &body.frames[0], body.roots[0], 0.42, *spacing, 0.02);
+            let spec = ClothSpec { elastic: s.elastic, attach: s.attach, ..Default::default() };
+            vec![Garment { name: "Skirt".into(), mesh: s.mesh, spec, fabric: fabric.clone() }]
+        }
     };
     let mut names = std::collections::HashSet::new();
     if let Some(g) = garments.iter().find(|g| {
@@ -323,7 +331,8 @@ pub fn run(
     let ranges: Vec<std::ops::Range<usize>> =
         cloth.parts.iter().map(|&(first, count)| first as usize..(first + count) as usize).collect();
     let body_vertices = body.frames[0].len();
-    let outer = garments.last().map_or(&req.fabric, |g| &g.fabric).clone();
+    let outer = garments.last().expect("at least one garment").fabric.clone();
+    let outer_fabric = outer.clone();
     let mut solver = Solver::new(gpu, cloth, outer, req.config.clone(), &body.faces, body_vertices);
     if let Some(model) = &body.model {
         solver.set_body_parts(&model.parts);
@@ -392,7 +401,7 @@ pub fn run(
         frames_recorded: recorded,
         substeps_per_frame: req.config.substeps,
         seconds: start.elapsed().as_secs_f64(),
-        fabric: req.fabric.clone(),
+        fabric: outer_fabric,
         quality,
     };
     let recorded_frames = body.recorded_from..body.recorded_from + recorded;
@@ -434,35 +443,20 @@ pub fn preview(s: &Simulated) -> c3d_io::preview::Image {
 
 fn write_sample(out: &Path, s: &Simulated) -> Result<(), SimulateError> {
     let (garments, caches, body_cache, report) = (&s.garments, &s.caches, &s.body_cache, &s.report);
-    let io = |e: std::io::Error| SimulateError::File(c3d_io::Error::new(out, e));
-    if out.exists() && std::fs::read_dir(out).map_err(io)?.next().is_some() {
-        return Err(SimulateError::Input(format!("{}: the output folder exists and is not empty", out.display())));
-    }
-    let parent = match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&parent).map_err(io)?;
-    let tmp = tempfile::Builder::new().prefix(".c3d-sample.").tempdir_in(&parent).map_err(io)?;
-    let dir = tmp.path();
-    for (g, cache) in garments.iter().zip(caches) {
-        c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &crate::outfit::at_root(&g.mesh, s.body_rest_root))?;
-        cache.write(dir.join(format!("{}.pc16", g.name)))?;
-    }
-    let body_mesh = crate::outfit::at_root(
-        &TriMesh { positions: s.body_rest.clone(), faces: s.body_faces.clone(), ..Default::default() },
-        s.body_rest_root,
-    );
-    c3d_io::write_obj(dir.join("Body.obj"), &body_mesh)?;
-    body_cache.write(dir.join("Body.pc16"))?;
-    let image = preview(s);
-    c3d_io::preview::write_png(dir.join("preview.png"), &image)?;
-    let json = serde_json::to_string_pretty(report).map_err(|e| SimulateError::Input(e.to_string()))?;
-    std::fs::write(dir.join("quality.json"), json).map_err(io)?;
-    if out.exists() {
-        std::fs::remove_dir(out).map_err(io)?;
-    }
-    let kept = tmp.keep();
-    std::fs::rename(&kept, out).map_err(io)?;
-    Ok(())
+    c3d_io::atomic::write_dir(out, None, c3d_io::atomic::Existing::RefuseUnlessEmpty, |dir| {
+        for (g, cache) in garments.iter().zip(caches) {
+            c3d_io::write_obj(dir.join(format!("{}.obj", g.name)), &crate::outfit::at_root(&g.mesh, s.body_rest_root))?;
+            cache.write(dir.join(format!("{}.pc16", g.name)))?;
+        }
+        let body_mesh = crate::outfit::at_root(
+            &TriMesh { positions: s.body_rest.clone(), faces: s.body_faces.clone(), ..Default::default() },
+            s.body_rest_root,
+        );
+        c3d_io::write_obj(dir.join("Body.obj"), &body_mesh)?;
+        body_cache.write(dir.join("Body.pc16"))?;
+        c3d_io::preview::write_png(dir.join("preview.png"), &preview(s))?;
+        let json = serde_json::to_string_pretty(report).map_err(|e| SimulateError::Input(e.to_string()))?;
+        std::fs::write(dir.join("quality.json"), json).map_err(|e| c3d_io::Error::new(dir, e))?;
+        Ok(())
+    })
 }

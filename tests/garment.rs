@@ -593,10 +593,7 @@ fn every_garment_type_on_five_motions_at_the_defaults() {
     for motion in ["walk", "run", "jump", "turn", "dance"] {
         for outfit in &outfits {
             let req = c3d::simulate::Request {
-                fabric: c3d::sim::Fabric::preset("cotton").unwrap(),
-                garments: Vec::new(),
-                generated: Vec::new(),
-                outfit: Some(outfit.clone()),
+                dressing: c3d::simulate::Dressing::Outfit(outfit.clone()),
                 motion: c3d::human::MotionRequest::new(motion),
                 gender: Gender::Female,
                 shape: &[],
@@ -604,7 +601,6 @@ fn every_garment_type_on_five_motions_at_the_defaults() {
                 collider: None,
                 frames: Some(60),
                 record_transitions: false,
-                skirt_spacing: 0.02,
                 config: c3d::sim::solver::Config::default(),
                 // The body's own thigh–shin contacts on `run` are issue
                 // 12's; here the cloth is judged on the motion as posed.

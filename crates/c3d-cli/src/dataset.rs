@@ -225,8 +225,15 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     };
     let added = c3d::dataset::generate(&opts, gpu.as_ref(), &on);
     total.finish_and_clear();
-    let added = added?;
-    let failed = added.iter().filter(|e| e.status == "failed").count();
+    // The library names its fields; here they become flags.
+    let added = added.map_err(|e| match e {
+        c3d::dataset::DatasetError::NotEmpty(p) => {
+            anyhow::anyhow!("{}: the output folder is not empty; pass --resume to continue the run in it", p.display())
+        }
+        c3d::dataset::DatasetError::OtherSettings(what) => anyhow::anyhow!("{what}; --resume needs the same ones"),
+        e => e.into(),
+    })?;
+    let failed = added.iter().filter(|e| e.status == c3d::dataset::Status::Failed).count();
     let done = done.into_inner().unwrap_or_else(|p| p.into_inner());
     let rejected = rejected.into_inner().unwrap_or_else(|p| p.into_inner());
     let secs = start.elapsed().as_secs_f64();

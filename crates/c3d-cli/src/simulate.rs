@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use c3d::sim::{Config, Fabric, Gpu};
+use c3d::simulate::Dressing;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -50,7 +51,7 @@ pub struct SimulateArgs {
     #[command(flatten)]
     body: BodyArgs,
     /// Replace the body by this mesh (topology) ...
-    #[arg(long, value_name = "FILE.obj", requires = "collider_cache")]
+    #[arg(long, value_name = "FILE.obj", requires_all = ["collider_cache", "garment_obj"], conflicts_with_all = ["outfit", "garment"])]
     collider_obj: Option<PathBuf>,
     /// ... animated by this point cache (same vertex count and order).
     #[arg(long, value_name = "FILE.pc2", requires = "collider_obj")]
@@ -136,10 +137,13 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let req = c3d::simulate::Request {
         self_collision: false,
         stop_if: None,
-        fabric,
-        garments,
-        generated: a.garment.iter().map(|&k| k.into()).collect(),
-        outfit: outfit.as_ref().map(|o| o.outfit.clone()),
+        dressing: match &outfit {
+            Some(o) => Dressing::Outfit(o.outfit.clone()),
+            None if garments.is_empty() && a.garment.is_empty() => Dressing::Skirt { fabric, spacing: a.skirt_spacing },
+            None => {
+                Dressing::Garments { kinds: a.garment.iter().map(|&k| k.into()).collect(), fabric, meshes: garments }
+            }
+        },
         motion: a.motion_args.request(&a.motion),
         gender,
         shape: &shape,
@@ -147,7 +151,6 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         collider: a.collider_obj.as_deref().zip(a.collider_cache.as_deref()),
         frames: a.frames,
         record_transitions: a.record_transitions,
-        skirt_spacing: a.skirt_spacing,
         config: Config {
             substeps: a.steps_per_frame,
             cg_iterations: a.cg_iterations,
