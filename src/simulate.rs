@@ -188,7 +188,13 @@ struct BodyFrames {
     model: Option<BodyModel>,
 }
 
-fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, SimulateError> {
+/// Poses `req`'s body through the transitions and the motion, solving its
+/// self-collisions when asked, without cloth: `Rejected` when that fails.
+pub fn pose_body(req: &Request) -> Result<(), SimulateError> {
+    body_frames(req).map(|_| ())
+}
+
+fn body_frames(req: &Request) -> Result<BodyFrames, SimulateError> {
     if let Some((obj, cache)) = req.collider {
         let mesh = c3d_io::read_obj(obj)?;
         let pc = c3d_io::PointCache::read(cache)?;
@@ -216,7 +222,14 @@ fn body_frames(req: &Request, motion: Option<&Motion>) -> Result<BodyFrames, Sim
             model.num_betas
         )));
     }
-    let motion = motion.expect("a motion without a collider");
+    // A built-in motion is fitted to the body: arms held clear of a wide
+    // torso, crouches no deeper than thick legs allow.
+    let mut wanted = req.motion.clone();
+    if wanted.loaded.is_none() && c3d_core::motion::procedural::names().contains(&wanted.source) {
+        wanted.params.fit =
+            c3d_core::motion::procedural::fit(&model, req.shape).map_err(|e| SimulateError::Input(e.to_string()))?;
+    }
+    let motion = &human::load_motion(&wanted)?;
     let (from, shape_frames) = match &req.dressing {
         Dressing::Outfit(o) => (garment_shape(req, &model, o), c3d_core::motion::SHAPE_TRANSITION_FRAMES),
         _ => (req.shape.to_vec(), 0),
@@ -270,8 +283,7 @@ pub fn run(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Simulated, SimulateError> {
     let start = Instant::now();
-    let motion = if req.collider.is_none() { Some(human::load_motion(&req.motion)?) } else { None };
-    let body = body_frames(req, motion.as_ref())?;
+    let body = body_frames(req)?;
     let t_body = start.elapsed().as_secs_f64();
     let model = body.model.as_ref();
     let garments = match &req.dressing {

@@ -264,3 +264,41 @@ fn pseudo_normals_agree_with_the_winding_number_on_the_body() {
     eprintln!("{disagree} of {checked} points disagree");
     assert!(disagree * 200 <= checked, "{disagree} of {checked} points disagree");
 }
+
+/// Issue 12's first goal, for the body stage alone (no cloth): over 48
+/// slots of a default dataset, the draws the body stage rejects (an
+/// unsolvable self-collision) and the motions they take with them.
+#[test]
+fn the_body_stage_keeps_the_drawn_motion_mix() {
+    let plan = c3d::dataset::Plan {
+        seed: 0,
+        sequences: 48,
+        frames: 300,
+        motions: None,
+        substeps: c3d::sim::solver::Config::default().substeps,
+        body_models: None,
+    };
+    let mut by_motion: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
+    let mut reasons = Vec::new();
+    for slot in 0..plan.sequences {
+        let (motion, rejected) = c3d::dataset::body_stage(&plan, slot, 0).unwrap();
+        let e = by_motion.entry(motion.clone()).or_default();
+        e.0 += 1;
+        if let Some(r) = rejected {
+            e.1 += 1;
+            reasons.push(format!("slot {slot} {motion}: {r}"));
+        }
+    }
+    let rejected: usize = by_motion.values().map(|v| v.1).sum();
+    eprintln!(
+        "body stage: {rejected} of {} draws rejected; by motion (drawn, rejected): {by_motion:?}",
+        plan.sequences
+    );
+    for r in &reasons {
+        eprintln!("  {r}");
+    }
+    assert!(rejected * 10 <= plan.sequences, "{rejected} of {} rejected: {reasons:#?}", plan.sequences);
+    for (m, (drawn, rej)) in &by_motion {
+        assert!(rej * 5 <= *drawn, "{m}: {rej} of {drawn} rejected");
+    }
+}

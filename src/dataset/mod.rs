@@ -398,26 +398,31 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
     Ok(added.into_inner().unwrap_or_else(|p| p.into_inner()))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn simulate_draw(
-    d: &Draw,
+/// The simulation request of draw `d`.
+fn request<'a>(
+    d: &'a Draw,
     loaded: Option<Motion>,
-    plan: &Plan,
-    thresholds: &Thresholds,
-    out: &Path,
-    gpu: Option<&Gpu>,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<Simulated, SimulateError> {
+    plan: &'a Plan,
+    stop_if: Option<crate::simulate::StopIf<'a>>,
+    out: &'a Path,
+) -> Request<'a> {
     let (source, params) = match &d.motion {
-        MotionSource::Builtin { name, speed, amplitude, seed, seconds } => {
-            (name.clone(), procedural::Params { speed: *speed, amplitude: *amplitude, seed: *seed, seconds: *seconds })
-        }
-        MotionSource::File { file, .. } => (file.clone(), procedural::Params::default()),
+        MotionSource::Builtin { name, speed, amplitude, seed, seconds } => (
+            name.as_str(),
+            procedural::Params {
+                speed: *speed,
+                amplitude: *amplitude,
+                seed: *seed,
+                seconds: *seconds,
+                ..Default::default()
+            },
+        ),
+        MotionSource::File { file, .. } => (file.as_str(), procedural::Params::default()),
     };
-    let mut motion = MotionRequest::new(&source);
+    let mut motion = MotionRequest::new(source);
     motion.params = params;
     motion.loaded = loaded;
-    let req = Request {
+    Request {
         dressing: Dressing::Outfit(d.outfit.clone()),
         motion,
         gender: d.gender,
@@ -428,8 +433,40 @@ fn simulate_draw(
         record_transitions: false,
         config: Config { substeps: plan.substeps, ..Default::default() },
         self_collision: true,
-        stop_if: Some(&|q, counts| frame_problem(q, counts, thresholds)),
+        stop_if,
         out,
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn simulate_draw(
+    d: &Draw,
+    loaded: Option<Motion>,
+    plan: &Plan,
+    thresholds: &Thresholds,
+    out: &Path,
+    gpu: Option<&Gpu>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Simulated, SimulateError> {
+    let stop: crate::simulate::StopIf = &|q, counts| frame_problem(q, counts, thresholds);
+    crate::simulate::run(&request(d, loaded, plan, Some(stop), out), gpu, progress)
+}
+
+/// The body stage of slot `slot`, attempt `attempt` alone (built-in
+/// motions): its draw, posed through the transitions and the motion with
+/// body self-collisions solved, no cloth. Returns the draw's motion name
+/// and, when the body stage rejects it, why. For measuring how much of
+/// the motion mix rejection keeps, cheaply.
+pub fn body_stage(plan: &Plan, slot: usize, attempt: u32) -> Result<(String, Option<String>), DatasetError> {
+    let (d, loaded) = draw(plan, &[], slot, attempt);
+    let name = match &d.motion {
+        MotionSource::Builtin { name, .. } => name.clone(),
+        MotionSource::File { file, .. } => file.clone(),
     };
-    crate::simulate::run(&req, gpu, progress)
+    let out = Path::new(".");
+    match crate::simulate::pose_body(&request(&d, loaded, plan, None, out)) {
+        Ok(()) => Ok((name, None)),
+        Err(SimulateError::Rejected(r)) => Ok((name, Some(r))),
+        Err(e) => Err(e.into()),
+    }
 }

@@ -89,8 +89,13 @@ pub struct MotionArgs {
 
 impl MotionArgs {
     pub fn request<'a>(&self, source: &'a str) -> MotionRequest<'a> {
-        let params =
-            procedural::Params { speed: self.speed, amplitude: self.amplitude, seed: self.seed, seconds: self.seconds };
+        let params = procedural::Params {
+            speed: self.speed,
+            amplitude: self.amplitude,
+            seed: self.seed,
+            seconds: self.seconds,
+            ..Default::default()
+        };
         MotionRequest { source, params, bvh_scale: self.bvh_scale, loaded: None }
     }
 }

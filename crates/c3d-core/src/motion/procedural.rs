@@ -40,12 +40,75 @@ pub struct Params {
     pub seed: u64,
     /// Length, s.
     pub seconds: f32,
+    /// Limits that fit the motion to one body (none by default; see [`fit`]).
+    pub fit: Fit,
 }
 
 impl Default for Params {
     fn default() -> Self {
-        Params { speed: 1.0, amplitude: 1.0, seed: 0, seconds: 10.0 }
+        Params { speed: 1.0, amplitude: 1.0, seed: 0, seconds: 10.0, fit: Fit::default() }
     }
+}
+
+/// Limits that fit a built-in motion to one body, so that its limbs do not
+/// pass through each other: measured on the shaped body by [`fit`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fit {
+    /// The most an arm hangs down from the T-pose, rad (1.57 is straight
+    /// down): a wider body needs its arms further out.
+    pub arm_down: f32,
+    /// The deepest crouch (squats, jumps), as the share the motions use
+    /// (about 1 at the deepest squat): thick thighs and calves meet sooner.
+    pub crouch: f32,
+}
+
+impl Default for Fit {
+    fn default() -> Self {
+        Fit { arm_down: f32::INFINITY, crouch: f32::INFINITY }
+    }
+}
+
+/// Angle and crouch margins left clear of the first contact (rad, share):
+/// about 2–3 cm at the elbow, room for two layers of cloth.
+const ARM_MARGIN: f32 = 0.12;
+const CROUCH_MARGIN: f32 = 0.06;
+
+/// Measures [`Fit`] on `model` shaped by `betas`: the lowest the arms hang
+/// (elbows a little bent) before an upper arm, forearm or hand meets the
+/// torso, and the deepest crouch before a thigh meets its shin, each less a
+/// margin. Poses are tried in steps of 0.05 with the body's own
+/// self-collision detection.
+pub fn fit(model: &crate::body::BodyModel, betas: &[f32]) -> Result<Fit, crate::body::BodyError> {
+    let shaped = model.shape(betas)?;
+    let sc = crate::selfcollision::SelfCollision::new(model);
+    let p = Params::default();
+    let touches = |pose: &Pose, pair: &dyn Fn(&str) -> bool| -> Result<bool, crate::body::BodyError> {
+        let posed = model.pose_shaped(&shaped, &pose.theta(), Vec3::ZERO)?;
+        Ok(sc.intersections_by_pair(&posed.vertices).iter().any(|(name, _)| pair(name)))
+    };
+    let arm_torso = |n: &str| n.ends_with("/ torso") && (n.contains("arm") || n.contains("hand"));
+    let mut arm_down = 0.4;
+    for k in 0..20 {
+        let down = 1.4 - 0.05 * k as f32;
+        let mut pose = Pose::new(&p, 0.0, Quat::IDENTITY);
+        pose.arm(true, down, 0.0, 0.3).arm(false, down, 0.0, 0.3);
+        if !touches(&pose, &arm_torso)? {
+            arm_down = down - ARM_MARGIN;
+            break;
+        }
+    }
+    let thigh_shin = |n: &str| n == "left thigh / left shin" || n == "right thigh / right shin";
+    let mut crouch = 0.3;
+    for k in 0..18 {
+        let c = 1.15 - 0.05 * k as f32;
+        let mut pose = Pose::new(&p, 0.0, Quat::IDENTITY);
+        self::crouch(&mut pose, c);
+        if !touches(&pose, &thigh_shin)? {
+            crouch = c - CROUCH_MARGIN;
+            break;
+        }
+    }
+    Ok(Fit { arm_down, crouch })
 }
 
 impl Params {
@@ -152,13 +215,14 @@ fn rz(a: f32) -> Quat {
 /// Builds a pose from per-joint quaternions (missing joints stay at rest).
 struct Pose {
     q: [Quat; JOINTS],
+    fit: Fit,
 }
 
 impl Pose {
-    fn new(heading: f32, pelvis: Quat) -> Self {
+    fn new(p: &Params, heading: f32, pelvis: Quat) -> Self {
         let mut q = [Quat::IDENTITY; JOINTS];
         q[0] = Quat::from_rotation_z(heading) * Quat::from_scaled_axis(UPRIGHT) * pelvis;
-        Pose { q }
+        Pose { q, fit: p.fit }
     }
     fn set(&mut self, joint: usize, q: Quat) -> &mut Self {
         self.q[joint] = q;
@@ -172,6 +236,7 @@ impl Pose {
     /// An arm lowered by `down` from the T-pose, swung forward by `forward`,
     /// with the elbow flexed by `elbow`.
     fn arm(&mut self, left: bool, down: f32, forward: f32, elbow: f32) -> &mut Self {
+        let down = down.min(self.fit.arm_down);
         let (s, e, sign) = if left { (16, 18, 1.0) } else { (17, 19, -1.0) };
         self.set(s, rx(-forward) * rz(-sign * down)).set(e, ry(-sign * elbow))
     }
@@ -228,7 +293,7 @@ fn gait(t: f32, p: &Params, s: &Style, g: Gait) -> (Theta, Vec3) {
     let phi = TAU * f * t + s.phase;
     // The pelvis keeps its orientation: rolling or twisting it would swing the
     // planted foot; the upper body twists instead (spine).
-    let mut pose = Pose::new(0.0, Quat::IDENTITY);
+    let mut pose = Pose::new(p, 0.0, Quat::IDENTITY);
     let mut hips = [0.0; 2];
     for (k, (left, ph)) in [(true, phi), (false, phi + PI)].into_iter().enumerate() {
         let hip = hip_amp * ph.sin();
@@ -273,6 +338,7 @@ fn run(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
 /// A squat of depth c ∈ [0, 1]: hips, knees and ankles bend, and the root
 /// drops and moves back to keep the feet flat and in place.
 fn crouch(pose: &mut Pose, c: f32) -> Vec3 {
+    let c = c.min(pose.fit.crouch);
     let (hip, knee) = (1.3 * c, 2.0 * c);
     let ankle = knee - hip; // keeps the foot flat
     pose.leg(true, hip, knee, ankle).leg(false, hip, knee, ankle);
@@ -282,7 +348,7 @@ fn crouch(pose: &mut Pose, c: f32) -> Vec3 {
 
 fn squat(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let c = 0.85 * p.amplitude.min(1.2) * s.scale * bell(t * 0.4 * p.speed + s.phase / TAU);
-    let mut pose = Pose::new(0.0, Quat::IDENTITY);
+    let mut pose = Pose::new(p, 0.0, Quat::IDENTITY);
     let root = crouch(&mut pose, c);
     pose.arm(true, 1.2, 1.5 * c, 0.1).arm(false, 1.2, 1.5 * c, 0.1);
     pose.spine(0.5 * c, 0.0, s, t);
@@ -311,7 +377,7 @@ fn jump(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
             0.0
         }
     };
-    let mut pose = Pose::new(0.0, Quat::IDENTITY);
+    let mut pose = Pose::new(p, 0.0, Quat::IDENTITY);
     let root = crouch(&mut pose, c);
     let swing = 1.2 * (dip(0.4, 0.12) - 0.6 * c);
     pose.arm(true, 1.2, swing + 0.6 * c, 0.2).arm(false, 1.2, swing + 0.6 * c, 0.2);
@@ -325,7 +391,7 @@ fn turn(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     // Heading: 180° over 4 s, pause, and back, smoothly.
     let period = 8.0 / p.speed;
     let heading = PI * bell(t / period);
-    let mut pose = Pose::new(heading, Quat::IDENTITY);
+    let mut pose = Pose::new(p, heading, Quat::IDENTITY);
     for (left, ph) in [(true, phi), (false, phi + PI)] {
         let lift = 0.35 * p.amplitude * s.scale * pos2(ph.sin());
         pose.leg(left, lift, 2.0 * lift, lift);
@@ -338,11 +404,11 @@ fn turn(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
 fn wave(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let raise = (t / 0.8).min(1.0);
     let raise = raise * raise * (3.0 - 2.0 * raise);
-    let mut pose = Pose::new(0.0, rz(0.02 * (TAU * 0.3 * t).sin()));
+    let mut pose = Pose::new(p, 0.0, rz(0.02 * (TAU * 0.3 * t).sin()));
     pose.arm(true, 1.2, 0.0, 0.2);
     // Right arm up by -(down): abducted above the horizontal, forearm up, waving.
     let w = 0.35 * p.amplitude * (TAU * 2.0 * p.speed * t + s.phase).sin() * raise;
-    pose.set(17, rz(1.3 - 1.9 * raise));
+    pose.set(17, rz(1.3f32.min(p.fit.arm_down) * (1.0 - raise) - 0.6 * raise));
     pose.set(19, rz(-(1.4 * raise + w)));
     pose.leg(true, 0.0, 0.05, 0.0).leg(false, 0.0, 0.05, 0.0);
     pose.spine(0.0, 0.0, s, t);
@@ -352,7 +418,7 @@ fn wave(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
 fn arms_raise(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let c = bell(t * 0.25 * p.speed);
     let down = 1.35 - (1.35 + 1.2 * p.amplitude.min(1.2)) * c;
-    let mut pose = Pose::new(0.0, Quat::IDENTITY);
+    let mut pose = Pose::new(p, 0.0, Quat::IDENTITY);
     pose.arm(true, down, 0.15 * c, 0.15).arm(false, down, 0.15 * c, 0.15);
     pose.leg(true, 0.0, 0.05, 0.0).leg(false, 0.0, 0.05, 0.0);
     pose.spine(-0.05 * c, 0.0, s, t);
@@ -363,7 +429,7 @@ fn dance(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let spin = TAU * 0.35 * p.speed;
     let heading = spin * t + s.phase;
     let beat = TAU * 1.0 * p.speed * t;
-    let mut pose = Pose::new(heading, rz(0.12 * p.amplitude * beat.sin()));
+    let mut pose = Pose::new(p, heading, rz(0.12 * p.amplitude * beat.sin()));
     let c = 0.18 * p.amplitude * bell(t * 2.0 * p.speed);
     let root = crouch(&mut pose, c);
     let arms = 0.3 + 0.25 * p.amplitude * beat.sin();
