@@ -73,7 +73,56 @@ pub struct Request<'a> {
     /// Checked on each recorded frame with the garments' names and vertex counts: a
     /// reason stops the run as `Rejected` (a dataset's thresholds).
     pub stop_if: Option<StopIf<'a>>,
+    /// Stops the run as `Rejected` on any simulated frame, the transitions
+    /// included, where a garment has slid further than this down the body
+    /// (m; see [`Slide`]).
+    pub slide_limit: Option<f32>,
     pub out: &'a Path,
+}
+
+/// How far each garment has slid down the body: about 500 of its vertices,
+/// each anchored at rest to its nearest body vertex; a frame's slide is
+/// the mean drop of the anchors' height above their body vertices.
+pub struct Slide {
+    anchors: Vec<Vec<(usize, usize, f32)>>,
+}
+
+impl Slide {
+    /// Anchors `garments` (their rest meshes, in the body's frame) on `body` at rest.
+    pub fn new(garments: &[&TriMesh], body: &[Vec3]) -> Slide {
+        let anchors = garments
+            .iter()
+            .map(|m| {
+                let step = (m.positions.len() / 500).max(1);
+                m.positions
+                    .iter()
+                    .enumerate()
+                    .step_by(step)
+                    .map(|(v, p)| {
+                        let (b, q) = body
+                            .iter()
+                            .enumerate()
+                            .min_by(|a, b| a.1.distance_squared(*p).total_cmp(&b.1.distance_squared(*p)))
+                            .expect("a body");
+                        (v, b, p.z - q.z)
+                    })
+                    .collect()
+            })
+            .collect();
+        Slide { anchors }
+    }
+
+    /// Per garment, how far it has slid (m) with its vertices `garments[k]`
+    /// on `body`.
+    pub fn falls<'p>(&self, garments: impl Iterator<Item = &'p [Vec3]>, body: &[Vec3]) -> Vec<f32> {
+        self.anchors
+            .iter()
+            .zip(garments)
+            .map(|(a, p)| {
+                a.iter().map(|&(v, b, rest)| rest - (p[v].z - body[b].z)).sum::<f32>() / a.len().max(1) as f32
+            })
+            .collect()
+    }
 }
 
 /// See [`Request::stop_if`].
@@ -345,6 +394,8 @@ pub fn run(
     let body_vertices = body.frames[0].len();
     let outer = garments.last().expect("at least one garment").fabric.clone();
     let outer_fabric = outer.clone();
+    let slide =
+        req.slide_limit.map(|_| Slide::new(&garments.iter().map(|g| &g.mesh).collect::<Vec<_>>(), &body.frames[0]));
     let mut solver = Solver::new(gpu, cloth, outer, req.config.clone(), &body.faces, body_vertices);
     if let Some(model) = &body.model {
         solver.set_body_parts(&model.parts);
@@ -375,6 +426,21 @@ pub fn run(
         })?;
         t_step += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
+        if let (Some(limit), Some(slide)) = (req.slide_limit, &slide) {
+            let p = solver.positions();
+            let falls = slide.falls(ranges.iter().map(|r| &p[r.clone()]), to);
+            if let Some((g, fall)) = garments.iter().zip(falls).find(|(_, fall)| *fall > limit) {
+                let at = match f.checked_sub(body.recorded_from) {
+                    Some(k) => format!("frame {k}"),
+                    None => format!("transition frame {f}"),
+                };
+                return Err(SimulateError::Rejected(format!(
+                    "{at}: the {} slid {:.0} cm down the body",
+                    g.name,
+                    fall * 100.0
+                )));
+            }
+        }
         if f >= body.recorded_from {
             let p = solver.positions();
             let q = solver.quality();
@@ -471,4 +537,28 @@ fn write_sample(out: &Path, s: &Simulated) -> Result<(), SimulateError> {
         std::fs::write(dir.join("quality.json"), json).map_err(|e| c3d_io::Error::new(dir, e))?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A garment that drops 15 cm while the body stays, or moves with a
+    /// body that moves, is measured as 15 cm and 0 cm of slide.
+    #[test]
+    fn slide_is_the_fall_relative_to_the_body() {
+        let body: Vec<Vec3> = (0..50).map(|k| Vec3::new(0.01 * k as f32, 0.0, 1.0 + 0.01 * k as f32)).collect();
+        let garment = TriMesh {
+            positions: body.iter().map(|p| *p + Vec3::new(0.0, -0.02, 0.0)).collect(),
+            ..Default::default()
+        };
+        let slide = Slide::new(&[&garment], &body);
+        let dropped: Vec<Vec3> = garment.positions.iter().map(|p| *p - 0.15 * Vec3::Z).collect();
+        let fall = slide.falls(std::iter::once(dropped.as_slice()), &body);
+        assert!((fall[0] - 0.15).abs() < 1e-5, "{fall:?}");
+        let lifted: Vec<Vec3> = body.iter().map(|p| *p + 0.3 * Vec3::Z).collect();
+        let carried: Vec<Vec3> = garment.positions.iter().map(|p| *p + 0.3 * Vec3::Z).collect();
+        let fall = slide.falls(std::iter::once(carried.as_slice()), &lifted);
+        assert!(fall[0].abs() < 1e-5, "{fall:?}");
+    }
 }

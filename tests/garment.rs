@@ -606,6 +606,8 @@ fn every_garment_type_on_five_motions_at_the_defaults() {
                 // 12's; here the cloth is judged on the motion as posed.
                 self_collision: false,
                 stop_if: None,
+                slide_limit: None,
+                slide_limit: None,
                 out: out.path(),
             };
             let s = match c3d::simulate::run(&req, None, &mut |_, _| {}) {

@@ -40,7 +40,7 @@ mod verify;
 pub use draw::{mix, split_of, Draw, MotionSource};
 pub use manifest::{manifest, sort_entries, Entry, Status};
 pub use merge::merge;
-pub use thresholds::{frame_problem, slid, Thresholds};
+pub use thresholds::{frame_problem, Thresholds};
 pub use verify::{verify, Problem, Verified};
 
 use draw::*;
@@ -330,10 +330,6 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
             let result = simulate_draw(&d, loaded, &opts.plan, &opts.thresholds, out, gpu, &mut |done, total| {
                 on(Event::Frame { slot, done, total })
             });
-            let result = result.and_then(|s| match slid(&s, &opts.thresholds) {
-                Some(r) => Err(SimulateError::Rejected(r)),
-                None => Ok(s),
-            });
             let reason = match result {
                 Ok(s) => {
                     let t1 = Instant::now();
@@ -404,6 +400,7 @@ fn request<'a>(
     loaded: Option<Motion>,
     plan: &'a Plan,
     stop_if: Option<crate::simulate::StopIf<'a>>,
+    slide: Option<f32>,
     out: &'a Path,
 ) -> Request<'a> {
     let (source, params) = match &d.motion {
@@ -434,6 +431,7 @@ fn request<'a>(
         config: Config { substeps: plan.substeps, ..Default::default() },
         self_collision: true,
         stop_if,
+        slide_limit: slide,
         out,
     }
 }
@@ -449,7 +447,7 @@ fn simulate_draw(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Simulated, SimulateError> {
     let stop: crate::simulate::StopIf = &|q, counts| frame_problem(q, counts, thresholds);
-    crate::simulate::run(&request(d, loaded, plan, Some(stop), out), gpu, progress)
+    crate::simulate::run(&request(d, loaded, plan, Some(stop), Some(thresholds.slide), out), gpu, progress)
 }
 
 /// The body stage of slot `slot`, attempt `attempt` alone (built-in
@@ -464,7 +462,7 @@ pub fn body_stage(plan: &Plan, slot: usize, attempt: u32) -> Result<(String, Opt
         MotionSource::File { file, .. } => file.clone(),
     };
     let out = Path::new(".");
-    match crate::simulate::pose_body(&request(&d, loaded, plan, None, out)) {
+    match crate::simulate::pose_body(&request(&d, loaded, plan, None, None, out)) {
         Ok(()) => Ok((name, None)),
         Err(SimulateError::Rejected(r)) => Ok((name, Some(r))),
         Err(e) => Err(e.into()),

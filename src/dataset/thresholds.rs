@@ -1,7 +1,5 @@
 //! Quality thresholds: what rejects a draw.
 
-use super::*;
-
 /// Quality thresholds: a sample is rejected at the first recorded frame
 /// that passes one, for any garment. Penetration is the independent measure
 /// (winding number of the whole posed body, `c3d_sim::measure`); strain is
@@ -25,7 +23,9 @@ pub struct Thresholds {
     /// move, m/s: a velocity spike.
     pub speed_over_body: f32,
     /// How far a garment may fall, on average, relative to the body vertices
-    /// it lay over at rest, m: a garment sliding off the body (see `slid`).
+    /// it lay over at rest, m: a garment sliding off the body. Checked on
+    /// every simulated frame, the shape and pose transitions included
+    /// (`c3d::simulate::Slide`).
     pub slide: f32,
 }
 
@@ -87,41 +87,6 @@ pub fn frame_problem(
     }
     if outer > 0 && q.inside_inner as f32 > t.inside_inner * outer as f32 {
         return Some(format!("frame {f}: {} of {outer} outer vertices through the inner garment", q.inside_inner));
-    }
-    None
-}
-
-/// Why a finished simulation fails the thresholds that need all frames:
-/// a garment that slid down the body. Each of (up to) 500 garment vertices
-/// is anchored to its nearest body vertex at rest; a frame's slide is the
-/// mean fall of the vertices' heights relative to their anchors', which
-/// the shape transition and the motion leave near zero.
-pub fn slid(s: &Simulated, t: &Thresholds) -> Option<String> {
-    for (g, cache) in s.garments.iter().zip(&s.caches) {
-        let step = (g.mesh.positions.len() / 500).max(1);
-        let anchors: Vec<(usize, usize, f32)> = g
-            .mesh
-            .positions
-            .iter()
-            .enumerate()
-            .step_by(step)
-            .map(|(v, p)| {
-                let (b, q) = s
-                    .body_rest
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.distance_squared(*p).total_cmp(&b.1.distance_squared(*p)))
-                    .expect("a body");
-                (v, b, p.z - q.z)
-            })
-            .collect();
-        for (f, (frame, body)) in cache.frames().zip(s.body_cache.frames()).enumerate() {
-            let fall = anchors.iter().map(|&(v, b, rest)| rest - (frame[v].z - body[b].z)).sum::<f32>()
-                / anchors.len().max(1) as f32;
-            if fall > t.slide {
-                return Some(format!("frame {f}: the {} slid {:.0} cm down the body", g.name, fall * 100.0));
-            }
-        }
     }
     None
 }

@@ -137,6 +137,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let req = c3d::simulate::Request {
         self_collision: false,
         stop_if: None,
+        slide_limit: None,
         dressing: match &outfit {
             Some(o) => Dressing::Outfit(o.outfit.clone()),
             None if garments.is_empty() && a.garment.is_empty() => Dressing::Skirt { fabric, spacing: a.skirt_spacing },
