@@ -607,7 +607,6 @@ fn every_garment_type_on_five_motions_at_the_defaults() {
                 self_collision: false,
                 stop_if: None,
                 slide_limit: None,
-                slide_limit: None,
                 out: out.path(),
             };
             let s = match c3d::simulate::run(&req, None, &mut |_, _| {}) {
