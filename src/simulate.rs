@@ -548,10 +548,8 @@ mod tests {
     #[test]
     fn slide_is_the_fall_relative_to_the_body() {
         let body: Vec<Vec3> = (0..50).map(|k| Vec3::new(0.01 * k as f32, 0.0, 1.0 + 0.01 * k as f32)).collect();
-        let garment = TriMesh {
-            positions: body.iter().map(|p| *p + Vec3::new(0.0, -0.02, 0.0)).collect(),
-            ..Default::default()
-        };
+        let garment =
+            TriMesh { positions: body.iter().map(|p| *p + Vec3::new(0.0, -0.02, 0.0)).collect(), ..Default::default() };
         let slide = Slide::new(&[&garment], &body);
         let dropped: Vec<Vec3> = garment.positions.iter().map(|p| *p - 0.15 * Vec3::Z).collect();
         let fall = slide.falls(std::iter::once(dropped.as_slice()), &body);

@@ -154,6 +154,35 @@ fn arms_pressed_into_the_torso_are_separated() {
     }
 }
 
+/// Knees turned in until the shins cross: the shins (and thighs) are
+/// pushed apart, leaving at least the separation (room for two layers of
+/// cloth) between the two shins' vertices.
+#[test]
+fn crossed_shins_are_separated_with_room_for_cloth() {
+    use c3d::selfcollision::{FrameClass, SelfCollision, SEPARATION};
+    let m = default_model(Gender::Female);
+    let sc = SelfCollision::new(m);
+    let mut t = upright();
+    // Hips adducted and turned in, knees bent: the shins meet.
+    t[1] = Vec3::new(0.0, 0.35, -0.16);
+    t[2] = Vec3::new(0.0, -0.35, 0.16);
+    t[4] = Vec3::new(0.35, 0.0, 0.0);
+    t[5] = Vec3::new(0.35, 0.0, 0.0);
+    let mut v = m.pose(&[0.0, 1.5], &t, Vec3::ZERO).unwrap().vertices;
+    let pairs = sc.intersections_by_pair(&v);
+    assert!(
+        pairs.iter().any(|(n, _)| n == "left shin / right shin"),
+        "the crafted pose must cross the shins: {pairs:?}"
+    );
+    let class = sc.solve(&mut v);
+    assert!(matches!(class, FrameClass::Solved { .. }), "{class:?}");
+    assert_eq!(sc.count_intersections(&v), 0);
+    let shin = |j: u8| (0..v.len()).filter(|&i| m.parts[i] == j).map(|i| v[i]).collect::<Vec<_>>();
+    let (left, right) = (shin(4), shin(5));
+    let gap = left.iter().flat_map(|a| right.iter().map(move |b| a.distance(*b))).fold(f32::MAX, f32::min);
+    assert!(gap >= 0.9 * SEPARATION, "the shins are {:.1} mm apart", gap * 1000.0);
+}
+
 #[test]
 fn hand_through_thigh_is_rejected() {
     use c3d::selfcollision::{FrameClass, SelfCollision};

@@ -2,7 +2,7 @@
 //!
 //! **Detection.** Vertices are grouped into segments by body-part label.
 //! For each designated pair of segments (armpits: upper arm vs torso;
-//! crotch: thigh vs thigh; elbows and knees: upper vs lower limb; forearm
+//! crotch: thigh vs thigh; shins; elbows and knees: upper vs lower limb; forearm
 //! and hand vs torso), the edges of one segment are tested against the
 //! faces of the other and vice versa, through a uniform grid so only nearby
 //! pairs are tested. Faces within one ring of an edge are skipped: they touch
@@ -11,7 +11,7 @@
 //! **Separation.** A plane is fitted to the intersection points (least
 //! squares). Every vertex of either segment near the intersection that lies
 //! on the wrong side of the plane is moved to its own side, leaving
-//! [`SEPARATION`] (4 mm) between the parts, as CLOTH3D does so folded cloth
+//! [`SEPARATION`] (6 mm) between the parts, as CLOTH3D does so folded cloth
 //! fits between them. Detection runs again afterwards.
 //!
 //! **Classification.** A frame is clean, solvable (fixed), or unsolvable:
@@ -26,8 +26,10 @@ use rayon::prelude::*;
 use crate::body::{BodyModel, Posed};
 use crate::geometry::closest_on_triangle;
 
-/// Gap left between separated parts, m.
-pub const SEPARATION: f32 = 0.004;
+/// Gap left between separated parts, m: room for cloth on both (each kept
+/// the solver's 2 mm contact margin off the skin) plus its 2 mm layer gap,
+/// so the thighs of trousers fit between thighs (`c3d_sim::solver::Config`).
+pub const SEPARATION: f32 = 2.0 * 0.002 + 0.002;
 /// Deepest penetration still solved, m.
 pub const MAX_DEPTH: f32 = 0.04;
 /// Separation passes before a frame is declared unsolvable.
@@ -119,6 +121,7 @@ const SOLVABLE: &[(Segment, Segment)] = &[
     (RightUpperArm, RightForearm),
     (LeftThigh, LeftShin),
     (RightThigh, RightShin),
+    (LeftShin, RightShin),
 ];
 
 /// What happened to one frame.
@@ -156,6 +159,8 @@ pub struct SelfCollision {
     /// Vertices of each segment.
     segment_vertices: HashMap<Segment, Vec<u32>>,
     pairs: Vec<(Segment, Segment)>,
+    /// Each vertex's own segment, by its body-part label.
+    label: Vec<Segment>,
 }
 
 fn segment_triangle(p: Vec3, q: Vec3, [a, b, c]: [Vec3; 3]) -> Option<Vec3> {
@@ -219,9 +224,19 @@ impl SelfCollision {
                 segment_faces.entry(o).or_default().push(i as u32);
             }
         }
+        // A segment's vertices: those labelled with it, and every vertex of
+        // its faces. A face at a segment's edge can have a vertex of the next
+        // segment (a knee face of the shin with a thigh vertex); left in
+        // place, it keeps the face through the other part.
         let mut segment_vertices: HashMap<Segment, Vec<u32>> = HashMap::new();
         for v in 0..model.vertex_count() as u32 {
             segment_vertices.entry(seg_of(v)).or_default().push(v);
+        }
+        for (seg, faces) in &segment_faces {
+            let list = segment_vertices.entry(*seg).or_default();
+            list.extend(faces.iter().flat_map(|&f| model.faces[f as usize]));
+            list.sort_unstable();
+            list.dedup();
         }
         // Incompatible pairs first: an arm in a leg rejects the frame whatever else.
         let arms = [LeftUpperArm, RightUpperArm, LeftForearm, RightForearm, LeftHand, RightHand];
@@ -240,7 +255,8 @@ impl SelfCollision {
             n.sort_unstable();
             n.dedup();
         });
-        SelfCollision { faces: model.faces.clone(), neighbours, segment_faces, segment_vertices, pairs }
+        let label = (0..model.vertex_count() as u32).map(seg_of).collect();
+        SelfCollision { faces: model.faces.clone(), neighbours, segment_faces, segment_vertices, pairs, label }
     }
 
     /// Intersection points between the edges of one segment and the faces
@@ -396,10 +412,13 @@ impl SelfCollision {
         let depth = ins_a.iter().chain(&ins_b).map(|&(_, d)| d).fold(0.0, f32::max);
         let half = SEPARATION / 2.0;
         let mut moved = 0;
-        for (s, side) in [(a, 1.0f32), (b, -1.0)] {
-            for &i in self.segment_vertices.get(&s).map(Vec::as_slice).unwrap_or(&[]) {
+        let of = |s: Segment| self.segment_vertices.get(&s).map(Vec::as_slice).unwrap_or(&[]);
+        for (s, other, side) in [(a, b, 1.0f32), (b, a, -1.0)] {
+            for &i in of(s) {
                 let p = v[i as usize];
-                if p.distance(centre) >= radius {
+                // The other part's own vertices (where the two join, at a
+                // knee or an elbow) move with it.
+                if p.distance(centre) >= radius || self.label[i as usize] == other {
                     continue;
                 }
                 let d = side * n.dot(p - centre);

@@ -60,11 +60,15 @@ pub struct Fit {
     /// The deepest crouch (squats, jumps), as the share the motions use
     /// (about 1 at the deepest squat): thick thighs and calves meet sooner.
     pub crouch: f32,
+    /// The most a knee bends in a stride (the hip flexed forward), rad.
+    pub knee: f32,
+    /// The most an elbow bends with the arm raised (waving), rad.
+    pub elbow: f32,
 }
 
 impl Default for Fit {
     fn default() -> Self {
-        Fit { arm_down: f32::INFINITY, crouch: f32::INFINITY }
+        Fit { arm_down: f32::INFINITY, crouch: f32::INFINITY, knee: f32::INFINITY, elbow: f32::INFINITY }
     }
 }
 
@@ -72,11 +76,13 @@ impl Default for Fit {
 /// about 2–3 cm at the elbow, room for two layers of cloth.
 const ARM_MARGIN: f32 = 0.12;
 const CROUCH_MARGIN: f32 = 0.06;
+const BEND_MARGIN: f32 = 0.1;
 
 /// Measures [`Fit`] on `model` shaped by `betas`: the lowest the arms hang
 /// (elbows a little bent) before an upper arm, forearm or hand meets the
-/// torso, and the deepest crouch before a thigh meets its shin, each less a
-/// margin. Poses are tried in steps of 0.05 with the body's own
+/// torso, the deepest crouch and the deepest stride knee bend before a
+/// thigh meets its shin, and the most a raised arm's elbow bends before the
+/// forearm meets the upper arm, each less a margin. Poses are tried in steps of 0.05 with the body's own
 /// self-collision detection.
 pub fn fit(model: &crate::body::BodyModel, betas: &[f32]) -> Result<Fit, crate::body::BodyError> {
     let shaped = model.shape(betas)?;
@@ -108,7 +114,28 @@ pub fn fit(model: &crate::body::BodyModel, betas: &[f32]) -> Result<Fit, crate::
             break;
         }
     }
-    Ok(Fit { arm_down, crouch })
+    let mut knee = 0.8;
+    for k in 0..33 {
+        let bend = 2.4 - 0.05 * k as f32;
+        let mut pose = Pose::new(&p, 0.0, Quat::IDENTITY);
+        pose.leg(true, 0.6, bend, 0.0).leg(false, 0.6, bend, 0.0);
+        if !touches(&pose, &thigh_shin)? {
+            knee = bend - BEND_MARGIN;
+            break;
+        }
+    }
+    let elbow_pair = |n: &str| n == "left upper arm / left forearm" || n == "right upper arm / right forearm";
+    let mut elbow = 0.8;
+    for k in 0..29 {
+        let bend = 2.2 - 0.05 * k as f32;
+        let mut pose = Pose::new(&p, 0.0, Quat::IDENTITY);
+        pose.set(16, rz(0.6)).set(18, rz(bend)).set(17, rz(-0.6)).set(19, rz(-bend));
+        if !touches(&pose, &elbow_pair)? {
+            elbow = bend - BEND_MARGIN;
+            break;
+        }
+    }
+    Ok(Fit { arm_down, crouch, knee, elbow })
 }
 
 impl Params {
@@ -298,7 +325,7 @@ fn gait(t: f32, p: &Params, s: &Style, g: Gait) -> (Theta, Vec3) {
     for (k, (left, ph)) in [(true, phi), (false, phi + PI)].into_iter().enumerate() {
         let hip = hip_amp * ph.sin();
         hips[k] = hip;
-        let knee = 0.08 + g.knee * p.amplitude * pos2(ph.cos());
+        let knee = (0.08 + g.knee * p.amplitude * pos2(ph.cos())).min(p.fit.knee);
         let ankle = 0.1 * pos2(ph.cos()) - 0.15 * pos2(-(ph + 0.8).cos());
         pose.leg(left, hip, knee, ankle);
         // Each arm swings with the opposite leg.
@@ -409,7 +436,7 @@ fn wave(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     // Right arm up by -(down): abducted above the horizontal, forearm up, waving.
     let w = 0.35 * p.amplitude * (TAU * 2.0 * p.speed * t + s.phase).sin() * raise;
     pose.set(17, rz(1.3f32.min(p.fit.arm_down) * (1.0 - raise) - 0.6 * raise));
-    pose.set(19, rz(-(1.4 * raise + w)));
+    pose.set(19, rz(-(1.4 * raise + w).min(p.fit.elbow)));
     pose.leg(true, 0.0, 0.05, 0.0).leg(false, 0.0, 0.05, 0.0);
     pose.spine(0.0, 0.0, s, t);
     (pose.theta(), Vec3::ZERO)
