@@ -33,6 +33,7 @@
 mod draw;
 mod manifest;
 mod merge;
+mod report;
 mod sample;
 mod thresholds;
 mod verify;
@@ -40,6 +41,7 @@ mod verify;
 pub use draw::{mix, split_of, Draw, MotionSource};
 pub use manifest::{manifest, sort_entries, Entry, Status};
 pub use merge::merge;
+pub use report::{acceptance, reason_kind, Acceptance, Tally};
 pub use thresholds::{frame_problem, Thresholds};
 pub use verify::{verify, Problem, Verified};
 

@@ -98,6 +98,9 @@ pub fn run(cmd: DatasetCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         DatasetCmd::Generate(a) => generate(a, w),
         DatasetCmd::Verify { dir } => {
             let v = c3d::dataset::verify(&dir)?;
+            if dir.join("dataset.json").exists() && dir.join("manifest.jsonl").exists() {
+                print_acceptance(&c3d::dataset::acceptance(&dir)?, w)?;
+            }
             for p in &v.problems {
                 writeln!(w, "problem: {p}")?;
             }
@@ -294,4 +297,38 @@ pub fn export(cmd: ExportCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             Ok(Outcome::Success)
         }
     }
+}
+
+/// The acceptance table `verify` prints: draws, rejections by reason, and
+/// drawn against accepted shares by motion, gender and garment.
+fn print_acceptance(a: &c3d::dataset::Acceptance, w: &mut dyn Write) -> anyhow::Result<()> {
+    let pct = |n: usize, of: usize| 100.0 * n as f64 / of.max(1) as f64;
+    let accepted = a.draws - a.rejected;
+    writeln!(
+        w,
+        "draws: {}, accepted {accepted}, rejected {} ({:.1} %)",
+        a.draws,
+        a.rejected,
+        pct(a.rejected, a.draws)
+    )?;
+    for (kind, n) in &a.reasons {
+        writeln!(w, "  rejected for {kind}: {n}")?;
+    }
+    for (title, map) in [("motion", &a.motions), ("gender", &a.genders), ("garment", &a.garments)] {
+        writeln!(w, "{title:<12} drawn accepted  kept   share drawn  share accepted")?;
+        for (k, t) in map {
+            writeln!(
+                w,
+                "  {k:<10} {:>5} {:>8} {:>5.0} % {:>9.1} % {:>12.1} %",
+                t.drawn,
+                t.accepted,
+                pct(t.accepted, t.drawn),
+                pct(t.drawn, a.draws),
+                pct(t.accepted, accepted)
+            )?;
+        }
+    }
+    let (gap, what) = a.worst_shift();
+    writeln!(w, "largest shift from the drawn mix: {gap:.1} percentage points ({what})")?;
+    Ok(())
 }

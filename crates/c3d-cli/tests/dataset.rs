@@ -71,7 +71,12 @@ fn generate_verify_shard_merge_and_resume() {
     for name in ["info.json", "quality.json", "preview.png"] {
         assert_eq!(files.keys().filter(|k| k.file_name().is_some_and(|n| n == name)).count(), 3, "{name}");
     }
-    c3d().args(["dataset", "verify"]).arg(&whole).assert().success().stdout(predicate::str::contains("3 samples"));
+    // verify also prints the acceptance table: every draw, drawn and kept.
+    c3d().args(["dataset", "verify"]).arg(&whole).assert().success().stdout(
+        predicate::str::contains("3 samples")
+            .and(predicate::str::contains("draws: "))
+            .and(predicate::str::contains("largest shift from the drawn mix")),
+    );
     exports_as_gltf(&whole, tmp.path());
     verify_finds_each_break_of_cloth3d_conventions(&whole, tmp.path());
 
