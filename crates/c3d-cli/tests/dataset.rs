@@ -153,6 +153,18 @@ fn generate_verify_shard_merge_and_resume() {
     }
 }
 
+/// The first sample folder of `dataset`.
+fn first_sample(dataset: &Path) -> PathBuf {
+    ["train", "test"]
+        .iter()
+        .filter_map(|s| std::fs::read_dir(dataset.join(s)).ok())
+        .flatten()
+        .flatten()
+        .next()
+        .expect("a sample")
+        .path()
+}
+
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for e in std::fs::read_dir(from).unwrap().flatten() {
@@ -170,14 +182,7 @@ fn copy_dir(from: &Path, to: &Path) {
 /// formats.md's world = Rz(zrot) (pc16[0] + trans[:, 0]).
 fn exports_as_gltf(dataset: &Path, tmp: &Path) {
     use c3d::io::mat::MatValue;
-    let sample = ["train", "test"]
-        .iter()
-        .filter_map(|s| std::fs::read_dir(dataset.join(s)).ok())
-        .flatten()
-        .flatten()
-        .next()
-        .expect("a sample")
-        .path();
+    let sample = first_sample(dataset);
     let glb = tmp.join("sample.glb");
     c3d().args(["export", "gltf"]).arg(&sample).arg("--out").arg(&glb).assert().success();
     let g = gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).expect("a valid glTF");
@@ -220,14 +225,7 @@ fn exports_as_gltf(dataset: &Path, tmp: &Path) {
 /// names each break and fails.
 fn verify_finds_each_break_of_cloth3d_conventions(dataset: &Path, tmp: &Path) {
     use c3d::io::mat::MatValue;
-    let sample = ["train", "test"]
-        .iter()
-        .filter_map(|s| std::fs::read_dir(dataset.join(s)).ok())
-        .flatten()
-        .flatten()
-        .next()
-        .expect("a sample")
-        .path();
+    let sample = first_sample(dataset);
     let vars = c3d::io::mat::read_mat(sample.join("info.mat")).unwrap();
     let MatValue::Struct(outfit) = &vars.iter().find(|v| v.0 == "outfit").unwrap().1 else { panic!("outfit") };
     let garment = outfit[0].0.clone();

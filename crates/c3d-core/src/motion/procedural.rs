@@ -92,49 +92,35 @@ pub fn fit(model: &crate::body::BodyModel, betas: &[f32]) -> Result<Fit, crate::
         let posed = model.pose_shaped(&shaped, &pose.theta(), Vec3::ZERO)?;
         Ok(sc.intersections_by_pair(&posed.vertices).iter().any(|(name, _)| pair(name)))
     };
+    // The first value, from `start` down in steps of 0.05 to `floor`, whose
+    // pose keeps `pair` apart, less `margin` (`floor` if none does).
+    let clear = |start: f32, floor: f32, margin: f32, pair: &dyn Fn(&str) -> bool, pose: &dyn Fn(&mut Pose, f32)| {
+        let steps = ((start - floor) / 0.05).round() as usize;
+        for k in 0..=steps {
+            let x = start - 0.05 * k as f32;
+            let mut at = Pose::new(&p, 0.0, Quat::IDENTITY);
+            pose(&mut at, x);
+            if !touches(&at, pair)? {
+                return Ok(x - margin);
+            }
+        }
+        Ok::<f32, crate::body::BodyError>(floor)
+    };
     let arm_torso = |n: &str| n.ends_with("/ torso") && (n.contains("arm") || n.contains("hand"));
-    let mut arm_down = 0.4;
-    for k in 0..20 {
-        let down = 1.4 - 0.05 * k as f32;
-        let mut pose = Pose::new(&p, 0.0, Quat::IDENTITY);
-        pose.arm(true, down, 0.0, 0.3).arm(false, down, 0.0, 0.3);
-        if !touches(&pose, &arm_torso)? {
-            arm_down = down - ARM_MARGIN;
-            break;
-        }
-    }
     let thigh_shin = |n: &str| n == "left thigh / left shin" || n == "right thigh / right shin";
-    let mut crouch = 0.3;
-    for k in 0..18 {
-        let c = 1.15 - 0.05 * k as f32;
-        let mut pose = Pose::new(&p, 0.0, Quat::IDENTITY);
-        self::crouch(&mut pose, c);
-        if !touches(&pose, &thigh_shin)? {
-            crouch = c - CROUCH_MARGIN;
-            break;
-        }
-    }
-    let mut knee = 0.8;
-    for k in 0..33 {
-        let bend = 2.4 - 0.05 * k as f32;
-        let mut pose = Pose::new(&p, 0.0, Quat::IDENTITY);
-        pose.leg(true, 0.6, bend, 0.0).leg(false, 0.6, bend, 0.0);
-        if !touches(&pose, &thigh_shin)? {
-            knee = bend - BEND_MARGIN;
-            break;
-        }
-    }
-    let elbow_pair = |n: &str| n == "left upper arm / left forearm" || n == "right upper arm / right forearm";
-    let mut elbow = 0.8;
-    for k in 0..29 {
-        let bend = 2.2 - 0.05 * k as f32;
-        let mut pose = Pose::new(&p, 0.0, Quat::IDENTITY);
-        pose.set(16, rz(0.6)).set(18, rz(bend)).set(17, rz(-0.6)).set(19, rz(-bend));
-        if !touches(&pose, &elbow_pair)? {
-            elbow = bend - BEND_MARGIN;
-            break;
-        }
-    }
+    let elbows = |n: &str| n == "left upper arm / left forearm" || n == "right upper arm / right forearm";
+    let arm_down = clear(1.4, 0.4, ARM_MARGIN, &arm_torso, &|at, down| {
+        at.arm(true, down, 0.0, 0.3).arm(false, down, 0.0, 0.3);
+    })?;
+    let crouch = clear(1.15, 0.3, CROUCH_MARGIN, &thigh_shin, &|at, c| {
+        self::crouch(at, c);
+    })?;
+    let knee = clear(2.4, 0.8, BEND_MARGIN, &thigh_shin, &|at, bend| {
+        at.leg(true, 0.6, bend, 0.0).leg(false, 0.6, bend, 0.0);
+    })?;
+    let elbow = clear(2.2, 0.8, BEND_MARGIN, &elbows, &|at, bend| {
+        at.set(16, rz(0.6)).set(18, rz(bend)).set(17, rz(-0.6)).set(19, rz(-bend));
+    })?;
     Ok(Fit { arm_down, crouch, knee, elbow })
 }
 
