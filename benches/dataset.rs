@@ -23,7 +23,14 @@ fn dataset(c: &mut Criterion) {
         return;
     }
     let gpu = Gpu::new().ok();
-    let plan = Plan { seed: 3, sequences: 1, frames: 30, motions: None, substeps: Config::default().substeps };
+    let plan = Plan {
+        seed: 3,
+        sequences: 1,
+        frames: 30,
+        motions: None,
+        substeps: Config::default().substeps,
+        body_models: None,
+    };
     let run = |out: &std::path::Path| {
         let opts = Options {
             out,
@@ -37,7 +44,7 @@ fn dataset(c: &mut Criterion) {
     };
     let probe = tempfile::tempdir().unwrap();
     let entries = run(&probe.path().join("d"));
-    let rejected = entries.iter().filter(|e| e.status == "rejected").count();
+    let rejected = entries.iter().filter(|e| e.status == c3d::dataset::Status::Rejected).count();
     eprintln!("seed {}: slot 0 takes {} draws ({rejected} rejected)", plan.seed, rejected + 1);
     let mut group = c.benchmark_group("dataset");
     group.sample_size(10);
