@@ -35,8 +35,8 @@ pub fn reason_kind(reason: &str) -> &'static str {
         ("mm inside", "cloth inside the body"),
         ("span a limb", "edge spanning a limb"),
         ("strain", "strain"),
-        ("m/s", "velocity spike"),
         ("solver", "solver unstable"),
+        ("m/s", "velocity spike"),
     ];
     KINDS.iter().find(|(key, _)| reason.contains(key)).map_or("other", |(_, kind)| kind)
 }
@@ -130,6 +130,14 @@ mod tests {
         );
         assert_eq!(reason_kind("frame 8: the Tshirt: mean strain 20.7%"), "strain");
         assert_eq!(reason_kind("frame 2: the Skirt: 7 of 900 vertices inside the body"), "cloth inside the body");
+        assert_eq!(
+            reason_kind("solver: frame 61: the simulation became unstable (a vertex moves at 119 m/s)"),
+            "solver unstable"
+        );
+        assert_eq!(
+            reason_kind("frame 5: the Tshirt: a vertex moves at 20.6 m/s, the body at most 7.7 m/s"),
+            "velocity spike"
+        );
         assert_eq!(reason_kind("something new"), "other");
     }
 

@@ -177,7 +177,8 @@ pub struct Schedule {
 impl Schedule {
     /// `shape_frames` frames from `from` to `to`, both included (padded to the same
     /// length with zeros), then `pose_frames` frames from [`rest_pose`] to the
-    /// motion's first frame, then the motion with shape `to`.
+    /// motion's first frame, then the motion with shape `to`, easing in from
+    /// standing still over its first [`RUN_UP_FRAMES`].
     pub fn new(motion: &Motion, from: &[f32], to: &[f32], shape_frames: usize, pose_frames: usize) -> Schedule {
         let n = from.len().max(to.len());
         let pad = |b: &[f32]| (0..n).map(|i| b.get(i).copied().unwrap_or(0.0)).collect::<Vec<f32>>();
@@ -202,14 +203,29 @@ impl Schedule {
             s.trans.push(first_trans);
         }
         s.recorded_from = s.poses.len();
-        for (p, t) in motion.poses.iter().zip(&motion.trans) {
+        // The pose transition ends at rest, but a motion starts at its own
+        // speed (a run's hands at 4 m/s on its first frame): a jump in
+        // velocity in one frame that whips loose cloth. So the motion eases
+        // in: over its first `run_up` frames its time runs from standing
+        // still up to its own pace (τ = j²/2R), then on as recorded, R/2
+        // frames behind.
+        let n = motion.poses.len();
+        let run_up = RUN_UP_FRAMES.min(n / 2);
+        for j in 0..n {
+            let tau = if j < run_up { (j * j) as f32 / (2 * run_up) as f32 } else { j as f32 - run_up as f32 / 2.0 };
+            let (i, f) = (tau.floor() as usize, tau.fract());
+            let k = (i + 1).min(n - 1);
             s.betas.push(to.clone());
-            s.poses.push(*p);
-            s.trans.push(*t);
+            s.poses.push(if f == 0.0 { motion.poses[i] } else { slerp_theta(&motion.poses[i], &motion.poses[k], f) });
+            s.trans.push(motion.trans[i].lerp(motion.trans[k], f));
         }
         s
     }
 }
+
+/// Frames over which a motion eases in after the pose transition (see
+/// [`Schedule::new`]), 2/3 s at 30 fps.
+pub const RUN_UP_FRAMES: usize = 20;
 
 #[cfg(test)]
 mod tests {
@@ -262,7 +278,18 @@ mod tests {
         assert_eq!(s.betas[3], vec![0.0, 0.0, 0.5]);
         assert_eq!(s.poses[3], rest_pose());
         assert_eq!(s.poses[6], m.poses[0]);
-        assert_eq!(s.poses[11], m.poses[4]);
+        // A 5-frame motion eases in over 2 frames: τ = 0, 0.25, then 1, 2, 3.
+        assert_eq!(s.poses[9], m.poses[1]);
+        assert_eq!(s.poses[11], m.poses[3]);
+        let long = ramp(100, 30.0);
+        let s = Schedule::new(&long, &[], &[], 0, 3);
+        // The run-up starts still and ends at the motion's pace, R/2 behind.
+        let at = |k: usize| s.poses[s.recorded_from + k][4].x;
+        let step = long.poses[51][4].x - long.poses[50][4].x;
+        assert!((at(1) - at(0)).abs() < 0.1 * step.abs(), "the motion starts still");
+        let r = RUN_UP_FRAMES;
+        assert_eq!(s.poses[s.recorded_from + r], long.poses[r / 2]);
+        assert!(((at(r) - at(r - 1)) - step).abs() < 0.1 * step.abs(), "at full pace after the run-up");
     }
 
     #[test]
