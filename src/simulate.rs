@@ -426,8 +426,10 @@ pub fn run(
         })?;
         t_step += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
+        let recording = f >= body.recorded_from;
+        // One copy of the positions per frame, for the slide check and the record.
+        let p = if slide.is_some() || recording { solver.positions() } else { Vec::new() };
         if let (Some(limit), Some(slide)) = (req.slide_limit, &slide) {
-            let p = solver.positions();
             let falls = slide.falls(ranges.iter().map(|r| &p[r.clone()]), to);
             if let Some((g, fall)) = garments.iter().zip(falls).find(|(_, fall)| *fall > limit) {
                 let at = match f.checked_sub(body.recorded_from) {
@@ -441,8 +443,7 @@ pub fn run(
                 )));
             }
         }
-        if f >= body.recorded_from {
-            let p = solver.positions();
+        if recording {
             let q = solver.quality();
             let record = FrameQualityRecord { frame: f - body.recorded_from, q };
             if let Some(reason) = req.stop_if.and_then(|stop| stop(&record, &counts)) {

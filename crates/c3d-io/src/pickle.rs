@@ -80,8 +80,7 @@ fn global(out: &mut Vec<u8>, module: &str, name: &str) {
     out.extend_from_slice(format!("{module}\n{name}\n").as_bytes());
 }
 
-fn array(out: &mut Vec<u8>, a: &Array) {
-    let (shape, kind, data) = a.parts();
+fn array(out: &mut Vec<u8>, shape: &[usize], kind: &str, data: &[u8]) {
     global(out, "numpy.core.multiarray", "_reconstruct");
     global(out, "numpy", "ndarray");
     int(out, 0);
@@ -110,7 +109,7 @@ fn array(out: &mut Vec<u8>, a: &Array) {
     int(out, 0);
     out.extend([TUPLE, BUILD]);
     out.push(NEWFALSE);
-    bytes(out, &data);
+    bytes(out, data);
     out.extend([TUPLE, BUILD]);
 }
 
@@ -118,7 +117,7 @@ fn array(out: &mut Vec<u8>, a: &Array) {
 pub fn encode(items: &[(&str, Array)]) -> std::result::Result<Vec<u8>, ErrorKind> {
     let mut out = vec![PROTO, 3, EMPTY_DICT, MARK];
     for (name, a) in items {
-        let (shape, _, data) = a.parts();
+        let (shape, kind, data) = a.parts();
         if shape.iter().product::<usize>() != a.len() || shape.iter().any(|&n| n > i32::MAX as usize) {
             return Err(ErrorKind::Format(format!("{name}: shape {shape:?} for {} values", a.len())));
         }
@@ -126,7 +125,7 @@ pub fn encode(items: &[(&str, Array)]) -> std::result::Result<Vec<u8>, ErrorKind
             return Err(ErrorKind::Format(format!("{name}: {} bytes, more than a pickle's 4 GiB item", data.len())));
         }
         text(&mut out, name);
-        array(&mut out, a);
+        array(&mut out, shape, kind, &data);
     }
     out.extend([SETITEMS, STOP]);
     Ok(out)
