@@ -215,10 +215,40 @@ struct FaceHit {
     normal: vec3<f32>,
     // Bit 31 of the winning candidate.
     tag: u32,
+    // How far x lies past the winner's farthest open edge (past_open_edge).
+    past: f32,
+}
+
+// How far x lies past the farthest open edge of triangle (a, b, c) with unit
+// normal n (bit k of `open`: the edge from corner k to corner k + 1), in the
+// triangle's plane, outward; negative within all of them or with none.
+fn past_open_edge(x: vec3<f32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>, n: vec3<f32>, open: u32) -> f32 {
+    var past = -1.0;
+    var corner = array<vec3<f32>, 4>(a, b, c, a);
+    for (var k = 0u; k < 3u; k++) {
+        if (open & (1u << k)) != 0u {
+            let e = cross(corner[k + 1u] - corner[k], n);
+            var m = vec3<f32>(0.0);
+            if dot(e, e) > 0.0 {
+                m = normalize(e);
+            }
+            past = max(past, dot(x - corner[k], m));
+        }
+    }
+    return past;
+}
+
+// A layering push's weight by how far the vertex lies past the inner
+// garment's open edge: all of it up to the edge, none from OPEN_EDGE_RAMP
+// beyond (a top hugging the body above a waistband is beside the trousers,
+// not under them).
+const OPEN_EDGE_RAMP: f32 = 0.001;
+fn beside_open_edge(past: f32) -> f32 {
+    return clamp(1.0 - past / OPEN_EDGE_RAMP, 0.0, 1.0);
 }
 
 fn nearest_face(x: vec3<f32>, cand: vec4<u32>) -> FaceHit {
-    var hit = FaceHit(1e30, vec3<f32>(0.0), vec3<f32>(0.0), 0u);
+    var hit = FaceHit(1e30, vec3<f32>(0.0), vec3<f32>(0.0), 0u, -1.0);
     for (var k = 0u; k < 4u; k++) {
         let t = cand[k];
         if t == 0xffffffffu {
@@ -232,7 +262,12 @@ fn nearest_face(x: vec3<f32>, cand: vec4<u32>) -> FaceHit {
         let q = closest(x, a, b, c);
         let dist2 = dot(x - q, x - q);
         if dist2 < hit.dist2 && dot(n, n) > 0.0 {
-            hit = FaceHit(dist2, q, normalize(n), t >> 31u);
+            let normal = normalize(n);
+            var past = -1.0;
+            if f.w != 0u {
+                past = past_open_edge(x, a, b, c, normal, f.w);
+            }
+            hit = FaceHit(dist2, q, normal, t >> 31u, past);
         }
     }
     return hit;
@@ -261,8 +296,11 @@ fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     // garment down the body. The weight ramps from none at 60° between the
     // offset and the normal to all at 45°: a smooth ramp, not a cut, so
     // that roundings can't flip the decision between GPU and CPU.
+    // And not past the inner garment's open edge: a top hugging the body
+    // just above a waistband lies inward of the waistband's plane, with its
+    // offset from the edge along the normal, and was snapped down onto it.
     let cos2 = depth * depth / max(hit.dist2, 1e-20);
-    y = x + (y - x) * clamp((cos2 - 0.25) * 4.0, 0.0, 1.0);
+    y = x + (y - x) * clamp((cos2 - 0.25) * 4.0, 0.0, 1.0) * beside_open_edge(hit.past);
     // A vertex found far through the inner garment (tangled cloth) comes
     // back over several substeps: at most two gaps per substep, so the
     // correction cannot turn into a burst of speed.

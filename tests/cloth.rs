@@ -543,6 +543,55 @@ fn layered_garments_stay_layered_on_a_walking_body() {
     assert!(reported * 50 <= n_out, "the quality report counts {reported}");
 }
 
+/// A top that hugs the body just above a waistband lies inward of the
+/// waistband's plane, beside its open top edge, not under it: layering
+/// leaves it where it hangs (it once snapped such vertices down onto the
+/// edge, and the ring above the trousers' waistband stretched 50 %). Where
+/// the top does lie under the waistband's face, layering brings it out.
+/// A pinned inner sheet (the waistband, normals to −y, top edge at z = 0)
+/// and an outer sheet held but for its rows within 3 cm of the edge, 5 mm
+/// behind the inner plane above z = 0 and `below` m in front of it beneath.
+#[test]
+fn layering_leaves_a_vertex_beside_the_inner_garments_open_edge() {
+    let fabric = Fabric::preset("cotton").unwrap();
+    let band = lattice(0.3, 0.1, 0.01, 0.0);
+    let hang = |below: f32, layered: bool| {
+        let mut top = lattice(0.3, 0.2, 0.01, 0.1);
+        for p in &mut top.positions {
+            p.y = if p.z > 0.0 { 0.005 } else { -below };
+        }
+        let spec_band = ClothSpec { pins: vec![1.0; band.positions.len()], ..Default::default() };
+        // Held but for the rows within 3 cm of the edge.
+        let spec_top = ClothSpec {
+            pins: top.positions.iter().map(|p| if p.z.abs() > 0.03 { 1.0 } else { 0.0 }).collect(),
+            ..Default::default()
+        };
+        let cloth = if layered {
+            Cloth::layered(&[(&band, &fabric, &spec_band), (&top, &fabric, &spec_top)]).unwrap()
+        } else {
+            Cloth::new(&top, &fabric, &spec_top).unwrap()
+        };
+        let mut s = Solver::new(None, cloth, fabric.clone(), Config::default(), &[], 0);
+        for _ in 0..10 {
+            s.step_frame(&[], &[]).unwrap();
+        }
+        let p = s.positions();
+        p[p.len() - top.positions.len()..].to_vec()
+    };
+    // In front of the band beneath, where layering keeps it at the gap;
+    // above the edge, beside the band, layering has nothing to do.
+    let (with, alone) = (hang(0.004, true), hang(0.004, false));
+    let moved = with.iter().zip(&alone).filter(|(_, b)| b.z > 0.001).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+    eprintln!("beside the open edge: layering moved the top by at most {:.2} mm", moved * 1e3);
+    assert!(moved < 1e-3, "layering moved a vertex beside the waistband's edge by {moved} m");
+    // Behind the band beneath (tucked in): brought out in front of it (the
+    // ends of the shifted rows lie past the band's side edges, beside it).
+    let tucked = hang(-0.003, true);
+    let behind = tucked.iter().filter(|p| (-0.028..-0.005).contains(&p.z) && p.x.abs() < 0.14 && p.y > -0.001).count();
+    eprintln!("under the band: {behind} vertices left behind it");
+    assert_eq!(behind, 0, "{behind} vertices left behind the waistband's face");
+}
+
 /// Per-vertex pin weights: a triangle held by soft pins of weight w hangs
 /// g/(w·PIN_RATE) below its goal; weight 1 holds it fixed, 0 lets it fall.
 #[test]

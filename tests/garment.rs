@@ -663,3 +663,45 @@ fn layered_rest_garments_start_outside_the_inner_one() {
     }
     assert!(outfits >= 20, "{outfits} two-piece outfits");
 }
+
+/// A template rests on what carries it: an upper garment's shoulders and a
+/// lower garment's waistband sit at the clearance, not the full ease, so the
+/// simulation does not open with a garment falling onto the body; elsewhere
+/// it keeps its ease.
+#[test]
+fn templates_rest_on_the_shoulders_and_the_waist() {
+    use c3d::garment::template::{CARRIED_EASE, EASE};
+    for gender in [Gender::Female, Gender::Male] {
+        let m = default_model(gender);
+        let body = m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
+        let inside = c3d::sim::measure::Inside::new(&body.vertices, &m.faces);
+        for kind in Kind::ALL {
+            let t = template(kind, &body.vertices, &m.faces, &m.parts, &body.joints).unwrap();
+            let p = &t.mesh.positions;
+            let normals = c3d::body::vertex_normals(p, &t.mesh.faces);
+            let top = p.iter().map(|x| x.z).fold(f32::MIN, f32::max);
+            let (mut carried, mut free) = (Vec::new(), Vec::new());
+            for (x, n) in p.iter().zip(&normals) {
+                let d = inside.distance(*x);
+                let upper = matches!(kind, Kind::Tshirt | Kind::Top);
+                if upper && n.z > 0.7 || !upper && top - x.z < 0.01 {
+                    carried.push(d);
+                } else if upper && n.z.abs() < 0.3 || !upper && top - x.z > 0.15 {
+                    free.push(d);
+                }
+            }
+            let median = |v: &mut Vec<f32>| {
+                v.sort_by(f32::total_cmp);
+                v[v.len() / 2]
+            };
+            let (c, f) = (median(&mut carried), median(&mut free));
+            eprintln!(
+                "{gender:?} {kind:?}: median clearance {:.1} mm where carried, {:.1} mm elsewhere",
+                c * 1e3,
+                f * 1e3
+            );
+            assert!(c < CARRIED_EASE + 0.003, "{gender:?} {kind:?}: carried at {c} m");
+            assert!(f > 0.6 * EASE, "{gender:?} {kind:?}: eased by {f} m");
+        }
+    }
+}

@@ -12,8 +12,17 @@ use c3d_core::TriMesh;
 
 use crate::cut::{boundary_loops, cut, cylinder_uvs, Piece};
 
-/// Distance a template sits outside the body, m.
+/// Distance a template sits outside the body, m, where it hangs free.
 pub const EASE: f32 = 0.015;
+/// Distance a template sits outside the body where it hangs from it: an
+/// upper garment's shoulders, a lower garment's waistband. A garment eased
+/// there by the full [`EASE`] hovers over what carries it and falls that far
+/// in the first frames of the simulation: a loose top, dropping 1.3 cm onto
+/// its shoulders, slid its waist onto the trousers' waistband and crossed it.
+pub const CARRIED_EASE: f32 = MIN_CLEARANCE;
+/// How far below the waist cut a lower garment's ease grows from
+/// [`CARRIED_EASE`] to [`EASE`], m.
+const WAISTBAND: f32 = 0.06;
 /// Laplacian passes over the body's surface before it is offset.
 const PRE_SMOOTH: usize = 8;
 /// Rounds of smooth, relax, clear the body.
@@ -211,8 +220,9 @@ pub fn template(
     // an offset surface over itself: smooth them away first.
     smooth(&mut mesh, PRE_SMOOTH);
     let normals = vertex_normals(&mesh.positions, &mesh.faces);
+    let top_z = mesh.positions.iter().map(|p| p.z).fold(f32::MIN, f32::max);
     for (p, n) in mesh.positions.iter_mut().zip(&normals) {
-        *p += *n * EASE;
+        *p += *n * ease(kind, *p, *n, top_z);
     }
     // Alternate: smoothing and evening out the edges, then clearing the
     // body again, so the shell ends smooth and outside.
@@ -255,6 +265,24 @@ pub fn template(
     Ok(crate::remesh::collapse_short_edges(&t, SLIVER))
 }
 
+/// The ease at a template point `p` with normal `n` (Z up), `top_z` the
+/// template's highest point: [`CARRIED_EASE`] where the garment rests on the
+/// body, [`EASE`] elsewhere, with smooth ramps between (the fit rounds
+/// smooth what is left). An upper garment rests where the body faces up
+/// (the shoulders: from a normal 20° above the horizontal, fully from 40°);
+/// a lower garment is held at its waistband.
+fn ease(kind: Kind, p: Vec3, n: Vec3, top_z: f32) -> f32 {
+    let smoothstep = |t: f32| {
+        let t = t.clamp(0.0, 1.0);
+        t * t * (3.0 - 2.0 * t)
+    };
+    let carried = match kind {
+        Kind::Tshirt | Kind::Top => smoothstep((n.z - 0.35) / 0.3),
+        Kind::Trousers | Kind::Skirt => 1.0 - smoothstep((top_z - p.z) / WAISTBAND),
+    };
+    EASE + (CARRIED_EASE - EASE) * carried
+}
+
 /// The shortest edge a garment keeps, over the mesh's mean edge
 /// ([`crate::remesh`]).
 pub const SLIVER: f32 = 0.3;
@@ -291,8 +319,12 @@ fn skirt_tube(trousers: &Piece, j: &[Vec3; 24]) -> Piece {
     }
     for r in 0..rows {
         let raw = radius[r];
+        // The widest over ±3 sectors (±17°) hangs the tube clear of the
+        // thighs; at the waistband, ±1, so it follows the waist's hollows.
+        let reach: i32 = if row_z(r) > top - WAISTBAND { 1 } else { 3 };
         for s in 0..SECTORS {
-            let m = (-3i32..=3).map(|k| raw[(s as i32 + k).rem_euclid(SECTORS as i32) as usize]).fold(0.0, f32::max);
+            let m =
+                (-reach..=reach).map(|k| raw[(s as i32 + k).rem_euclid(SECTORS as i32) as usize]).fold(0.0, f32::max);
             radius[r][s] = if r > 0 { m.max(radius[r - 1][s]) } else { m };
         }
     }
@@ -338,7 +370,11 @@ fn skirt_tube(trousers: &Piece, j: &[Vec3; 24]) -> Piece {
 /// too, but this stage depends on c3d-core only and the body is small).
 pub(crate) fn push_out(mesh: &mut TriMesh, vertices: &[Vec3], faces: &[[u32; 3]]) {
     const CELL: f32 = 0.025;
-    const NEAR: f32 = 0.015;
+    // As far as the grid reaches: with `LATERAL` the first pass may see no
+    // vertex under a point found deep inside, and this one must.
+    const NEAR: f32 = CELL;
+    // About the body's edge length, so a vertex beneath is always among them.
+    const LATERAL: f32 = 0.012;
     // The body's normals, smoothed: they turn sharply at small details
     // (nipples, navel), and pushes along them would fold the garment.
     let mut normals = vertex_normals(vertices, faces);
@@ -376,8 +412,16 @@ pub(crate) fn push_out(mesh: &mut TriMesh, vertices: &[Vec3], faces: &[[u32; 3]]
                             if d.length_squared() < NEAR * NEAR {
                                 close.push(v);
                             }
-                            // Only vertices the garment point is over, not beside.
-                            if d.length() > CELL || d.dot(n) < -0.5 * d.length() && d.length() > 0.02 {
+                            // Only vertices the garment point is over, not beside:
+                            // on a convex patch a tangent plane a few cm away
+                            // passes above the surface under the point (by the
+                            // sagitta, 6 mm at 2.5 cm on a shoulder), and
+                            // clearing it inflated the shoulders by that much.
+                            let lateral = (d - n * d.dot(n)).length();
+                            if d.length() > CELL
+                                || lateral > LATERAL
+                                || d.dot(n) < -0.5 * d.length() && d.length() > 0.02
+                            {
                                 continue;
                             }
                             let short = MIN_CLEARANCE - d.dot(n);

@@ -59,6 +59,27 @@ fn ring_offsets(offsets: &[u32], i: usize) -> std::ops::Range<usize> {
     offsets[i] as usize..offsets[i + 1] as usize
 }
 
+/// The cloth's triangles for collide.wgsl: the three corners, and in the
+/// fourth word bit k set where the edge from corner k to corner k + 1 is
+/// open (a boundary: a hem, a cuff, a waistband), which the layering contact
+/// needs to tell a vertex beside an inner garment from one under it.
+fn faces_with_open_edges(faces: &[[u32; 3]]) -> Vec<[u32; 4]> {
+    let key = |a: u32, b: u32| (a.min(b), a.max(b));
+    let mut count: std::collections::HashMap<(u32, u32), u32> = Default::default();
+    for f in faces {
+        for k in 0..3 {
+            *count.entry(key(f[k], f[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    faces
+        .iter()
+        .map(|f| {
+            let open = (0..3).filter(|&k| count[&key(f[k], f[(k + 1) % 3])] == 1).fold(0, |m, k| m | (1 << k));
+            [f[0], f[1], f[2], open]
+        })
+        .collect()
+}
+
 /// Per vertex, the sorted faces within its two-ring (faces that touch it or
 /// a neighbour), which self-contact ignores: they are the cloth's own
 /// smooth surface around it. CSR: vertex i's are `faces[offsets[i]..offsets[i + 1]]`.
@@ -458,7 +479,7 @@ impl<'g> Solver<'g> {
         let tris: Vec<[u32; 4]> = body_faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
         let (ring2_offsets, ring2) =
             if config.self_contact { two_rings(n, &cloth.faces) } else { (vec![0; n + 1], Vec::new()) };
-        let cloth_faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
+        let cloth_faces4 = faces_with_open_edges(&cloth.faces);
         let exec = match gpu {
             None => Exec::Cpu(Box::new(CpuState {
                 prev: pos.clone(),
@@ -535,7 +556,7 @@ impl<'g> Solver<'g> {
         let self_candidates = init("self candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let vertex_normals = init("body vertex normals", bytemuck::cast_slice(&vec![Vec4::ZERO; 2 * body_vertices]));
         let edge_normals = init("body edge normals", bytemuck::cast_slice(&vec![Vec4::ZERO; 6 * tris.len()]));
-        let faces4: Vec<[u32; 4]> = cloth.faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
+        let faces4 = faces_with_open_edges(&cloth.faces);
         let faces_b = init("faces", bytemuck::cast_slice(&faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
         let goal = init("goal", bytemuck::cast_slice(&cloth.goal));
@@ -1149,19 +1170,20 @@ impl<'g> Solver<'g> {
         };
         for (i, c) in self.layer_candidates.iter().enumerate() {
             let x = self.pos[i].xyz();
-            let mut best = (f32::INFINITY, 0.0f32);
+            let mut best = (f32::INFINITY, 0.0f32, -1.0f32);
             for &t in c.iter().take_while(|&&t| t != NONE) {
                 let f = self.cloth.faces[t as usize].map(|v| self.pos[v as usize].xyz());
                 let q = cpu::solver::closest_on_triangle(x, f);
                 let n = (f[1] - f[0]).cross(f[2] - f[0]).normalize_or_zero();
                 let d = x.distance_squared(q);
                 if d < best.0 {
-                    best = (d, (x - q).dot(n));
+                    best = (d, (x - q).dot(n), cpu::solver::past_open_edge(x, f, n, self.faces4[t as usize][3]));
                 }
             }
             // Behind the nearest inner triangle, within 1 cm, and under it
-            // rather than beside its edge (the layering contact's rule).
-            if best.0 < 0.01 * 0.01 && best.1 < 0.0 && best.1 * best.1 >= 0.25 * best.0 {
+            // rather than beside its edge or past its open edge (the
+            // layering contact's rule).
+            if best.0 < 0.01 * 0.01 && best.1 < 0.0 && best.1 * best.1 >= 0.25 * best.0 && best.2 <= 0.0 {
                 q.inside_inner += 1;
             }
         }

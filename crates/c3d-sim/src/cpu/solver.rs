@@ -245,11 +245,26 @@ struct FaceHit {
     point: Vec3,
     normal: Vec3,
     tag: u32,
+    past: f32,
+}
+
+/// How far `x` lies past the farthest open edge of the triangle `[a, b, c]`
+/// (bit k of `open` for the edge from corner k to corner k + 1), measured
+/// in the triangle's plane, outward from it; negative within all of them or
+/// with no open edge. `past_open_edge` in collide.wgsl.
+pub fn past_open_edge(x: Vec3, [a, b, c]: [Vec3; 3], n: Vec3, open: u32) -> f32 {
+    let mut past = -1.0f32;
+    for (k, (p0, p1)) in [(a, b), (b, c), (c, a)].into_iter().enumerate() {
+        if open & (1 << k) != 0 {
+            past = past.max((x - p0).dot((p1 - p0).cross(n).normalize_or_zero()));
+        }
+    }
+    past
 }
 
 /// `nearest_face` in collide.wgsl.
 fn nearest_face(x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> FaceHit {
-    let mut hit = FaceHit { dist2: 1e30, point: Vec3::ZERO, normal: Vec3::ZERO, tag: 0 };
+    let mut hit = FaceHit { dist2: 1e30, point: Vec3::ZERO, normal: Vec3::ZERO, tag: 0, past: -1.0 };
     for &t in cand {
         if t == u32::MAX {
             break;
@@ -260,7 +275,9 @@ fn nearest_face(x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> 
         let q = closest_on_triangle(x, [a, b, c]);
         let d2 = (x - q).dot(x - q);
         if d2 < hit.dist2 && n.dot(n) > 0.0 {
-            hit = FaceHit { dist2: d2, point: q, normal: n.normalize(), tag: t >> 31 };
+            let normal = n.normalize();
+            let past = if f[3] == 0 { -1.0 } else { past_open_edge(x, [a, b, c], normal, f[3]) };
+            hit = FaceHit { dist2: d2, point: q, normal, tag: t >> 31, past };
         }
     }
     hit
@@ -298,7 +315,7 @@ fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], can
     // Over or under the face only, not beside it: a weight ramping from 60°
     // to 45° between the offset and the normal (as the shader).
     let cos2 = depth * depth / hit.dist2.max(1e-20);
-    y = x + (y - x) * ((cos2 - 0.25) * 4.0).clamp(0.0, 1.0);
+    y = x + (y - x) * ((cos2 - 0.25) * 4.0).clamp(0.0, 1.0) * beside_open_edge(hit.past);
     let step = y - x;
     let (len, most) = (step.length(), 2.0 * p.layer_gap);
     if len > most {
@@ -306,6 +323,21 @@ fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], can
     }
     y
 }
+
+/// The weight of a layering push by how far the vertex lies past the inner
+/// garment's open edge ([`past_open_edge`]): all of it up to the edge, none
+/// from [`OPEN_EDGE_RAMP`] beyond. A top that hugs the body just above a
+/// waistband lies inward of the waistband's plane, and its offset from the
+/// edge points along the normal, so the angle alone took it for a vertex
+/// under the trousers and snapped it down onto the edge: the ring above the
+/// waistband stretched 50 %. `beside_open_edge` in collide.wgsl.
+pub fn beside_open_edge(past: f32) -> f32 {
+    (1.0 - past / OPEN_EDGE_RAMP).clamp(0.0, 1.0)
+}
+
+/// The width of [`beside_open_edge`]'s ramp, m: a ramp, not a cut, so that
+/// roundings can't flip the decision between GPU and CPU.
+pub const OPEN_EDGE_RAMP: f32 = 0.001;
 
 pub fn finalize(p: &StepParams, pos: &[Vec4], prev: &[Vec4], vel: &mut [Vec4]) {
     vel.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, v)| {
