@@ -208,6 +208,11 @@ pub fn build(
                 .into_iter()
                 .map(|(h, w)| (hem[h], waist[w] + base))
                 .collect();
+            // The seam closed in the rest shape: each pair meets at its mean.
+            // Left open (the hem at the upper garment's ease, the waist at
+            // the lower one's), the rest-length-0 sewing springs snapped it
+            // shut on the first substep, a p99 strain of 5 % on a rest dress.
+            close_seam(&mut mesh.positions, &sewing);
             let mut elastic = elastic_of(up, &ends(&params.garments[0]));
             elastic.extend(elastic_of(low, &ends(&params.garments[1])));
             if params.elastic_waist {
@@ -235,6 +240,23 @@ pub fn build(
         }
     }
     Ok(out)
+}
+
+/// Moves each sewn pair `(i, j)` of `positions` to where its members meet:
+/// the mean of every position sewn to the vertex, itself included.
+fn close_seam(positions: &mut [Vec3], sewing: &[(u32, u32)]) {
+    let mut sum: std::collections::BTreeMap<u32, (Vec3, f32)> = Default::default();
+    for &(i, j) in sewing {
+        let mid = 0.5 * (positions[i as usize] + positions[j as usize]);
+        for v in [i, j] {
+            let e = sum.entry(v).or_insert((Vec3::ZERO, 0.0));
+            e.0 += mid;
+            e.1 += 1.0;
+        }
+    }
+    for (v, (s, n)) in sum {
+        positions[v as usize] = s / n;
+    }
 }
 
 /// The per-axis median of `a[k] − b[k]`.

@@ -282,7 +282,7 @@ fn resizing_follows_the_body() {
 }
 
 /// A sewn dress is manifold and holds both parts, joined by sewing springs
-/// along the whole waist.
+/// along the whole waist, its seam closed in the rest shape.
 #[test]
 fn a_sewn_dress_is_manifold_and_holds_both_parts() {
     use c3d::garment::outfit::{sample, Whole};
@@ -301,8 +301,10 @@ fn a_sewn_dress_is_manifold_and_holds_both_parts() {
     assert_eq!(loops.len(), 6, "both parts' loops");
     assert!(d.spec.sewing.len() > 50, "{} sewing springs", d.spec.sewing.len());
     let gap = d.spec.sewing.iter().map(|&(a, b)| d.mesh.positions[a as usize].distance(d.mesh.positions[b as usize]));
+    // Closed in the rest shape: left open, the rest-length-0 springs
+    // snapped it shut on the first substep (p99 strain 5 % on frame 0).
     let widest = gap.fold(0.0, f32::max);
-    assert!(widest < 0.05, "a seam spans {widest} m");
+    assert!(widest < 1e-6, "a seam spans {widest} m at rest");
     // One to one: no vertex in two sewing springs (several pulled onto one
     // point collapse the edges between them and stretch the next ones).
     let mut ends: Vec<u32> = d.spec.sewing.iter().flat_map(|&(a, b)| [a, b]).collect();
