@@ -41,7 +41,7 @@ mod verify;
 pub use draw::{mix, split_of, Draw, MotionSource};
 pub use manifest::{manifest, sort_entries, Entry, Status};
 pub use merge::merge;
-pub use report::{acceptance, reason_kind, Acceptance, Tally};
+pub use report::{acceptance, reason_kind, redraw, Acceptance, Tally};
 pub use thresholds::{frame_problem, Thresholds};
 pub use verify::{verify, Problem, Verified};
 

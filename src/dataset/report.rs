@@ -49,6 +49,30 @@ fn garment_names(o: &OutfitParams) -> Vec<String> {
     }
 }
 
+/// The plan of the run in `dir`, and its draw `attempt` of slot `slot`, drawn again from its
+/// `dataset.json` (a draw is a pure function of the seed, slot and
+/// attempt), so that a rejected draw can be looked at again
+/// (`c3d dataset draw`).
+pub fn redraw(dir: &Path, slot: usize, attempt: u32) -> Result<(Plan, Draw), DatasetError> {
+    let path = dir.join("dataset.json");
+    let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+    let rec: DatasetJson =
+        serde_json::from_str(&text).map_err(|e| DatasetError::Input(format!("{}: {e}", path.display())))?;
+    let chunks = match &rec.plan.motions {
+        Some(m) => read_motions(m)?.0,
+        None => Vec::new(),
+    };
+    if slot >= rec.plan.sequences {
+        return Err(DatasetError::Input(format!(
+            "{}: slot {slot} is past the plan's {} sequences",
+            path.display(),
+            rec.plan.sequences
+        )));
+    }
+    let d = draw(&rec.plan, &chunks, slot, attempt).0;
+    Ok((rec.plan, d))
+}
+
 /// The acceptance of the run in `dir`. A run on `--motions` counts its
 /// motions by source sequence, read again from the folder.
 pub fn acceptance(dir: &Path) -> Result<Acceptance, DatasetError> {

@@ -29,6 +29,17 @@ pub enum DatasetCmd {
     /// disjoint split, the manifest. Exits 1 on any problem.
     #[command(after_help = "Example:\n  c3d dataset verify samples")]
     Verify { dir: PathBuf },
+    /// Print one draw of a run (slot, attempt), drawn again from its dataset.json, and the
+    /// `c3d outfit sample` and `c3d simulate` commands that make it again, with the frame
+    /// numbers the manifest's reasons use: how to look at a rejected draw.
+    #[command(after_help = "Example:\n  c3d dataset draw samples --slot 0 --attempt 1")]
+    Draw {
+        dir: PathBuf,
+        #[arg(long)]
+        slot: usize,
+        #[arg(long, default_value_t = 0)]
+        attempt: u32,
+    },
     /// Join the folders of `generate --shard i/n` runs (every i once) into one dataset.
     #[command(after_help = "Example:\n  c3d dataset merge part0 part1 --out full")]
     Merge {
@@ -119,12 +130,55 @@ pub fn run(cmd: DatasetCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                 Outcome::Failed { path: dir, reason: format!("{} problems", v.problems.len()) }
             })
         }
+        DatasetCmd::Draw { dir, slot, attempt } => {
+            let (plan, d) = c3d::dataset::redraw(&dir, slot, attempt)?;
+            print_draw(&plan, &d, w)?;
+            Ok(Outcome::Success)
+        }
         DatasetCmd::Merge { parts, out } => {
             let n = c3d::dataset::merge(&parts, &out)?;
             writeln!(w, "merged {} parts: {n} samples in {}", parts.len(), out.display())?;
             Ok(Outcome::Success)
         }
     }
+}
+
+/// `dataset draw`: the draw, then the commands that make it again.
+fn print_draw(plan: &Plan, d: &c3d::dataset::Draw, w: &mut dyn Write) -> anyhow::Result<()> {
+    let gender = match d.gender {
+        c3d::Gender::Female => "female",
+        c3d::Gender::Male => "male",
+    };
+    let shape = d.shape.iter().map(|b| b.to_string()).collect::<Vec<_>>().join(",");
+    writeln!(w, "slot {} attempt {}: {} ({}), draw seed {}", d.slot, d.attempt, d.sample, d.sequence, d.seed)?;
+    writeln!(w, "  {gender}, β = [{shape}], zrot {}", d.zrot)?;
+    writeln!(w, "  outfit seed {}, tightness {:?}", d.outfit.seed, d.outfit.tightness)?;
+    let tag = format!("draw-{}-{}", d.slot, d.attempt);
+    let body = match &plan.body_models {
+        Some(m) => format!(" --body-model {}", m.path(d.gender).display()),
+        None => String::new(),
+    };
+    writeln!(w, "again (the frames as the manifest numbers them; zrot only turns the written files):")?;
+    writeln!(
+        w,
+        "  c3d outfit sample --seed {} --gender {gender} --shape={shape}{body} --out {tag}/outfit",
+        d.outfit.seed
+    )?;
+    let motion = match &d.motion {
+        c3d::dataset::MotionSource::Builtin { name, speed, amplitude, seed, seconds } => {
+            format!("--motion {name} --speed {speed} --amplitude {amplitude} --seed {seed} --seconds {seconds}")
+        }
+        c3d::dataset::MotionSource::File { file, chunk } => {
+            writeln!(w, "  (the motion is 300-frame chunk {chunk} of {file}; simulate takes the file's first)")?;
+            format!("--motion {file}")
+        }
+    };
+    writeln!(
+        w,
+        "  c3d simulate --outfit {tag}/outfit {motion} --frames {} --steps-per-frame {} --out {tag}/sim",
+        plan.frames, plan.substeps
+    )?;
+    Ok(())
 }
 
 fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {

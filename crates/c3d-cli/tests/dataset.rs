@@ -79,6 +79,7 @@ fn generate_verify_shard_merge_and_resume() {
     );
     exports_as_gltf(&whole, tmp.path());
     verify_finds_each_break_of_cloth3d_conventions(&whole, tmp.path());
+    draws_again_what_each_sample_was_made_from(&whole);
 
     // A full folder without --resume is refused, and nothing changes.
     generate(&whole, &[]).failure().stderr(predicate::str::contains("not empty; pass --resume"));
@@ -151,6 +152,41 @@ fn generate_verify_shard_merge_and_resume() {
         c3d().args(["dataset", "verify"]).arg(&dir).assert().success();
         same_dataset(&whole, &dir);
     }
+}
+
+/// `dataset draw` gives every accepted sample's draw as its info.json
+/// records it (the outfit's seed, the motion's), and the commands that make
+/// it again; a slot past the plan is an error naming dataset.json.
+fn draws_again_what_each_sample_was_made_from(dataset: &Path) {
+    for line in manifest(dataset) {
+        let e: serde_json::Value = serde_json::from_str(&line).unwrap();
+        if e["status"] != "done" {
+            continue;
+        }
+        let info_path =
+            dataset.join(e["split"].as_str().unwrap()).join(e["sample"].as_str().unwrap()).join("info.json");
+        let info: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(info_path).unwrap()).unwrap();
+        let (slot, attempt) = (e["slot"].to_string(), e["attempt"].to_string());
+        let out = c3d()
+            .args(["dataset", "draw"])
+            .arg(dataset)
+            .args(["--slot", &slot, "--attempt", &attempt])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8(out.stdout).unwrap();
+        let outfit = format!("c3d outfit sample --seed {} ", info["sampled"]["seed"]);
+        let motion = format!("--seed {} ", info["motion"]["seed"]);
+        assert!(text.contains(&outfit) && text.contains(&motion), "{slot}/{attempt}: {text}");
+        assert!(text.contains(&format!("--motion {} ", info["motion"]["name"].as_str().unwrap())), "{text}");
+    }
+    c3d()
+        .args(["dataset", "draw"])
+        .arg(dataset)
+        .args(["--slot", "99"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("dataset.json: slot 99 is past the plan's"));
 }
 
 /// The first sample folder of `dataset`.
