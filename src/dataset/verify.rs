@@ -62,6 +62,24 @@ pub(super) fn turn_between(a: &[Vec3], b: &[Vec3]) -> (f32, f32) {
     (cross.atan2(dot), ca.distance(cb))
 }
 
+/// How far frame 0 of a garment's cache is turned about Z from its rest
+/// OBJ (`turn_between`), from the vertices within [`TORSO_BAND`] of the
+/// root's height at rest (all of them if fewer than 50 are): the hips and
+/// waist turn with the root, while limbs in a stride do not. From every
+/// vertex, the trousers of a walk's first frame, one leg forward on the
+/// left and one back on the right, read as turned 28°.
+pub(super) fn frame_turn(rest: &[Vec3], first: &[Vec3]) -> (f32, f32) {
+    let band: Vec<usize> = (0..rest.len().min(first.len())).filter(|&k| rest[k].z.abs() < TORSO_BAND).collect();
+    if band.len() < 50 {
+        return turn_between(rest, first);
+    }
+    let pick = |p: &[Vec3]| band.iter().map(|&k| p[k]).collect::<Vec<_>>();
+    turn_between(&pick(rest), &pick(first))
+}
+
+/// Half the height of the band `frame_turn` reads, about the root, m.
+const TORSO_BAND: f32 = 0.15;
+
 /// Checks one sample folder; returns its sequence name and frame count.
 pub(super) fn verify_sample(dir: &Path, v: &mut Verified) -> Option<(String, usize)> {
     let mut problem = |path: &Path, what: String| v.problems.push(Problem { path: path.to_path_buf(), what });
@@ -191,7 +209,7 @@ pub(super) fn verify_sample(dir: &Path, v: &mut Verified) -> Option<(String, usi
             problem(&obj_path, "no per-corner UVs in [0, 1] (f v/vt), as CLOTH3D's OBJs have".into());
         }
         if let (true, Ok(first)) = (cache.points() == mesh.positions.len(), cache.frame(0)) {
-            let (turn, apart) = turn_between(&mesh.positions, first);
+            let (turn, apart) = frame_turn(&mesh.positions, first);
             let off = (turn - heading + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
             if off.abs() > 25f32.to_radians() || apart > 0.3 {
                 problem(
@@ -294,4 +312,48 @@ pub fn verify(dir: &Path) -> Result<Verified, DatasetError> {
         }
     }
     Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Trousers-like points: a hip band at the root's height and two legs
+    /// below it. Their first frame swings the legs in a stride (the left
+    /// forward, the right back) and turns everything by `turn` about Z.
+    fn stride(turn: f32) -> (Vec<Vec3>, Vec<Vec3>) {
+        let (mut rest, mut first) = (Vec::new(), Vec::new());
+        let rz = c3d_core::glam::Quat::from_rotation_z(turn);
+        for k in 0..400 {
+            let a = k as f32 / 400.0 * std::f32::consts::TAU;
+            for z in [0.1f32, 0.0, -0.1] {
+                let p = Vec3::new(0.18 * a.cos(), 0.12 * a.sin(), z);
+                rest.push(p);
+                first.push(rz * p);
+            }
+            for side in [-1.0f32, 1.0] {
+                for z in [-0.3f32, -0.5, -0.7] {
+                    let hip = Vec3::new(0.09 * side, 0.0, -0.15);
+                    let p = hip + Vec3::new(0.06 * a.cos(), 0.06 * a.sin(), z + 0.15);
+                    // The stride: each leg swings 35° about the hip's X axis.
+                    let swing = c3d_core::glam::Quat::from_rotation_x(0.6 * side);
+                    rest.push(p);
+                    first.push(rz * (hip + swing * (p - hip)));
+                }
+            }
+        }
+        (rest, first)
+    }
+
+    #[test]
+    fn a_stride_is_not_a_turn_but_a_turn_is() {
+        let (rest, first) = stride(0.0);
+        let (all, _) = turn_between(&rest, &first);
+        let (band, _) = frame_turn(&rest, &first);
+        assert!(all.abs() > 5f32.to_radians(), "the legs alone read as a turn of {}°", all.to_degrees());
+        assert!(band.abs() < 1e-3, "the hips say {}°", band.to_degrees());
+        let (rest, first) = stride(1.2);
+        let (band, _) = frame_turn(&rest, &first);
+        assert!((band - 1.2).abs() < 1e-3, "turned 1.2 rad, read {band}");
+    }
 }
