@@ -49,11 +49,9 @@ fn garment_names(o: &OutfitParams) -> Vec<String> {
     }
 }
 
-/// The plan of the run in `dir`, and its draw `attempt` of slot `slot`, drawn again from its
-/// `dataset.json` (a draw is a pure function of the seed, slot and
-/// attempt), so that a rejected draw can be looked at again
-/// (`c3d dataset draw`).
-pub fn redraw(dir: &Path, slot: usize, attempt: u32) -> Result<(Plan, Draw), DatasetError> {
+/// The run in `dir`'s `dataset.json`, and the motion chunks its draws
+/// come from (none for built-in motions).
+fn read_record(dir: &Path) -> Result<(DatasetJson, Vec<Chunk>), DatasetError> {
     let path = dir.join("dataset.json");
     let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
     let rec: DatasetJson =
@@ -62,10 +60,19 @@ pub fn redraw(dir: &Path, slot: usize, attempt: u32) -> Result<(Plan, Draw), Dat
         Some(m) => read_motions(m)?.0,
         None => Vec::new(),
     };
+    Ok((rec, chunks))
+}
+
+/// The plan of the run in `dir`, and its draw `attempt` of slot `slot`, drawn again from its
+/// `dataset.json` (a draw is a pure function of the seed, slot and
+/// attempt), so that a rejected draw can be looked at again
+/// (`c3d dataset draw`).
+pub fn redraw(dir: &Path, slot: usize, attempt: u32) -> Result<(Plan, Draw), DatasetError> {
+    let (rec, chunks) = read_record(dir)?;
     if slot >= rec.plan.sequences {
         return Err(DatasetError::Input(format!(
             "{}: slot {slot} is past the plan's {} sequences",
-            path.display(),
+            dir.join("dataset.json").display(),
             rec.plan.sequences
         )));
     }
@@ -76,14 +83,7 @@ pub fn redraw(dir: &Path, slot: usize, attempt: u32) -> Result<(Plan, Draw), Dat
 /// The acceptance of the run in `dir`. A run on `--motions` counts its
 /// motions by source sequence, read again from the folder.
 pub fn acceptance(dir: &Path) -> Result<Acceptance, DatasetError> {
-    let path = dir.join("dataset.json");
-    let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
-    let rec: DatasetJson =
-        serde_json::from_str(&text).map_err(|e| DatasetError::Input(format!("{}: {e}", path.display())))?;
-    let chunks = match &rec.plan.motions {
-        Some(m) => read_motions(m)?.0,
-        None => Vec::new(),
-    };
+    let (rec, chunks) = read_record(dir)?;
     let mut a = Acceptance::default();
     for e in read_manifest(&dir.join("manifest.jsonl"))? {
         let (Some(slot), Some(attempt)) = (e.slot, e.attempt) else { continue };
