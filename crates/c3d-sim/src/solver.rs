@@ -494,7 +494,10 @@ impl<'g> Solver<'g> {
                 edge_normals: vec![Vec4::ZERO; 6 * tris.len()],
                 cg: cpu::implicit::CgState::new(n, cloth.springs.len(), cloth.hinges.len(), config.cg_iterations),
             })),
-            Some(gpu) => Exec::Gpu(gpu, Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, body_vertices, &config))),
+            Some(gpu) => Exec::Gpu(
+                gpu,
+                Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, &cloth_faces4, body_vertices, &config)),
+            ),
         };
         let attach_world = cloth.attach.clone();
         Solver {
@@ -530,6 +533,7 @@ impl<'g> Solver<'g> {
         cloth: &Cloth,
         pos: &[Vec4],
         tris: &[[u32; 4]],
+        faces4: &[[u32; 4]],
         body_vertices: usize,
         config: &Config,
     ) -> GpuState {
@@ -556,8 +560,7 @@ impl<'g> Solver<'g> {
         let self_candidates = init("self candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let vertex_normals = init("body vertex normals", bytemuck::cast_slice(&vec![Vec4::ZERO; 2 * body_vertices]));
         let edge_normals = init("body edge normals", bytemuck::cast_slice(&vec![Vec4::ZERO; 6 * tris.len()]));
-        let faces4 = faces_with_open_edges(&cloth.faces);
-        let faces_b = init("faces", bytemuck::cast_slice(&faces4));
+        let faces_b = init("faces", bytemuck::cast_slice(faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
         let goal = init("goal", bytemuck::cast_slice(&cloth.goal));
         let work = init("work", bytemuck::cast_slice(pos));
