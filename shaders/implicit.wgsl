@@ -155,6 +155,10 @@ fn spring(x: vec3<f32>, c: Constraint) -> Spring {
     return Spring(e / len, k - across, across, len);
 }
 
+// A triangle lower than this over the hinge's edge, relative to the edge,
+// has no bending (`FLAT` in cloth.rs).
+const FLAT: f32 = 0.02;
+
 // A hinge's dihedral angle and its gradient (Bridson et al. 2003), written
 // to hinge_grads. CPU twin: `dihedral` in cloth.rs.
 @compute @workgroup_size(64)
@@ -179,7 +183,9 @@ fn bend(@builtin(global_invocation_id) id: vec3<u32>) {
     var g2 = vec3<f32>(0.0);
     var g3 = vec3<f32>(0.0);
     var theta = 0.0;
-    if len >= 1e-12 && l1 >= 1e-24 && l2 >= 1e-24 {
+    // Flat triangles (height under FLAT × the edge) get none: see `dihedral`.
+    let floor_ = FLAT * FLAT * dot(e, e) * dot(e, e);
+    if len >= 1e-12 && l1 >= max(floor_, 1e-24) && l2 >= max(floor_, 1e-24) {
         let u = e / len;
         theta = atan2_poly(dot(cross(n1, n2), u), dot(n1, n2));
         let a1 = n1 / l1;
@@ -288,11 +294,21 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
                 adx += (c * hinge_dots[ref_ >> 2u]) * g;
             }
             r = b - adx;
-            // The block is symmetric positive definite: its inverse by cofactors.
+            // The block is symmetric positive definite: its inverse by
+            // cofactors. It is m·I plus positive semidefinite terms, so its
+            // determinant is at least m³; one below that has cancelled in
+            // f32 (a stiff hinge's rank-one term), and the diagonal's
+            // inverse preconditions instead (`init` in cpu/implicit.rs).
             let det = dot(a[0], cross(a[1], a[2]));
-            c0 = cross(a[1], a[2]) / det;
-            c1 = cross(a[2], a[0]) / det;
-            c2 = cross(a[0], a[1]) / det;
+            if det >= m * m * m {
+                c0 = cross(a[1], a[2]) / det;
+                c1 = cross(a[2], a[0]) / det;
+                c2 = cross(a[0], a[1]) / det;
+            } else {
+                c0 = vec3<f32>(1.0 / a[0].x, 0.0, 0.0);
+                c1 = vec3<f32>(0.0, 1.0 / a[1].y, 0.0);
+                c2 = vec3<f32>(0.0, 0.0, 1.0 / a[2].z);
+            }
             z = vec3<f32>(dot(c0, r), dot(c1, r), dot(c2, r));
             rz = dot(r, z);
         }

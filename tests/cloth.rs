@@ -467,6 +467,39 @@ fn instability_names_the_frame() {
     assert!(e.starts_with("frame 0: the simulation became unstable (a vertex moves at"), "{e}");
 }
 
+/// A triangle crushed flat (3 µm high, as a skirt's hem was in a dataset
+/// draw) neither blows up nor stops the run, on either executor. (This
+/// lattice ran before the fix too; the draw's own block, which f32 inverted
+/// to infinity, is `a_block_that_cancels_is_inverted_by_its_diagonal` in
+/// cpu/implicit.rs, and the bound on ∇θ is tested in cloth.rs.)
+#[test]
+fn a_crushed_triangle_stays_finite() {
+    // Turned, so that the triangle's normal (∇θ's direction) is on no axis.
+    let turn = c3d::glam::Quat::from_rotation_z(0.65) * c3d::glam::Quat::from_rotation_x(0.3);
+    let mut mesh = lattice(0.1, 0.1, 0.01, 0.0);
+    mesh.positions.iter_mut().for_each(|x| *x = turn * *x + Vec3::Z);
+    // The first face below the top row, [a, d, b]: d onto the edge a–b.
+    let [a, d, b] = mesh.faces[0].map(|v| v as usize);
+    for name in ["leather", "silk"] {
+        let fabric = Fabric::preset(name).unwrap();
+        for gpu_or_cpu in [Some(gpu()), None] {
+            let cloth = Cloth::new(&mesh, &fabric, &pin_top(&mesh)).unwrap();
+            let mut s = Solver::new(gpu_or_cpu, cloth, fabric.clone(), Config::default(), &[], 0);
+            let mut p = mesh.positions.clone();
+            p[d] = 0.5 * (p[a] + p[b]) - turn * Vec3::new(0.0, 0.0, 3e-6);
+            s.set_positions(&p);
+            for f in 0..10 {
+                let r = s.step_frame(&[], &[]);
+                assert!(r.is_ok(), "{name} ({:?}): frame {f}: {r:?}", s.backend());
+            }
+            let p = s.positions();
+            assert!(p.iter().all(|x| x.is_finite()));
+            let sag = p.iter().map(|x| 1.0 - x.z).fold(0.0, f32::max);
+            assert!(sag < 0.2, "{name}: the 10 cm patch hangs, it does not fall ({sag} m)");
+        }
+    }
+}
+
 /// Outer-garment vertices within 1 cm of the inner garment and behind its
 /// surface (the inner one's normals point away from the body).
 fn crossings(p: &[Vec3], inner_faces: &[[u32; 3]], outer: std::ops::Range<usize>) -> usize {

@@ -331,8 +331,12 @@ fn sampled_on_rest_body(
 
 /// Sampled outfits, shaped, cut and resized, keep no slivers: at most one
 /// edge in a thousand is shorter than 30 % of the garment's mean edge (cuts
-/// and necklines leave them; `c3d::garment::remesh` collapses them), and
-/// each garment stays an oriented manifold.
+/// and necklines leave them; `c3d::garment::remesh` collapses them), no
+/// triangle is lower than 2.5 % of its longest edge (`remesh` flips or
+/// clips them; the solver's hinges bend down to 2 %, `c3d::sim::cloth::FLAT`,
+/// and a crushed 0.2 mm-high one had blown a run up: before the mending,
+/// seed 0's trousers held one at 0.2 %), and each garment stays an
+/// oriented manifold.
 #[test]
 fn sampled_outfits_have_no_slivers() {
     for seed in 0..12u64 {
@@ -348,6 +352,16 @@ fn sampled_outfits_have_no_slivers() {
             let slivers = edges.iter().filter(|&&e| e < 0.3 * mean).count();
             eprintln!("seed {seed} {}: {slivers} of {} edges under 30 % of the mean", g.name, edges.len());
             assert!(slivers * 1000 <= edges.len(), "seed {seed} {}: {slivers} slivers", g.name);
+            // Nor flat triangles: height over the longest edge, relative to it.
+            let flat = |f: &[u32; 3]| {
+                let [a, b, c] = f.map(|v| p[v as usize]);
+                let longest = a.distance_squared(b).max(b.distance_squared(c)).max(c.distance_squared(a));
+                (b - a).cross(c - a).length() / longest
+            };
+            let flattest = g.mesh.faces.iter().map(flat).fold(1.0, f32::min);
+            let under = g.mesh.faces.iter().filter(|f| flat(f) < 0.025).count();
+            eprintln!("seed {seed} {}: flattest triangle {flattest:.3}, {under} under 0.025", g.name);
+            assert_eq!(under, 0, "seed {seed} {}: {under} triangles lower than 2.5 % of their longest edge", g.name);
             assert!(is_oriented_manifold(&g.mesh.faces), "seed {seed} {}: not an oriented manifold", g.name);
         }
     }

@@ -53,18 +53,26 @@ pub struct Hinge {
     pub pad: [u32; 2],
 }
 
+/// A hinge whose triangle stands less than this over its edge, relative to
+/// the edge, bends freely. ∇θ at the far vertex is 1/height, so a crushed
+/// triangle (3 µm high, seen in a skirt's hem) put a term 10⁵ times the
+/// vertex's mass into its block, which f32 then inverted to infinity.
+pub const FLAT: f32 = 0.02;
+
 /// The signed dihedral angle of hinge `x` (ordered as [`Hinge::v`]): the
 /// angle from the first triangle's normal to the second's, about the edge
 /// (right-handed), 0 when flat; and its gradient with respect to each of
 /// the four points. The shader's `dihedral` in implicit.wgsl is the
-/// same arithmetic. Degenerate triangles give a zero gradient.
+/// same arithmetic. Degenerate triangles give a zero gradient, and so do
+/// flat ones ([`FLAT`]).
 pub fn dihedral(x: [Vec3; 4]) -> (f32, [Vec3; 4]) {
     let e = x[1] - x[0];
     let len = e.length();
     let n1 = e.cross(x[2] - x[0]);
     let n2 = (x[3] - x[0]).cross(e);
     let (l1, l2) = (n1.length_squared(), n2.length_squared());
-    if len < 1e-12 || l1 < 1e-24 || l2 < 1e-24 {
+    let floor = (FLAT * FLAT * e.dot(e) * e.dot(e)).max(1e-24);
+    if len < 1e-12 || l1 < floor || l2 < floor {
         return (0.0, [Vec3::ZERO; 4]);
     }
     let u = e / len;
@@ -429,6 +437,22 @@ mod tests {
             let t = 0.999 * std::f32::consts::PI * (2.0 * k as f32 / 999.0 - 1.0);
             let (y, x) = (3.0 * t.sin(), 3.0 * t.cos());
             assert!((atan2(y, x) - y.atan2(x)).abs() < 2e-5, "{t}");
+        }
+    }
+
+    /// ∇θ is 1/height at a triangle's far vertex: a hinge with a triangle
+    /// lower than [`FLAT`] × its edge bends freely, so no gradient exceeds
+    /// 1/(FLAT · edge); one just above keeps its exact gradient.
+    #[test]
+    fn a_flat_triangle_has_a_bounded_bending_gradient() {
+        let hinge = |h: f32| [Vec3::ZERO, Vec3::X * 0.01, Vec3::new(0.005, h, 0.0), Vec3::new(0.005, -0.004, 0.004)];
+        let (_, g) = dihedral(hinge(3e-6));
+        assert_eq!(g, [Vec3::ZERO; 4]);
+        let (_, g) = dihedral(hinge(0.0003));
+        assert!((g[2].length() - 1.0 / 0.0003).abs() < 1.0, "{}", g[2].length());
+        for h in [1e-7, 1e-6, 1e-5, 1e-4, 2e-4, 5e-4] {
+            let (_, g) = dihedral(hinge(h));
+            assert!(g.iter().all(|v| v.length() <= 1.0 / (FLAT * 0.01)), "{h}: {g:?}");
         }
     }
 

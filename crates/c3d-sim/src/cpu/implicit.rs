@@ -116,6 +116,21 @@ fn precondition(dinv: &[Vec4], i: usize, r: Vec3) -> Vec3 {
     Vec3::new(dinv[3 * i].xyz().dot(r), dinv[3 * i + 1].xyz().dot(r), dinv[3 * i + 2].xyz().dot(r))
 }
 
+/// The rows of a vertex's diagonal block's inverse, by cofactors (the
+/// shader's arithmetic in `init`). The block is m·I plus positive
+/// semidefinite terms, so its determinant is at least m³; one below that
+/// has cancelled in f32 (a stiff hinge's rank-one term), and the
+/// diagonal's inverse preconditions instead.
+fn block_inverse(a: Mat3, m: f32) -> [Vec3; 3] {
+    let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
+    let det = a.x_axis.dot(c0);
+    if det >= m * m * m {
+        [c0 / det, c1 / det, c2 / det]
+    } else {
+        [Vec3::X / a.x_axis.x, Vec3::Y / a.y_axis.y, Vec3::Z / a.z_axis.z]
+    }
+}
+
 /// `bend`: each hinge's angle and gradient at the substep's start, and
 /// ∇θ·Δx of the solve's start.
 pub fn bend(p: &StepParams, prev: &[Vec4], work: &[Vec4], hinges: &[Hinge], s: &mut CgState) {
@@ -198,9 +213,7 @@ pub fn init(
             adx += (c * dots[r >> 2]) * g;
         }
         let r = b - adx;
-        let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
-        let det = a.x_axis.dot(c0);
-        let inv = [c0 / det, c1 / det, c2 / det];
+        let inv = block_inverse(a, m);
         let z = Vec3::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
         (*res, *pre, *rz) = (r.extend(0.0), z.extend(0.0), r.dot(z));
         for k in 0..3 {
@@ -299,4 +312,31 @@ pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState)
     );
     let at = 2 * (k + 1) * g;
     workgroup_sums(&s.terms[..n], &mut s.partials[at..at + g]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The block of the skirt-hem vertex whose inverse went infinite in a
+    /// dataset draw (a 3 µm-high triangle's hinge; logged from the run):
+    /// f32's cofactors give a determinant of exactly 0 for it.
+    #[test]
+    fn a_block_that_cancels_is_inverted_by_its_diagonal() {
+        let a = Mat3::from_cols(
+            Vec3::new(84.17419, -0.21258868, 61.562008),
+            Vec3::new(-0.21258868, 0.0012749034, -0.15548582),
+            Vec3::new(61.562008, -0.15548582, 45.02426),
+        );
+        let det = a.x_axis.dot(a.y_axis.cross(a.z_axis));
+        assert!(det < 1e-9, "the logged block cancels ({det})");
+        let inv = block_inverse(a, 1e-3);
+        assert!(inv.iter().all(|r| r.is_finite()));
+        assert_eq!(inv[0], Vec3::X / a.x_axis.x);
+        // A well-conditioned block keeps its exact inverse.
+        let b = Mat3::from_cols(Vec3::new(2.0, 0.5, 0.0), Vec3::new(0.5, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0));
+        let inv = block_inverse(b, 0.5);
+        let back = Mat3::from_cols(inv[0], inv[1], inv[2]).transpose() * b;
+        assert!(back.abs_diff_eq(Mat3::IDENTITY, 1e-6), "{back:?}");
+    }
 }
