@@ -156,8 +156,8 @@ fn spring(x: vec3<f32>, c: Constraint) -> Spring {
 }
 
 // A triangle lower than this over the hinge's edge, relative to the edge,
-// has no bending (`FLAT` in cloth.rs).
-const FLAT: f32 = 0.02;
+// bends as one this high (`FLAT` in cloth.rs).
+const FLAT: f32 = 0.005;
 
 // A hinge's dihedral angle and its gradient (Bridson et al. 2003), written
 // to hinge_grads. CPU twin: `dihedral` in cloth.rs.
@@ -183,13 +183,19 @@ fn bend(@builtin(global_invocation_id) id: vec3<u32>) {
     var g2 = vec3<f32>(0.0);
     var g3 = vec3<f32>(0.0);
     var theta = 0.0;
-    // Flat triangles (height under FLAT × the edge) get none: see `dihedral`.
-    let floor_ = FLAT * FLAT * dot(e, e) * dot(e, e);
-    if len >= 1e-12 && l1 >= max(floor_, 1e-24) && l2 >= max(floor_, 1e-24) {
+    // A flat triangle's gradient is that of one FLAT × the edge high: see `dihedral`.
+    let cap = FLAT * dot(e, e);
+    if len >= 1e-12 && l1 >= 1e-24 && l2 >= 1e-24 {
         let u = e / len;
         theta = atan2_poly(dot(cross(n1, n2), u), dot(n1, n2));
-        let a1 = n1 / l1;
-        let a2 = n2 / l2;
+        var a1 = n1 / l1;
+        var a2 = n2 / l2;
+        if l1 < cap * cap {
+            a1 = n1 / (sqrt(l1) * cap);
+        }
+        if l2 < cap * cap {
+            a2 = n2 / (sqrt(l2) * cap);
+        }
         g2 = -len * a1;
         g3 = -len * a2;
         g0 = -(dot(x2 - x1, u) * a1 + dot(x3 - x1, u) * a2);

@@ -333,7 +333,7 @@ fn sampled_on_rest_body(
 /// edge in a thousand is shorter than 30 % of the garment's mean edge (cuts
 /// and necklines leave them; `c3d::garment::remesh` collapses them), no
 /// triangle is lower than 2.5 % of its longest edge (`remesh` flips or
-/// clips them; the solver's hinges bend down to 2 %, `c3d::sim::cloth::FLAT`,
+/// clips them; a crushed hinge's gradient is capped below 0.5 %, `c3d::sim::cloth::FLAT`,
 /// and a crushed 0.2 mm-high one had blown a run up: before the mending,
 /// seed 0's trousers held one at 0.2 %), and each garment stays an
 /// oriented manifold.

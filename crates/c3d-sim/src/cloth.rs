@@ -54,30 +54,36 @@ pub struct Hinge {
 }
 
 /// A hinge whose triangle stands less than this over its edge, relative to
-/// the edge, bends freely. ∇θ at the far vertex is 1/height, so a crushed
-/// triangle (3 µm high, seen in a skirt's hem) put a term 10⁵ times the
-/// vertex's mass into its block, which f32 then inverted to infinity.
-pub const FLAT: f32 = 0.02;
+/// the edge, bends as if it stood this high. ∇θ at the far vertex is
+/// 1/height, so a crushed triangle (3 µm high, seen in a skirt's hem) put a
+/// term 10⁵ times the vertex's mass into its block, which f32 then inverted
+/// to infinity. Where cloth crushes triangles against a contact, their
+/// hinges hold its shape: in `fast_sphere_does_not_tunnel_through_cloth`,
+/// dropping them let the sphere in 8.5 mm, capping at 2 % 3.3 mm, no cap
+/// 2.2 mm, and this cap none.
+pub const FLAT: f32 = 0.005;
 
 /// The signed dihedral angle of hinge `x` (ordered as [`Hinge::v`]): the
 /// angle from the first triangle's normal to the second's, about the edge
 /// (right-handed), 0 when flat; and its gradient with respect to each of
 /// the four points. The shader's `dihedral` in implicit.wgsl is the
-/// same arithmetic. Degenerate triangles give a zero gradient, and so do
-/// flat ones ([`FLAT`]).
+/// same arithmetic. Degenerate triangles give a zero gradient, and flat
+/// ones that of a triangle [`FLAT`] high.
 pub fn dihedral(x: [Vec3; 4]) -> (f32, [Vec3; 4]) {
     let e = x[1] - x[0];
     let len = e.length();
     let n1 = e.cross(x[2] - x[0]);
     let n2 = (x[3] - x[0]).cross(e);
     let (l1, l2) = (n1.length_squared(), n2.length_squared());
-    let floor = (FLAT * FLAT * e.dot(e) * e.dot(e)).max(1e-24);
-    if len < 1e-12 || l1 < floor || l2 < floor {
+    if len < 1e-12 || l1 < 1e-24 || l2 < 1e-24 {
         return (0.0, [Vec3::ZERO; 4]);
     }
     let u = e / len;
     let theta = atan2(n1.cross(n2).dot(u), n1.dot(n2));
-    let (a1, a2) = (n1 / l1, n2 / l2);
+    // |n| = edge × height: below FLAT × the edge, the height is taken as that.
+    let cap = FLAT * e.dot(e);
+    let inverse = |n: Vec3, l: f32| if l < cap * cap { n / (l.sqrt() * cap) } else { n / l };
+    let (a1, a2) = (inverse(n1, l1), inverse(n2, l2));
     let g2 = -len * a1;
     let g3 = -len * a2;
     let g0 = -((x[2] - x[1]).dot(u) * a1 + (x[3] - x[1]).dot(u) * a2);
@@ -441,13 +447,15 @@ mod tests {
     }
 
     /// ∇θ is 1/height at a triangle's far vertex: a hinge with a triangle
-    /// lower than [`FLAT`] × its edge bends freely, so no gradient exceeds
-    /// 1/(FLAT · edge); one just above keeps its exact gradient.
+    /// lower than [`FLAT`] × its edge has the gradient of one that high, in
+    /// the same direction, so no gradient exceeds 1/(FLAT · edge); one just
+    /// above keeps its exact gradient.
     #[test]
     fn a_flat_triangle_has_a_bounded_bending_gradient() {
         let hinge = |h: f32| [Vec3::ZERO, Vec3::X * 0.01, Vec3::new(0.005, h, 0.0), Vec3::new(0.005, -0.004, 0.004)];
         let (_, g) = dihedral(hinge(3e-6));
-        assert_eq!(g, [Vec3::ZERO; 4]);
+        assert!((g[2].length() * FLAT * 0.01 - 1.0).abs() < 1e-3, "{}", g[2].length());
+        assert!(g[2].normalize().dot(Vec3::Z) < -0.999, "{:?}", g[2]);
         let (_, g) = dihedral(hinge(0.0003));
         assert!((g[2].length() - 1.0 / 0.0003).abs() < 1.0, "{}", g[2].length());
         for h in [1e-7, 1e-6, 1e-5, 1e-4, 2e-4, 5e-4] {
