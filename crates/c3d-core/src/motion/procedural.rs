@@ -295,6 +295,10 @@ struct Gait {
     reach: f32,
     hip: f32,
     knee: f32,
+    /// Phase, rad, by which the knee's peak trails the thigh's vertical,
+    /// and the half-width of its flexion, rad (π/2: the swing half).
+    knee_lag: f32,
+    knee_span: f32,
     arm_swing: f32,
     elbow: f32,
     lean: f32,
@@ -311,7 +315,15 @@ fn gait(t: f32, p: &Params, s: &Style, g: Gait) -> (Theta, Vec3) {
     for (k, (left, ph)) in [(true, phi), (false, phi + PI)].into_iter().enumerate() {
         let hip = hip_amp * ph.sin();
         hips[k] = hip;
-        let knee = (0.08 + g.knee * p.amplitude * pos2(ph.cos())).min(p.fit.knee);
+        // The knee flexes through the swing, `knee_lag` after the thigh
+        // passes the vertical, over a raised-cosine window `knee_span` wide
+        // (half-width, rad): it extends while the thigh slows, not while it
+        // swings fastest. cos²φ over the swing half had added the two up to
+        // a swing foot at 4.8 × the body's speed (15 m/s in a run; a
+        // runner's peaks near 2.5 ×).
+        let x = (ph - g.knee_lag + PI).rem_euclid(TAU) - PI;
+        let flex = if x.abs() < g.knee_span { 0.5 + 0.5 * (PI * x / g.knee_span).cos() } else { 0.0 };
+        let knee = (0.08 + g.knee * p.amplitude * flex).min(p.fit.knee);
         let ankle = 0.1 * pos2(ph.cos()) - 0.15 * pos2(-(ph + 0.8).cos());
         pose.leg(left, hip, knee, ankle);
         // Each arm swings with the opposite leg.
@@ -339,12 +351,32 @@ fn stance_travel(phi: f32, a: f32) -> f32 {
 }
 
 fn walk(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
-    let g = Gait { cadence: 0.9, reach: 1.0, hip: 0.38, knee: 1.0, arm_swing: 0.35, elbow: 0.25, lean: 0.03 };
+    let g = Gait {
+        cadence: 0.9,
+        reach: 1.0,
+        hip: 0.38,
+        knee: 0.7,
+        knee_lag: 0.1,
+        knee_span: 0.55 * PI,
+        arm_swing: 0.35,
+        elbow: 0.25,
+        lean: 0.03,
+    };
     gait(t, p, s, g)
 }
 
 fn run(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
-    let g = Gait { cadence: 1.35, reach: 1.0, hip: 0.6, knee: 1.7, arm_swing: 0.6, elbow: 1.4, lean: 0.2 };
+    let g = Gait {
+        cadence: 1.45,
+        reach: 1.0,
+        hip: 0.45,
+        knee: 0.9,
+        knee_lag: 0.2,
+        knee_span: 0.7 * PI,
+        arm_swing: 0.5,
+        elbow: 1.4,
+        lean: 0.2,
+    };
     gait(t, p, s, g)
 }
 
