@@ -304,7 +304,7 @@ fn init(@builtin(global_invocation_id) id: vec3<u32>, @builtin(local_invocation_
             // cofactors. It is m·I plus positive semidefinite terms, so its
             // determinant is at least m³; one below that has cancelled in
             // f32 (a stiff hinge's rank-one term), and the diagonal's
-            // inverse preconditions instead (`init` in cpu/implicit.rs).
+            // inverse preconditions instead (`block_inverse` in cpu/implicit.rs).
             let det = dot(a[0], cross(a[1], a[2]));
             if det >= m * m * m {
                 c0 = cross(a[1], a[2]) / det;

@@ -47,14 +47,7 @@ pub fn mean_edge(p: &[Vec3], faces: &[[u32; 3]]) -> f32 {
 /// HashMap's order is random per process, and a mean summed in that order
 /// moved the threshold and the dataset's bytes between runs).
 fn edges_of(faces: &[[u32; 3]]) -> std::collections::BTreeMap<(u32, u32), u32> {
-    let mut count = std::collections::BTreeMap::new();
-    for f in faces {
-        for k in 0..3 {
-            let (a, b) = (f[k], f[(k + 1) % 3]);
-            *count.entry((a.min(b), a.max(b))).or_insert(0) += 1;
-        }
-    }
-    count
+    edge_faces(faces).into_iter().map(|(e, f)| (e, f.len() as u32)).collect()
 }
 
 /// One pass: collapses disjoint edges shorter than `shortest`; false when
@@ -300,14 +293,14 @@ fn clip_pass(t: &mut Template) -> bool {
     let p = &t.mesh.positions;
     let n = p.len();
     let faces = t.mesh.faces.clone();
-    let edges = edge_faces(&faces);
+    let edges = edges_of(&faces);
     let mut face_count = vec![0u32; n];
     for f in &faces {
         for &v in f {
             face_count[v as usize] += 1;
         }
     }
-    let boundary = |a: u32, b: u32| edges.get(&(a.min(b), a.max(b))).is_some_and(|l| l.len() == 1);
+    let boundary = |a: u32, b: u32| edges.get(&(a.min(b), a.max(b))) == Some(&1);
     let mut dead = vec![false; faces.len()];
     let mut into: Vec<u32> = (0..n as u32).collect();
     let mut locked = vec![false; n];
