@@ -232,6 +232,9 @@ pub fn template(
         push_out(&mut mesh, vertices, faces);
     }
     unfold(&mut mesh, vertices, faces);
+    if kind == Kind::Trousers {
+        drop_crotch(&mut mesh, j);
+    }
     let side = |v: u32, left: fn(u8) -> bool, right: fn(u8) -> bool, l: Region, r: Region, mid: Region| {
         let part = parts[v as usize];
         if left(part) {
@@ -281,6 +284,50 @@ fn ease(kind: Kind, p: Vec3, n: Vec3, top_z: f32) -> f32 {
         Kind::Trousers | Kind::Skirt => 1.0 - smoothstep((top_z - p.z) / WAISTBAND),
     };
     EASE + (CARRIED_EASE - EASE) * carried
+}
+
+/// How far the trousers' crotch hangs below the body's, m: in a stride the
+/// thighs part and pull the seam up, and a crotch cut at the ease drew into
+/// the groin (issue 11: every vertex found inside the body in a run lay
+/// there, 0.19-0.22 m below the waistband, within 3 cm of the midline).
+pub const CROTCH_DROP: f32 = 0.025;
+/// How far from the crotch's apex the drop fades out: down the inner
+/// thighs and up the front and back, m.
+const CROTCH_FADE: f32 = 0.1;
+
+/// Lowers the crotch by [`CROTCH_DROP`] after the fit, so that smoothing
+/// and clearing the body can't fold it back up. Every vertex moves straight
+/// down by a smooth weight of its height and distance from the midline,
+/// full at the apex and zero [`CROTCH_FADE`] away and at the hip joints'
+/// width. Its vertical slope stays under 0.4 and it moves no vertex
+/// sideways, so no triangle turns over.
+/// Below the crotch the surfaces face the midline and down, and above it
+/// they face front or back, so a vertex moved down never enters the body.
+fn drop_crotch(mesh: &mut TriMesh, j: &[Vec3; 24]) {
+    let smoothstep = |t: f32| {
+        let t = t.clamp(0.0, 1.0);
+        t * t * (3.0 - 2.0 * t)
+    };
+    let mid = 0.5 * (j[L_HIP].x + j[R_HIP].x);
+    let half_width = 0.5 * (j[L_HIP].x - j[R_HIP].x).abs();
+    let hip_z = 0.5 * (j[L_HIP].z + j[R_HIP].z);
+    let normals = vertex_normals(&mesh.positions, &mesh.faces);
+    // The apex: the highest point near the midline that faces down.
+    let apex = mesh
+        .positions
+        .iter()
+        .zip(&normals)
+        .filter(|(p, n)| (p.x - mid).abs() < 0.015 && p.z < hip_z && n.z < -0.5)
+        .map(|(p, _)| p.z)
+        .fold(f32::MIN, f32::max);
+    if apex == f32::MIN {
+        return;
+    }
+    for p in &mut mesh.positions {
+        let across = smoothstep(2.0 - 2.0 * (p.x - mid).abs() / half_width);
+        let along = smoothstep(1.0 - (p.z - apex).abs() / CROTCH_FADE);
+        p.z -= CROTCH_DROP * across * along;
+    }
 }
 
 /// The shortest edge a garment keeps, over the mesh's mean edge
