@@ -178,7 +178,12 @@ impl BodyBvh {
     /// `parts` (a body part per triangle) the four slots are the two
     /// nearest, then the nearest triangle of each other part (nearest part
     /// first), then the next nearest: a vertex between two limbs (an armpit,
-    /// the back of a knee) sees both; a part counts within the second
+    /// the back of a knee) sees both. The triangle nearest the vertex at
+    /// the frame's start is always kept, in the first two slots: a prediction from a
+    /// jittering velocity once put all four candidates 6–9 cm from a waist
+    /// vertex that lay 8 mm from the body, whose contact then dragged it
+    /// toward them by up to 4.8 cm a substep (a jumpsuit at 1,143 % strain).
+    /// A part counts within the second
     /// element of `parts` of the path. Triangles count within `reach(i)` of
     /// the path. A triangle is measured only if a bound (below) says it
     /// could beat the fourth nearest or its part's nearest found so far.
@@ -206,21 +211,28 @@ impl BodyBvh {
                 let mut near = [(f32::INFINITY, NONE); CANDIDATES];
                 // (part, distance², triangle): the nearest of each part.
                 let mut by_part: Vec<(u32, f32, u32)> = Vec::new();
+                // (distance², triangle): the nearest at the frame's start.
+                let mut at_start = (f32::INFINITY, NONE);
                 let part_of = |t: u32| parts.map(|p| p.get(t as usize).copied().unwrap_or(0));
                 // A triangle ranks by the closest it comes to the vertex at
                 // the frame's start, middle and end on the predicted path.
-                let measure = |t: u32, near: &mut [(f32, u32); CANDIDATES], by_part: &mut Vec<(u32, f32, u32)>| {
+                let measure = |t: u32,
+                               near: &mut [(f32, u32); CANDIDATES],
+                               by_part: &mut Vec<(u32, f32, u32)>,
+                               at_start: &mut (f32, u32)| {
                     let (t0, t1) = (self.start[t as usize], self.tris[t as usize]);
-                    let d_path = SAMPLES
-                        .iter()
-                        .map(|&s| {
-                            let tri = [t0[0].lerp(t1[0], s), t0[1].lerp(t1[1], s), t0[2].lerp(t1[2], s)];
-                            let x = p0 + d * s;
-                            x.distance_squared(closest_on_triangle(x, tri))
-                        })
-                        .fold(f32::INFINITY, f32::min);
+                    let dist = SAMPLES.map(|s| {
+                        let tri = [t0[0].lerp(t1[0], s), t0[1].lerp(t1[1], s), t0[2].lerp(t1[2], s)];
+                        let x = p0 + d * s;
+                        x.distance_squared(closest_on_triangle(x, tri))
+                    });
+                    let d_path = dist.iter().copied().fold(f32::INFINITY, f32::min);
                     if d_path > reach * reach {
                         return;
+                    }
+                    // (SAMPLES[0] is the frame's start.)
+                    if dist[0] <= reach * reach && (dist[0], t) < *at_start {
+                        *at_start = (dist[0], t);
                     }
                     if d_path < near[CANDIDATES - 1].0 {
                         let mut at = CANDIDATES - 1;
@@ -247,7 +259,7 @@ impl BodyBvh {
                         // nearest (within the part's reach). A triangle
                         // that cannot is skipped, so the candidates are
                         // those of measuring every triangle in the box.
-                        let mut beat = near[CANDIDATES - 1].0.min(reach * reach);
+                        let mut beat = near[CANDIDATES - 1].0.max(at_start.0).min(reach * reach);
                         if let Some(part) = part_of(t) {
                             let best = by_part.iter().find(|e| e.0 == part).map_or(f32::INFINITY, |e| e.1);
                             beat = beat.max(best.min(part_reach * part_reach));
@@ -263,7 +275,7 @@ impl BodyBvh {
                             .fold((p0 + self.shift).distance_squared(c1), f32::min);
                         let bound = beat.sqrt() + radius * 1.01;
                         if centre2 < bound * bound {
-                            measure(t, &mut near, &mut by_part);
+                            measure(t, &mut near, &mut by_part, &mut at_start);
                         }
                     }
                     true
@@ -277,6 +289,7 @@ impl BodyBvh {
                     }
                 };
                 take(near[0].1, &mut out);
+                take(at_start.1, &mut out);
                 take(near[1].1, &mut out);
                 by_part.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.2.cmp(&y.2)));
                 let first = parts.and_then(|p| p.get(near[0].1 as usize)).copied();
@@ -347,5 +360,26 @@ mod tests {
         assert!(!c[0].contains(&4), "four nearer triangles fill the slots: {:?}", c[0]);
         let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.25, Some((&[0, 0, 0, 0, 1], 0.25)));
         assert!(c[0].contains(&4), "one slot per nearby part: {:?}", c[0]);
+    }
+
+    /// A vertex whose predicted path leads far away (a jittering velocity)
+    /// keeps the triangle under it at the frame's start among its
+    /// candidates, however many triangles lie nearer the predicted end.
+    #[test]
+    fn path_candidates_keep_the_triangle_nearest_the_start() {
+        // One triangle 8 mm under the vertex; four more, stacked 1-4 mm
+        // below, 8 cm away, where its velocity says it will be.
+        let mut v = vec![Vec3::new(-0.01, -0.01, -0.008), Vec3::new(0.01, -0.01, -0.008), Vec3::new(0.0, 0.01, -0.008)];
+        let mut faces = vec![[0, 1, 2]];
+        for k in 0..4 {
+            let (z, b) = (-0.001 * (k + 1) as f32, v.len() as u32);
+            v.extend([Vec3::new(0.0, -0.08, z), Vec3::new(0.01, -0.08, z), Vec3::new(0.0, -0.07, z)]);
+            faces.push([b, b + 1, b + 2]);
+        }
+        let bvh = BodyBvh::swept(&v, &v, &faces);
+        let p = [Vec3::ZERO];
+        let c = bvh.path_candidates(&p, &[Vec3::new(0.005, -0.075, 0.0)], |_| 0.2, None);
+        assert!(c[0].contains(&0), "the triangle under the start: {:?}", c[0]);
+        assert_eq!(c[0].iter().filter(|&&t| t != NONE).count(), CANDIDATES, "{:?}", c[0]);
     }
 }
