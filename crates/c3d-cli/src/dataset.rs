@@ -383,6 +383,11 @@ fn print_acceptance(a: &c3d::dataset::Acceptance, w: &mut dyn Write) -> anyhow::
         }
     }
     let (gap, what) = a.worst_shift();
-    writeln!(w, "largest shift from the drawn mix: {gap:.1} percentage points ({what})")?;
+    if what.is_empty() {
+        // Every share accepted as drawn: no value to name.
+        writeln!(w, "largest shift from the drawn mix: {gap:.1} percentage points")?;
+    } else {
+        writeln!(w, "largest shift from the drawn mix: {gap:.1} percentage points ({what})")?;
+    }
     Ok(())
 }
