@@ -624,7 +624,7 @@ fn sampled_rest_garments_are_outside_their_body() {
 /// no garment's max strain reaches 100 %. 20 simulations: about 15 minutes
 /// on 2 cores.
 #[test]
-#[ignore = "fails today: on walk the t-shirt over trousers and the top over a skirt cross layers (to 62 mm deep, 3400 %), on run the jumpsuit and dress (issue 11's note); 15 min"]
+#[ignore = "fails today (e374ea5): walk, turn and dance pass; on run and jump the skirt, top and dress reach 286-718 % max strain, the jump t-shirt 194 % and 5.4 mm deep, the jump jumpsuit 5.9 mm (issue 11's note); 18 min"]
 fn every_garment_type_on_five_motions_at_the_defaults() {
     use c3d::garment::outfit::{sample, Whole};
     use c3d::garment::Kind;
