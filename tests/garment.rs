@@ -78,20 +78,6 @@ fn templates_are_manifold_named_and_outside_the_body() {
     }
 }
 
-/// The highest point near the midline, below the hips, that faces down:
-/// the crotch of a body or of a pair of trousers.
-fn crotch_apex(positions: &[Vec3], faces: &[[u32; 3]], joints: &[Vec3; 24]) -> f32 {
-    let (l, r) = (joints[1], joints[2]);
-    let (mid, hip_z) = (0.5 * (l.x + r.x), 0.5 * (l.z + r.z));
-    let normals = c3d::body::vertex_normals(positions, faces);
-    positions
-        .iter()
-        .zip(&normals)
-        .filter(|(p, n)| (p.x - mid).abs() < 0.015 && p.z < hip_z && n.z < -0.5)
-        .map(|(p, _)| p.z)
-        .fold(f32::MIN, f32::max)
-}
-
 #[test]
 fn trousers_hang_below_the_crotch() {
     // The crotch is eased and then dropped by CROTCH_DROP, so that a stride,
@@ -102,11 +88,11 @@ fn trousers_hang_below_the_crotch() {
         let m = default_model(gender);
         let body = m.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
         let t = template(Kind::Trousers, &body.vertices, &m.faces, &m.parts, &body.joints).unwrap();
-        let body_apex = crotch_apex(&body.vertices, &m.faces, &body.joints);
-        let apex = crotch_apex(&t.mesh.positions, &t.mesh.faces, &body.joints);
+        use c3d::garment::template::crotch_apex;
+        let body_apex = crotch_apex(&body.vertices, &m.faces, &body.joints).expect("the body has a crotch");
+        let apex = crotch_apex(&t.mesh.positions, &t.mesh.faces, &body.joints).expect("the trousers have a crotch");
         let gap = body_apex - apex;
         eprintln!("{gender:?}: body crotch at z {body_apex:.4} m, trousers' {apex:.4} m, {gap:.4} m below");
-        assert!(body_apex > f32::MIN && apex > f32::MIN, "{gender:?}: no crotch found");
         let drop = c3d::garment::template::CROTCH_DROP;
         assert!((drop..drop + 0.03).contains(&gap), "{gender:?}: the trousers' crotch {gap} m below the body's");
     }

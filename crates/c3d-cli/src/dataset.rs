@@ -383,11 +383,8 @@ fn print_acceptance(a: &c3d::dataset::Acceptance, w: &mut dyn Write) -> anyhow::
         }
     }
     let (gap, what) = a.worst_shift();
-    if what.is_empty() {
-        // Every share accepted as drawn: no value to name.
-        writeln!(w, "largest shift from the drawn mix: {gap:.1} percentage points")?;
-    } else {
-        writeln!(w, "largest shift from the drawn mix: {gap:.1} percentage points ({what})")?;
-    }
+    // Every share accepted as drawn leaves no value to name.
+    let named = if what.is_empty() { String::new() } else { format!(" ({what})") };
+    writeln!(w, "largest shift from the drawn mix: {gap:.1} percentage points{named}")?;
     Ok(())
 }

@@ -275,10 +275,6 @@ pub fn template(
 /// (the shoulders: from a normal 20° above the horizontal, fully from 40°);
 /// a lower garment is held at its waistband.
 fn ease(kind: Kind, p: Vec3, n: Vec3, top_z: f32) -> f32 {
-    let smoothstep = |t: f32| {
-        let t = t.clamp(0.0, 1.0);
-        t * t * (3.0 - 2.0 * t)
-    };
     let carried = match kind {
         Kind::Tshirt | Kind::Top => smoothstep((n.z - 0.35) / 0.3),
         Kind::Trousers | Kind::Skirt => 1.0 - smoothstep((top_z - p.z) / WAISTBAND),
@@ -295,6 +291,21 @@ pub const CROTCH_DROP: f32 = 0.025;
 /// thighs and up the front and back, m.
 const CROTCH_FADE: f32 = 0.1;
 
+/// The height of a crotch, of a body or a pair of trousers with joints
+/// `j`: the highest point within 1.5 cm of the midline, below the hips,
+/// that faces down; `None` when no point does.
+pub fn crotch_apex(positions: &[Vec3], faces: &[[u32; 3]], j: &[Vec3; 24]) -> Option<f32> {
+    let mid = 0.5 * (j[L_HIP].x + j[R_HIP].x);
+    let hip_z = 0.5 * (j[L_HIP].z + j[R_HIP].z);
+    let normals = vertex_normals(positions, faces);
+    positions
+        .iter()
+        .zip(&normals)
+        .filter(|(p, n)| (p.x - mid).abs() < 0.015 && p.z < hip_z && n.z < -0.5)
+        .map(|(p, _)| p.z)
+        .reduce(f32::max)
+}
+
 /// Lowers the crotch by [`CROTCH_DROP`] after the fit, so that smoothing
 /// and clearing the body can't fold it back up. Every vertex moves straight
 /// down by a smooth weight of its height and distance from the midline,
@@ -304,30 +315,23 @@ const CROTCH_FADE: f32 = 0.1;
 /// Below the crotch the surfaces face the midline and down, and above it
 /// they face front or back, so a vertex moved down never enters the body.
 fn drop_crotch(mesh: &mut TriMesh, j: &[Vec3; 24]) {
-    let smoothstep = |t: f32| {
-        let t = t.clamp(0.0, 1.0);
-        t * t * (3.0 - 2.0 * t)
+    let Some(apex) = crotch_apex(&mesh.positions, &mesh.faces, j) else {
+        return;
     };
     let mid = 0.5 * (j[L_HIP].x + j[R_HIP].x);
     let half_width = 0.5 * (j[L_HIP].x - j[R_HIP].x).abs();
-    let hip_z = 0.5 * (j[L_HIP].z + j[R_HIP].z);
-    let normals = vertex_normals(&mesh.positions, &mesh.faces);
-    // The apex: the highest point near the midline that faces down.
-    let apex = mesh
-        .positions
-        .iter()
-        .zip(&normals)
-        .filter(|(p, n)| (p.x - mid).abs() < 0.015 && p.z < hip_z && n.z < -0.5)
-        .map(|(p, _)| p.z)
-        .fold(f32::MIN, f32::max);
-    if apex == f32::MIN {
-        return;
-    }
     for p in &mut mesh.positions {
         let across = smoothstep(2.0 - 2.0 * (p.x - mid).abs() / half_width);
         let along = smoothstep(1.0 - (p.z - apex).abs() / CROTCH_FADE);
         p.z -= CROTCH_DROP * across * along;
     }
+}
+
+/// 0 below 0, 1 above 1, a cubic with flat ends between: the ramps of
+/// [`ease`] and [`drop_crotch`].
+fn smoothstep(t: f32) -> f32 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
 }
 
 /// The shortest edge a garment keeps, over the mesh's mean edge

@@ -179,12 +179,12 @@ impl BodyBvh {
     /// nearest, then the nearest triangle of each other part (nearest part
     /// first), then the next nearest: a vertex between two limbs (an armpit,
     /// the back of a knee) sees both. The triangle nearest the vertex at
-    /// the frame's start is always kept, in the first two slots: a prediction from a
-    /// jittering velocity once put all four candidates 6–9 cm from a waist
-    /// vertex that lay 8 mm from the body, whose contact then dragged it
-    /// toward them by up to 4.8 cm a substep (a jumpsuit at 1,143 % strain).
-    /// A part counts within the second
-    /// element of `parts` of the path. Triangles count within `reach(i)` of
+    /// the frame's start is always kept, in the first two slots: a
+    /// prediction from a jittering velocity once put all four candidates
+    /// 6–9 cm from a waist vertex that lay 8 mm from the body, whose contact
+    /// then dragged it toward them by up to 4.8 cm a substep (a jumpsuit at
+    /// 1,143 % strain). A part counts within the second element of `parts`
+    /// of the path. Triangles count within `reach(i)` of
     /// the path. A triangle is measured only if a bound (below) says it
     /// could beat the fourth nearest or its part's nearest found so far.
     pub fn path_candidates(
