@@ -333,7 +333,7 @@ pub fn sample_to(
 ) -> Result<(OutfitFile, Vec<Built>), c3d_io::Error> {
     let male = gender == c3d_core::body::Gender::Male;
     let params = c3d_garment::outfit::sample(seed, male, tightness);
-    let garment_shape = c3d_garment::garment_betas(betas, params.tightness, model.beta_grows(0));
+    let garment_shape = c3d_garment::garment_betas(betas, params.tightness, model.size_betas_grow());
     let fail = |e: String| c3d_io::Error::new(dir, c3d_io::ErrorKind::Format(e));
     let body = model.pose(&garment_shape, &rest_pose(), Vec3::ZERO).map_err(|e| fail(e.to_string()))?;
     let built = build(model, &garment_shape, &params, &body.vertices).map_err(|e| fail(e.to_string()))?;

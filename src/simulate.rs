@@ -135,9 +135,9 @@ pub struct Simulated {
     /// Per garment: the recorded frames relative to the root joint.
     pub caches: Vec<c3d_io::PointCache>,
     pub body_faces: Vec<[u32; 3]>,
-    /// Whether the body model's β1 grows the body (for γ's sign; see
-    /// `c3d_garment::garment_betas`).
-    pub beta1_grows: bool,
+    /// Whether the body model's β1 and β2 grow the body (for γ's signs;
+    /// see `c3d_garment::garment_betas`).
+    pub size_betas_grow: [bool; 2],
     /// The body at the first simulated frame, and its root joint.
     pub body_rest: Vec<Vec3>,
     pub body_rest_root: Vec3,
@@ -309,7 +309,7 @@ fn body_frames(req: &Request) -> Result<BodyFrames, SimulateError> {
 
 /// The shape an outfit's garments are made for: β + γ.
 fn garment_shape(req: &Request, model: &BodyModel, o: &c3d_garment::outfit::OutfitParams) -> Vec<f32> {
-    c3d_garment::garment_betas(req.shape, o.tightness, model.beta_grows(0))
+    c3d_garment::garment_betas(req.shape, o.tightness, model.size_betas_grow())
 }
 
 /// Runs the simulation and writes `<out>/{<Garment>.obj, <Garment>.pc16,
@@ -487,7 +487,7 @@ pub fn run(
     Ok(Simulated {
         garments,
         caches,
-        beta1_grows: body.model.as_ref().is_none_or(|m| m.beta_grows(0)),
+        size_betas_grow: body.model.as_ref().map_or([true; 2], |m| m.size_betas_grow()),
         body_rest: body.frames[0].clone(),
         body_rest_root: body.roots[0],
         body_cache,

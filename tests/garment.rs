@@ -309,7 +309,7 @@ fn a_sewn_dress_is_manifold_and_holds_both_parts() {
     let m = default_model(Gender::Female);
     let seed = (0..100).find(|&s| sample(s, false, None).whole == Some(Whole::Dress)).expect("a dress in 100 seeds");
     let params = sample(seed, false, None);
-    let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
+    let shape = c3d::garment::garment_betas(&[], params.tightness, m.size_betas_grow());
     let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
     let built = c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap();
     assert_eq!(built.len(), 1);
@@ -343,7 +343,7 @@ fn sampled_on_rest_body(
     let male = seed % 2 == 1;
     let m = default_model(if male { Gender::Male } else { Gender::Female });
     let params = c3d::garment::outfit::sample(seed, male, None);
-    let shape = c3d::garment::garment_betas(&[], params.tightness, m.beta_grows(0));
+    let shape = c3d::garment::garment_betas(&[], params.tightness, m.size_betas_grow());
     let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap().vertices;
     let built = c3d::outfit::build(m, &shape, &params, &body).unwrap();
     (m, params, body, built)
@@ -444,10 +444,11 @@ fn every_garment_type_simulates_cleanly() {
     check("open V-neck Tshirt".into(), &shirt.mesh, &shirt.spec);
 }
 
-/// Tightness: positive γ1 gives a smaller garment, for each gender (the
-/// paper's sign rule (−1)^(g+1) on β1 assumes SMPL's gender-flipped first
-/// component; `garment_betas` takes the sign from the model instead, and
-/// this checks what it does on the open body).
+/// Tightness: a positive γ1 or γ2 gives a smaller garment, for each gender
+/// (the paper's sign rules, (−1)^(g+1) on β1 and + on β2, assume SMPL's
+/// gender-flipped first component and its thinning second;
+/// `garment_betas` takes each sign from the model instead, and this checks
+/// what it does on the open body, whose β2 fattens it).
 #[test]
 fn positive_tightness_gives_a_smaller_garment() {
     use c3d::garment::{garment_betas, resize};
@@ -458,8 +459,8 @@ fn positive_tightness_gives_a_smaller_garment() {
         let t = template(Kind::Tshirt, &mean.vertices, &m.faces, &m.parts, &mean.joints).unwrap();
         // Size as cloth area: on the open body β1 is mostly stature, so the
         // torso's girth alone hardly moves with it.
-        let area = |g: f32| {
-            let b = garment_betas(&[], [g, 0.0], m.beta_grows(0));
+        let area = |gamma: [f32; 2]| {
+            let b = garment_betas(&[], gamma, m.size_betas_grow());
             let r = resize(&t, &mean.vertices, &pose(&b).vertices, &m.faces);
             let p = &r.mesh.positions;
             r.mesh
@@ -470,9 +471,16 @@ fn positive_tightness_gives_a_smaller_garment() {
                 })
                 .sum::<f32>()
         };
-        let (tight, loose) = (area(0.5), area(-1.5));
-        eprintln!("{gender:?}: t-shirt area {tight:.4} m² at γ1 = 0.5, {loose:.4} m² at γ1 = -1.5");
-        assert!(tight < loose, "{gender:?}: positive tightness should give the smaller garment");
+        for (k, name) in [(0, "γ1"), (1, "γ2")] {
+            let at = |g: f32| {
+                let mut gamma = [0.0; 2];
+                gamma[k] = g;
+                area(gamma)
+            };
+            let (tight, loose) = (at(0.5), at(-1.5));
+            eprintln!("{gender:?}: t-shirt area {tight:.4} m² at {name} = 0.5, {loose:.4} m² at {name} = -1.5");
+            assert!(tight < loose, "{gender:?}: a positive {name} should give the smaller garment");
+        }
     }
 }
 

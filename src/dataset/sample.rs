@@ -153,7 +153,7 @@ fn fill_sample(dir: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds)
     }
     let vars = info_mat(d, s, &names);
     c3d_io::mat::write_mat(dir.join("info.mat"), &vars)?;
-    let garment_shape = c3d_garment::garment_betas(&d.shape, d.outfit.tightness, s.beta1_grows);
+    let garment_shape = c3d_garment::garment_betas(&d.shape, d.outfit.tightness, s.size_betas_grow);
     let outfit = s
         .garments
         .iter()

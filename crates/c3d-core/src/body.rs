@@ -214,6 +214,13 @@ impl BodyModel {
         spread >= 0.0
     }
 
+    /// Whether β1 and β2 each enlarge the body: the signs tightness γ
+    /// needs (see `c3d_garment::garment_betas`). SMPL's β2 thins the body
+    /// as it grows; the open body's fattens it.
+    pub fn size_betas_grow(&self) -> [bool; 2] {
+        [self.beta_grows(0), self.beta_grows(1)]
+    }
+
     pub fn shape(&self, betas: &[f32]) -> Result<Shaped, BodyError> {
         if betas.len() > self.num_betas {
             return Err(BodyError::TooManyBetas { got: betas.len(), max: self.num_betas });

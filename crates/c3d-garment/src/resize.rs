@@ -37,17 +37,19 @@ pub fn resize(t: &Template, from: &[Vec3], to: &[Vec3], faces: &[[u32; 3]]) -> T
 }
 
 /// The shape a garment is made for: the body's β with tightness γ added to
-/// β1 and β2, so that positive γ1 gives a smaller garment. The paper
-/// writes the sign as (−1)^(g+1) (g = 0 female, 1 male) because SMPL's
-/// female β1 grows the body and its male β1 shrinks it; the sign here is
-/// taken from the model (`beta1_grows`, from `BodyModel::beta_grows(0)`),
-/// which gives the paper's rule on SMPL and the intended one on the open
-/// body, whose β1 grows both genders.
-pub fn garment_betas(betas: &[f32], gamma: [f32; 2], beta1_grows: bool) -> Vec<f32> {
+/// β1 and β2, so that a positive γ gives a smaller garment (the paper's
+/// "a positive tightness shall produce smaller garments"). The paper
+/// writes β1's sign as (−1)^(g+1) (g = 0 female, 1 male) because SMPL's
+/// female β1 grows the body and its male β1 shrinks it, and adds γ2 as it
+/// is because SMPL's β2 thins both genders. Each sign here is taken from
+/// the model (`grow`, from `BodyModel::size_betas_grow`): that is the
+/// paper's rule on SMPL, and on the open body, whose β1 and β2 both grow
+/// it, γ is subtracted from both.
+pub fn garment_betas(betas: &[f32], gamma: [f32; 2], grow: [bool; 2]) -> Vec<f32> {
     let mut b = betas.to_vec();
     b.resize(b.len().max(2), 0.0);
-    let sign = if beta1_grows { -1.0 } else { 1.0 };
-    b[0] += sign * gamma[0];
-    b[1] += gamma[1];
+    for k in 0..2 {
+        b[k] += if grow[k] { -gamma[k] } else { gamma[k] };
+    }
     b
 }
