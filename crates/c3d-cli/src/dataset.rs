@@ -175,7 +175,7 @@ fn print_draw(plan: &Plan, d: &c3d::dataset::Draw, w: &mut dyn Write) -> anyhow:
     };
     writeln!(
         w,
-        "  c3d simulate --outfit {tag}/outfit {motion} --frames {} --steps-per-frame {} --out {tag}/sim",
+        "  c3d simulate --outfit {tag}/outfit {motion} --frames {} --steps-per-frame {} --solve-self-collisions --out {tag}/sim",
         plan.frames, plan.substeps
     )?;
     Ok(())

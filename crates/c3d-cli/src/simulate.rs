@@ -65,6 +65,11 @@ pub struct SimulateArgs {
     /// Cache modifiers). --frames then counts from the first transition frame.
     #[arg(long)]
     record_transitions: bool,
+    /// Solve the body's self-collisions on every frame, as `c3d dataset
+    /// generate` does (a frame they can't be solved on is an error); off, the
+    /// body is posed as the motion says, limbs through each other included.
+    #[arg(long)]
+    solve_self_collisions: bool,
     /// Vertex spacing of the built-in skirt, m (0.01 gives about 5k vertices, 0.005 about 20k).
     #[arg(long, default_value_t = 0.01, value_parser = spacing)]
     skirt_spacing: f32,
@@ -135,7 +140,7 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let garments =
         a.garment_obj.iter().map(|p| c3d::simulate::Garment::from_obj(p, &fabric)).collect::<Result<Vec<_>, _>>()?;
     let req = c3d::simulate::Request {
-        self_collision: false,
+        self_collision: a.solve_self_collisions,
         stop_if: None,
         slide_limit: None,
         dressing: match &outfit {

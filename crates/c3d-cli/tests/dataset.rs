@@ -180,6 +180,7 @@ fn draws_again_what_each_sample_was_made_from(dataset: &Path) {
         assert!(text.contains(&outfit) && text.contains(&motion), "{slot}/{attempt}: {text}");
         assert!(text.contains(&format!("--motion {} ", info["motion"]["name"].as_str().unwrap())), "{text}");
     }
+    makes_a_sample_again(dataset);
     c3d()
         .args(["dataset", "draw"])
         .arg(dataset)
@@ -187,6 +188,40 @@ fn draws_again_what_each_sample_was_made_from(dataset: &Path) {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("dataset.json: slot 99 is past the plan's"));
+}
+
+/// The commands `dataset draw` prints for the first accepted sample make
+/// it again: each garment's PC16, byte for byte. (They once left out the
+/// body's self-collision solving, so a rejection traced with them did not
+/// happen again.)
+fn makes_a_sample_again(dataset: &Path) {
+    let first = manifest(dataset)
+        .into_iter()
+        .map(|l| serde_json::from_str::<serde_json::Value>(&l).unwrap())
+        .find(|e| e["status"] == "done")
+        .expect("an accepted sample");
+    let sample = dataset.join(first["split"].as_str().unwrap()).join(first["sample"].as_str().unwrap());
+    let (slot, attempt) = (first["slot"].to_string(), first["attempt"].to_string());
+    let out =
+        c3d().args(["dataset", "draw"]).arg(dataset).args(["--slot", &slot, "--attempt", &attempt]).output().unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let work = tempfile::tempdir().unwrap();
+    let commands: Vec<&str> = text.lines().filter_map(|l| l.strip_prefix("  c3d ")).collect();
+    assert_eq!(commands.len(), 2, "an outfit and a simulation: {text}");
+    for command in &commands {
+        c3d().current_dir(work.path()).args(command.split_whitespace()).assert().success();
+    }
+    let sim = work.path().join(format!("draw-{slot}-{attempt}")).join("sim");
+    let mut garments = 0;
+    for f in std::fs::read_dir(&sample).unwrap().flatten() {
+        let name = f.file_name().into_string().unwrap();
+        if name.ends_with(".pc16") {
+            garments += 1;
+            let again = std::fs::read(sim.join(&name)).unwrap_or_else(|e| panic!("{}: {e}", sim.join(&name).display()));
+            assert!(again == std::fs::read(f.path()).unwrap(), "{name} made again differs from {}", sample.display());
+        }
+    }
+    assert!(garments > 0, "no garment cache in {}", sample.display());
 }
 
 /// The first sample folder of `dataset`.

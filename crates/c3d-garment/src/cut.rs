@@ -36,8 +36,15 @@ const SNAP: f32 = 0.002;
 /// a signed plane distance), splitting the triangles that cross the zero
 /// level; then keeps only the largest connected part.
 pub fn cut(piece: &Piece, field: impl Fn(Vec3) -> f32) -> Piece {
+    cut_within(piece, SNAP, field)
+}
+
+/// [`cut`] with the vertices closer than `snap` (m, at least `SNAP`) to the
+/// cut counted as on it.
+pub fn cut_within(piece: &Piece, snap: f32, field: impl Fn(Vec3) -> f32) -> Piece {
+    let snap = snap.max(SNAP);
     let p = &piece.mesh.positions;
-    let d: Vec<f32> = p.iter().map(|&x| field(x)).map(|v| if v.abs() < SNAP { 0.0 } else { v }).collect();
+    let d: Vec<f32> = p.iter().map(|&x| field(x)).map(|v| if v.abs() < snap { 0.0 } else { v }).collect();
     let mut out = Piece::default();
     let mut map: HashMap<u32, u32> = HashMap::new();
     let mut edge: HashMap<(u32, u32), u32> = HashMap::new();

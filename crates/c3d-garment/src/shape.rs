@@ -2,7 +2,7 @@
 
 use c3d_core::glam::Vec3;
 
-use crate::cut::{cut, cylinder_uvs, neighbours, Piece};
+use crate::cut::{cut, cut_within, cylinder_uvs, neighbours, Piece};
 use c3d_core::measure::Inside;
 
 use crate::template::{axis, name_loops, LoopName, Region, Template, TemplateError, MIN_CLEARANCE};
@@ -107,6 +107,15 @@ pub enum CutPart {
     Skirt,
 }
 
+/// A length cut takes the vertices within this share of the mean edge of
+/// it as its boundary. A row of vertices left closer than the remesh's
+/// sliver bound (`SLIVER` of the mean, 10 % to spare) becomes a row of
+/// slivers that the remesh can't always collapse: where the new boundary
+/// has more vertices than the row, a row vertex fans to three boundary
+/// vertices, and either collapse flattens a triangle. A skirt's hem cut
+/// 2–3 mm below a row left 16 such edges.
+pub const CUT_SNAP: f32 = 0.35;
+
 /// Cuts the garment at axis coordinate `x` of `part`: what lies beyond is
 /// removed, triangles across are split, and the new boundary loop gets the
 /// old one's name.
@@ -119,13 +128,14 @@ pub fn cut_to(t: &Template, part: CutPart, x: f32) -> Result<Template, TemplateE
         CutPart::Skirt => &[Region::Skirt],
     };
     let mut piece = whole_piece(t);
+    let snap = CUT_SNAP * crate::remesh::mean_edge(&t.mesh.positions, &t.mesh.faces);
     for &r in regions {
         let a = axis(r, j);
         let left_side = a.origin.x * j[16].x.signum() > 0.0;
         // Limbs: only on their own side of the body, so one leg's plane
         // leaves the other leg alone.
         let sided = matches!(r, Region::LeftSleeve | Region::RightSleeve | Region::LeftLeg | Region::RightLeg);
-        piece = cut(&piece, |q| {
+        piece = cut_within(&piece, snap, |q| {
             if sided && (q.x * j[16].x.signum() > 0.0) != left_side {
                 -1.0
             } else {
