@@ -467,6 +467,32 @@ fn instability_names_the_frame() {
     assert!(e.starts_with("frame 0: the simulation became unstable (a vertex moves at"), "{e}");
 }
 
+/// The quality report's speed is a vertex's move over the frame by the
+/// frame time, as the body's is, not its velocity at the frame's end: a
+/// sheet falling freely from rest for one frame, each substep's position
+/// x_k = g·h²·k(k+1)/2, has moved ½·g·T·(1 + 1/n) per T while it ends
+/// at g·T.
+#[test]
+fn quality_speed_is_the_move_over_the_frame() {
+    let mesh = grid(0.2, 0.2, 0.05, 1.0);
+    let fabric = soft(500.0, 0.0);
+    let config = Config::default();
+    let (t, n) = (config.frame_dt, config.substeps as f32);
+    let mut s = Solver::new(None, Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap(), fabric, config, &[], 0);
+    s.step_frame(&[], &[]).unwrap();
+    let q = s.quality();
+    let (g, end) = (9.81, s.velocities().iter().map(|v| v.length()).fold(0.0, f32::max));
+    let expected = 0.5 * g * t * (1.0 + 1.0 / n);
+    eprintln!("over the frame {:.4} m/s (expected {expected:.4}), at its end {end:.4} m/s", q.max_speed);
+    assert!(
+        (q.max_speed - expected).abs() < 0.02 * expected,
+        "{} m/s over the frame, expected {expected}",
+        q.max_speed
+    );
+    assert!((end - g * t).abs() < 0.02 * g * t, "the end velocity {end} m/s, expected {}", g * t);
+    assert_eq!(q.garments[0].max_speed, q.max_speed);
+}
+
 /// A triangle crushed flat (3 µm high, as a skirt's hem was in a dataset
 /// draw) neither blows up nor stops the run, on either executor. (This
 /// lattice ran before the fix too; the draw's own block, which f32 inverted

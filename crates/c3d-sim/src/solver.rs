@@ -226,7 +226,11 @@ pub struct FrameQuality {
     /// Stretch edges that span a limb: one end inside the body and the edge
     /// longer than 3× its rest length.
     pub spanning_edges: usize,
-    /// The fastest cloth vertex at the frame's end, m/s.
+    /// The fastest cloth vertex over the frame, m/s: its move over the
+    /// frame by the frame time, as the body's is measured, so what the
+    /// recorded frames show. (The last substep's velocity, used before,
+    /// reached 24 m/s on a loose top's hem that struck the back, which the
+    /// recorded frames showed moving at 3 m/s.)
     pub max_speed: f32,
     /// The fastest body vertex over the frame, m/s (what `max_speed` is
     /// compared with to find a velocity spike).
@@ -342,6 +346,8 @@ pub struct Solver<'g> {
     /// frame, m/s.
     body_end: Vec<Vec3>,
     body_max_speed: f32,
+    /// The cloth at the last frame's start, for its speed over the frame.
+    frame_start: Vec<Vec3>,
     /// Each vertex's candidate triangles found this frame (seeds the next
     /// frame's search).
     candidates: Vec<[u32; crate::proximity::CANDIDATES]>,
@@ -518,6 +524,7 @@ impl<'g> Solver<'g> {
             prox_seconds: 0.0,
             body_end: Vec::new(),
             body_max_speed: 0.0,
+            frame_start: Vec::new(),
             candidates: Vec::new(),
             layer_candidates: Vec::new(),
             faces4: cloth_faces4,
@@ -925,6 +932,7 @@ impl<'g> Solver<'g> {
         if has_body && !self.attach_local {
             self.hold_attachments(body_from);
         }
+        self.frame_start = self.positions();
         let t_prox = std::time::Instant::now();
         let candidates = if has_body {
             // Each vertex's path over the frame is predicted (proximity.rs):
@@ -1215,7 +1223,15 @@ impl<'g> Solver<'g> {
                 g.inside_body += 1;
                 g.deepest_inside = g.deepest_inside.max(*d);
             }
-            g.max_speed = self.vel[range].iter().map(|v| v.xyz().length()).fold(0.0, f32::max);
+            let dt = self.config.frame_dt.max(1e-9);
+            g.max_speed = self
+                .frame_start
+                .get(range.clone())
+                .into_iter()
+                .flatten()
+                .zip(&p[range])
+                .map(|(a, b)| a.distance(*b) / dt)
+                .fold(0.0, f32::max);
         }
         let mut all: Vec<f32> = strains.concat();
         (q.mean_strain, q.p99_strain, q.p999_strain, q.max_strain) = strain_stats(&mut all);
