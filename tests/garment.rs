@@ -208,27 +208,31 @@ fn shaping_changes_the_width_by_eq1() {
     assert!(is_oriented_manifold(&shaped.mesh.faces));
 }
 
-/// A cut at x removes exactly what lies beyond it (up to the cut's 2 mm
-/// snap) and leaves one new loop in place of the cuff.
+/// A cut at x removes exactly what lies beyond it (up to the cut's snap,
+/// `CUT_SNAP` of the mean edge) and leaves one new loop in place of the
+/// cuff.
 #[test]
 fn a_sleeve_cut_removes_exactly_what_is_beyond() {
+    use c3d::garment::shape::CUT_SNAP;
     use c3d::garment::{cut_to, CutPart};
     let t = tshirt();
     let at = 0.3;
     let c = cut_to(&t, CutPart::Sleeves, at).unwrap();
+    let snap = CUT_SNAP * c3d::garment::remesh::mean_edge(&t.mesh.positions, &t.mesh.faces);
     let sleeve = |r: &Region| matches!(r, Region::LeftSleeve | Region::RightSleeve);
-    // Vertices within 2 mm of the cut count as on it (no sliver edges).
-    let beyond = c.x.iter().zip(&c.region).filter(|(x, r)| sleeve(r) && **x > at + 0.0021).count();
+    // Vertices within the snap of the cut count as on it (no sliver edges).
+    let beyond = c.x.iter().zip(&c.region).filter(|(x, r)| sleeve(r) && **x > at + snap + 1e-4).count();
     assert_eq!(beyond, 0, "sleeve vertices beyond the cut");
-    let before =
-        |t: &c3d::garment::Template| t.x.iter().zip(&t.region).filter(|(x, r)| sleeve(r) && **x < at - 0.003).count();
+    let before = |t: &c3d::garment::Template| {
+        t.x.iter().zip(&t.region).filter(|(x, r)| sleeve(r) && **x < at - snap - 1e-3).count()
+    };
     assert_eq!(before(&c), before(&t), "every sleeve vertex before the cut stays");
     let names: Vec<LoopName> = c.loops.iter().map(|l| l.0).collect();
     assert_eq!(names, t.loops.iter().map(|l| l.0).collect::<Vec<_>>(), "the same four loops");
     for (name, l) in &c.loops {
         if matches!(name, LoopName::LeftCuff | LoopName::RightCuff) {
             let worst = l.iter().map(|&v| (c.x[v as usize] - at).abs()).fold(0.0, f32::max);
-            assert!(worst < 0.003, "{name:?} is {worst} m off the cut");
+            assert!(worst < snap + 1e-3, "{name:?} is {worst} m off the cut");
         }
     }
     assert!(is_oriented_manifold(&c.mesh.faces));
