@@ -144,9 +144,14 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
                 assert ((px >= 0) & (px < [640, 480])).all(), (name, f, px.min(axis=0), px.max(axis=0))
             # The rest OBJ is in the PC16's frame (relative to the root, not
             # rotated by zrot), and this motion stands facing -Y: frame 0 is
-            # the rest garment, barely moved.
+            # the rest garment, barely moved sideways. It may have settled
+            # lower: the rest garment is made for β + γ, and a loose one (a
+            # negative γ: up to 12 cm taller and wider) hangs lower on β
+            # after the shape transition (this draw's loose jumpsuit: 10 cm).
+            # A garment in another frame is off by the root's height, 0.8 m.
             assert np.abs(rest.mean(axis=0)).max() < 0.6
-            assert np.linalg.norm(rest.mean(axis=0) - pc[0].mean(axis=0)) < 0.1
+            shift = rest.mean(axis=0) - pc[0].mean(axis=0)
+            assert np.linalg.norm(shift[:2]) < 0.05 and abs(shift[2]) < 0.2, shift
             a, b = rest[:, :2] - rest[:, :2].mean(axis=0), pc[0, :, :2] - pc[0, :, :2].mean(axis=0)
             turn = np.arctan2((a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum(), (a * b).sum())
             assert abs(turn) < np.radians(10), np.degrees(turn)
