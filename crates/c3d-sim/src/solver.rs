@@ -346,7 +346,9 @@ pub struct Solver<'g> {
     /// frame, m/s.
     body_end: Vec<Vec3>,
     body_max_speed: f32,
-    /// The cloth at the last frame's start, for its speed over the frame.
+    /// The cloth at this (or the last) frame's start: where the frame's
+    /// proximity queries look from, and the quality report's speed over
+    /// the frame.
     frame_start: Vec<Vec3>,
     /// Each vertex's candidate triangles found this frame (seeds the next
     /// frame's search).
@@ -840,7 +842,7 @@ impl<'g> Solver<'g> {
         if !self.config.self_contact && self.cloth.parts.len() < 2 {
             return (Vec::new(), Vec::new());
         }
-        let positions = self.positions();
+        let positions = &self.frame_start;
         let layer = &self.cloth.layer;
         let faces = &self.cloth.faces;
         let face_layer = |t: u32| layer[faces[t as usize][0] as usize];
@@ -947,7 +949,7 @@ impl<'g> Solver<'g> {
             let (dt, margin) = (self.config.frame_dt, self.config.margin);
             let bvh = BodyBvh::swept(body_from, body_to, &self.body_faces);
             let shift = bvh.shift();
-            let positions = self.positions();
+            let positions = &self.frame_start;
             let motion: Vec<Vec3> = (0..positions.len())
                 .map(|i| {
                     let carrier = self.candidates.get(i).map(|c| c[0]).filter(|&t| t != NONE).and_then(|t| {
