@@ -857,7 +857,7 @@ impl<'g> Solver<'g> {
             let top = layer.iter().copied().max().unwrap_or(0);
             let inner: Vec<u32> = (0..faces.len() as u32).filter(|&t| face_layer(t) < top).collect();
             let inner_faces: Vec<[u32; 3]> = inner.iter().map(|&t| faces[t as usize]).collect();
-            let bvh = BodyBvh::new(&positions, &inner_faces);
+            let bvh = BodyBvh::new(positions, &inner_faces);
             // Both garments move: cover this vertex's motion over the frame
             // and as much again for the inner garment.
             let reach =
@@ -867,7 +867,7 @@ impl<'g> Solver<'g> {
             let seeds: Option<Vec<[u32; 4]>> = (self.layer_candidates.len() == n).then(|| {
                 self.layer_candidates.iter().map(|c| c.map(|t| if t == NONE { NONE } else { local(t) })).collect()
             });
-            let found = bvh.candidates_where(&positions, reach, seeds.as_deref(), |i, t| {
+            let found = bvh.candidates_where(positions, reach, seeds.as_deref(), |i, t| {
                 layer[i] > 0 && face_layer(inner[t as usize]) == layer[i] - 1
             });
             found.into_iter().map(|c| c.map(|t| if t == NONE { NONE } else { inner[t as usize] })).collect()
@@ -875,7 +875,7 @@ impl<'g> Solver<'g> {
             Vec::new()
         };
         let own = if self.config.self_contact {
-            let bvh = BodyBvh::new(&positions, &self.cloth.faces);
+            let bvh = BodyBvh::new(positions, &self.cloth.faces);
             let (ring, offsets) = (&self.ring2, &self.ring2_offsets);
             let pos = &self.pos;
             let reach = |i: usize| {
@@ -891,7 +891,7 @@ impl<'g> Solver<'g> {
             let keep = |i: usize, t: u32| {
                 face_layer(t) == layer[i] && ring[ring_offsets(offsets, i)].binary_search(&t).is_err()
             };
-            let found = bvh.candidates_where(&positions, reach, seeds.as_deref(), keep);
+            let found = bvh.candidates_where(positions, reach, seeds.as_deref(), keep);
             // Keep a triangle only if the vertex is clearly above or below
             // it (not beside it in its plane, as a neighbour past the two-
             // ring is on a compressed patch), and tag the side it is on.
@@ -963,7 +963,7 @@ impl<'g> Solver<'g> {
                 .collect();
             let reach = |i: usize| 0.03 + margin + 2.0 * (motion[i] - shift).length();
             let parts = self.body_parts.as_deref().map(|p| (p, 0.03 + margin));
-            let found = bvh.path_candidates(&positions, &motion, reach, parts);
+            let found = bvh.path_candidates(positions, &motion, reach, parts);
             self.candidates.clone_from(&found);
             self.body_end.clear();
             self.body_end.extend_from_slice(body_to);
