@@ -28,6 +28,8 @@ const HIP_TO_ANKLE: f32 = 0.78;
 /// 1.6–1.75 m body (about 0.8 m) less what stance knee flexion takes, tuned so
 /// the stance foot of the default bodies stays put (tests/body.rs).
 const LEG: f32 = 0.75;
+/// Standard gravity, m/s²: no motion's root falls faster.
+pub const GRAVITY: f32 = 9.81;
 
 /// Parameters every built-in motion takes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -335,7 +337,15 @@ fn gait(t: f32, p: &Params, s: &Style, g: Gait) -> (Theta, Vec3) {
     let (a, b) = (hips[0].cos(), hips[1].cos());
     let (ea, eb) = ((40.0 * (a - b)).exp(), 1.0);
     let upright = (a * ea + b * eb) / (ea + eb);
-    let bob = HIP_TO_ANKLE * (upright - 1.0);
+    // Nothing pulls a body down faster than gravity. Riding a straight leg,
+    // the pelvis is highest at midstance and curves down there at
+    // H·A²·ω²: 1.8 g in a run, which threw loose cloth up against the chin.
+    // The bob is flattened to keep its fall under 0.9 g; the feet then
+    // leave the ground around the change of legs, a runner's flight phase.
+    let omega = TAU * f;
+    let fall = HIP_TO_ANKLE * hip_amp * hip_amp * omega * omega;
+    let flatten = (0.9 * GRAVITY / fall).min(1.0);
+    let bob = flatten * HIP_TO_ANKLE * (upright - 1.0);
     let travel = g.reach * LEG * (stance_travel(phi, hip_amp) - stance_travel(s.phase, hip_amp));
     (pose.theta(), facing(0.0) * travel + Vec3::Z * bob)
 }
@@ -401,23 +411,61 @@ fn squat(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
 }
 
 fn jump(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
-    // One jump per period: crouch, push off, fly, land, recover. The height is
-    // a smooth bump (ballistic in shape), the crouch two smooth dips.
+    // One jump per period, symmetric about the apex: stand, crouch, push
+    // off, fly, land, recover. The root's height is built so that it is
+    // physical: a ballistic flight (falling at exactly g), a push-off and a
+    // landing at constant acceleration that reach and absorb the take-off
+    // speed, and a crouch whose fall stays under 0.9 g. The legs bend as
+    // the root's height needs while the feet are down. (A cosine bump had
+    // fallen at 3 g at the apex and jerked to 2 m/s at take-off, which threw
+    // a loose top's hem down onto the buttocks.)
     let period = 2.0 / p.speed;
     let u = (t / period + s.phase / TAU).fract();
+    let x = ((u - 0.5) * period).abs(); // seconds from the apex
+    let deepest = (0.55 * p.amplitude.min(1.2)).min(p.fit.crouch);
+    let depth_of = |c: f32| leg_drop(1.3 * c, 2.0 * c).0;
+    let slope_of = |c: f32| (depth_of(c + 1e-3) - depth_of((c - 1e-3).max(0.0))) / (c + 1e-3 - (c - 1e-3).max(0.0));
+    // Flight: τ each side of the apex, for a rise of 0.15 m × amplitude, at
+    // most 12 % of the period. The feet leave the ground with the legs still
+    // bent by c_t (the root a sixth of the rise low) and the legs straighten
+    // in the air as c_t·|x/τ|ⁿ, n chosen so that the bend's rate is the
+    // same on both sides of take-off.
+    let tau = (2.0 * 0.15 * p.amplitude / GRAVITY).sqrt().min(0.12 * period);
+    let rise = 0.5 * GRAVITY * tau * tau;
+    let c_t = bisect(0.0, 0.7 * deepest, |c| depth_of(c) <= rise / 6.0);
+    let (z_t, takeoff) = (-depth_of(c_t), GRAVITY * tau);
+    let n = (takeoff * tau / (c_t * slope_of(c_t)).max(1e-6)).max(1.1);
+    // The push-off then accelerates at v²/2(d − d_t), about 1.2 g from the
+    // crouch c = 0.55 (a 12 cm drop).
+    // Each side of the flight: push-off (or landing) over 2(d − d_t)/v, then
+    // the crouch (or recovery) over what is left of the side, keeping 7.5 %
+    // of the period standing. The crouch is as deep as the motion asks, or
+    // as deep as falls under 0.9 g in the time it has (−d·s², s a half
+    // cosine, falls at most at 5.55·d/T²).
+    let side = 0.5 * period - tau - 0.075 * period;
+    let push_time = |d: f32| 2.0 * (d + z_t) / takeoff;
+    let crouch_time = |d: f32| (side - push_time(d)).max(0.0);
+    let depth = bisect(-z_t, depth_of(deepest), |d| 5.55 * d <= 0.9 * GRAVITY * crouch_time(d).powi(2));
+    let push = push_time(depth);
+    // The crouch that lowers the root by `drop`.
+    let bend = |drop: f32| bisect(0.0, deepest, |c| depth_of(c) <= drop);
+    let (z, c) = if x <= tau {
+        (z_t + 0.5 * GRAVITY * (tau * tau - x * x), c_t * (x / tau).powf(n))
+    } else if x <= tau + push {
+        let y = x - tau;
+        let z = z_t - takeoff * y + 0.5 * (takeoff / push.max(1e-6)) * y * y;
+        (z, bend(-z))
+    } else if x <= tau + push + crouch_time(depth) {
+        let y = (x - tau - push) / crouch_time(depth);
+        let z = -depth * (0.5 + 0.5 * (PI * y).cos()).powi(2);
+        (z, bend(-z))
+    } else {
+        (0.0, 0.0)
+    };
     let dip = |centre: f32, width: f32| {
         let x = (u - centre) / width;
         if x.abs() < 1.0 {
             0.5 + 0.5 * (PI * x).cos()
-        } else {
-            0.0
-        }
-    };
-    let c = 0.55 * p.amplitude.min(1.2) * (dip(0.25, 0.15) + dip(0.75, 0.15));
-    let air = {
-        let x = (u - 0.5) / 0.1;
-        if x.abs() < 1.0 {
-            0.25 * p.amplitude * (0.5 + 0.5 * (PI * x).cos())
         } else {
             0.0
         }
@@ -427,7 +475,24 @@ fn jump(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let swing = 1.2 * (dip(0.4, 0.12) - 0.6 * c);
     pose.arm(true, 1.2, swing + 0.6 * c, 0.2).arm(false, 1.2, swing + 0.6 * c, 0.2);
     pose.spine(0.6 * c, 0.0, s, t);
-    (pose.theta(), root + Vec3::Z * air)
+    (pose.theta(), Vec3::new(root.x, root.y, z))
+}
+
+/// The largest x in [lo, hi] where `ok` holds, for an `ok` that holds below
+/// some x and fails above it (`lo` when it fails everywhere).
+fn bisect(mut lo: f32, mut hi: f32, ok: impl Fn(f32) -> bool) -> f32 {
+    if ok(hi) {
+        return hi;
+    }
+    for _ in 0..32 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 fn turn(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
@@ -475,7 +540,12 @@ fn dance(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     let heading = spin * t + s.phase;
     let beat = TAU * 1.0 * p.speed * t;
     let mut pose = Pose::new(p, heading, rz(0.12 * p.amplitude * beat.sin()));
-    let c = 0.18 * p.amplitude * bell(t * 2.0 * p.speed);
+    // The bounce −k·c² with c = C·bell(2·speed·t) falls at most at
+    // k·C²·0.5625·ω²; C is kept under 0.9 g's worth (k = 0.46, the crouch's
+    // drop per c² near standing).
+    let omega = TAU * 2.0 * p.speed;
+    let most = (0.9 * GRAVITY / (0.46 * 0.5625 * omega * omega)).sqrt();
+    let c = (0.18 * p.amplitude).min(most) * bell(t * 2.0 * p.speed);
     let root = crouch(&mut pose, c);
     let arms = 0.3 + 0.25 * p.amplitude * beat.sin();
     pose.arm(true, arms, 0.2, 0.5 + 0.3 * beat.cos()).arm(false, -arms * 0.5, 0.2, 0.5 - 0.3 * beat.cos());
@@ -546,6 +616,41 @@ mod tests {
                 (max_dv(&generate_at(name, &p, 60.0).unwrap()), max_dv(&generate_at(name, &p, 120.0).unwrap()));
             assert!(b < 0.7 * a, "{name}: velocity change per step {a} at 60 fps, {b} at 120 fps");
         }
+    }
+
+    /// Nothing pulls a body down faster than gravity: over the whole range of
+    /// speeds and amplitudes, no root accelerates downward by more than g
+    /// (second differences at 240 fps). The gait's straight-leg bob had
+    /// reached 1.8 g in a run and the jump's cosine apex 3 g.
+    #[test]
+    fn no_builtin_root_falls_faster_than_gravity() {
+        for name in names() {
+            for speed in [0.5, 0.8, 1.2, 2.0] {
+                for amplitude in [0.5, 1.0, 1.5] {
+                    let p = Params { speed, amplitude, seconds: 4.0, seed: 3, ..Default::default() };
+                    let m = generate_at(name, &p, 240.0).unwrap();
+                    let dt = 1.0 / m.fps;
+                    let fall = (1..m.frames() - 1)
+                        .map(|f| (m.trans[f + 1].z - 2.0 * m.trans[f].z + m.trans[f - 1].z) / (dt * dt))
+                        .fold(f32::INFINITY, f32::min);
+                    assert!(
+                        fall >= -GRAVITY * 1.01,
+                        "{name} at speed {speed}, amplitude {amplitude}: falls at {fall:.1} m/s²"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A jump leaves the ground: its root rises above standing height by
+    /// the height a ballistic arc reaches over the time it spends above it.
+    #[test]
+    fn jumps_fly() {
+        let m = generate_at("jump", &Params { seconds: 2.0, ..Default::default() }, 240.0).unwrap();
+        let top = m.trans.iter().map(|t| t.z).fold(f32::MIN, f32::max);
+        let airborne = m.trans.iter().filter(|t| t.z > 0.0).count() as f32 / m.fps;
+        let ballistic = GRAVITY * airborne * airborne / 8.0;
+        assert!(top > 0.1 && (top - ballistic).abs() < 0.01, "apex {top} m, ballistic for {airborne} s: {ballistic} m");
     }
 
     #[test]
