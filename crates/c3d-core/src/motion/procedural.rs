@@ -430,13 +430,17 @@ fn jump(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     // bent by c_t (the root a sixth of the rise low) and the legs straighten
     // in the air as c_t·|x/τ|ⁿ, n chosen so that the bend's rate is the
     // same on both sides of take-off.
-    let tau = (2.0 * 0.15 * p.amplitude / GRAVITY).sqrt().min(0.12 * period);
+    // The rise is also at most the crouch's depth d, so that the push-off
+    // over d less the sixth of the rise stays near 1.2 g (a shallow crouch
+    // hops; 1.8 g from a 9 cm crouch had yanked a loose silk top's shoulders
+    // up, and its undamped hem sprang up into the hip crease).
+    let rise = (0.15 * p.amplitude).min(depth_of(deepest));
+    let tau = (2.0 * rise / GRAVITY).sqrt().min(0.12 * period);
     let rise = 0.5 * GRAVITY * tau * tau;
     let c_t = bisect(0.0, 0.7 * deepest, |c| depth_of(c) <= rise / 6.0);
     let (z_t, takeoff) = (-depth_of(c_t), GRAVITY * tau);
     let n = (takeoff * tau / (c_t * slope_of(c_t)).max(1e-6)).max(1.1);
-    // The push-off then accelerates at v²/2(d − d_t), about 1.2 g from the
-    // crouch c = 0.55 (a 12 cm drop).
+    // The push-off then accelerates at v²/2(d − d_t).
     // Each side of the flight: push-off (or landing) over 2(d − d_t)/v, then
     // the crouch (or recovery) over what is left of the side, keeping 7.5 %
     // of the period standing. The crouch is as deep as the motion asks, or
