@@ -460,7 +460,10 @@ pub fn run(
         progress(f + 1, total);
     }
     if timing {
-        eprintln!("timing: solver {t_step:.2} s (proximity {:.2} s), quality", solver.prox_seconds);
+        eprintln!(
+            "timing: solver {t_step:.2} s (proximity {:.2} s, {} frames solved again), quality",
+            solver.prox_seconds, solver.resolved_frames
+        );
         eprintln!("timing: and recording {t_quality:.2} s, total {:.2} s", start.elapsed().as_secs_f64());
     }
     let report = Report {

@@ -237,6 +237,40 @@ fn cloth_rests_on_a_sphere_without_penetrating() {
     assert!(p.iter().any(|x| x.z < 0.0), "the cloth drapes over the sphere");
 }
 
+/// A vertex pulled off its predicted path still meets the body. Cloth at
+/// rest 3.5 cm above a ball (beyond the candidates' 3 cm reach of its still
+/// path) is pulled down at 90 m/s², so it falls about 5 cm within the first
+/// frame: the frame is solved again with candidates along the path the
+/// cloth took, and no vertex ends inside (solved once, the patch's middle
+/// ended 1.4 cm inside).
+#[test]
+fn cloth_pulled_off_its_predicted_path_still_meets_the_body() {
+    let ball = sphere(Vec3::ZERO, 0.25, 16, 32);
+    let r_in = inscribed(&ball, Vec3::ZERO);
+    let mut mesh = grid(0.1, 0.1, 0.02, 0.0);
+    for p in &mut mesh.positions {
+        *p = Vec3::new(p.x, p.z + 0.05, 0.285);
+    }
+    let fabric = Fabric::preset("cotton").unwrap();
+    let config = Config { gravity: Vec3::new(0.0, 0.0, -90.0), ..Config::default() };
+    for g in [Some(gpu()), None] {
+        let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
+        let mut s = Solver::new(g, cloth, fabric.clone(), config.clone(), &ball.faces, ball.positions.len());
+        s.step_frame(&ball.positions, &ball.positions).unwrap();
+        let p = s.positions();
+        let fell = 0.285 - p.iter().map(|x| x.z).fold(f32::MAX, f32::min);
+        let deepest = p.iter().map(|x| x.length()).fold(f32::MAX, f32::min);
+        eprintln!(
+            "{:?}: fell {fell:.4} m, closest {deepest:.4} m from the centre (inscribed {r_in:.4}), {} frames solved again",
+            s.backend(),
+            s.resolved_frames
+        );
+        assert!(fell > 0.03, "the cloth falls past its candidates' reach");
+        assert_eq!(s.resolved_frames, 1, "the frame is solved again");
+        assert!(deepest >= r_in - 1e-3, "a vertex is {:.4} m inside the ball", r_in - deepest);
+    }
+}
+
 /// Check 5: A sphere moving at 3 m/s through hanging cloth does not tunnel:
 /// it carries the cloth along, and no vertex gets more than 3 mm inside it
 /// (the cloth, pinned at its top, is pulled hard over the ball; with the
@@ -851,8 +885,8 @@ fn a_sleeve_stays_on_a_limb_swinging_at_3_m_s() {
 /// 10⁻⁴), so the skirt's mean edge stretch over the walk falls from silk to
 /// leather, each at least 2 % below the one before. The motion's share
 /// (the waist and hips pushing the cloth) is the same for all and narrows
-/// the ratios: silk 0.1233 %, cotton 0.1108 %, denim 0.1076 %, leather
-/// 0.1040 % (cotton to denim 2.9 %). The hips carry much of the skirt's
+/// the ratios: silk 0.1243 %, cotton 0.1097 %, denim 0.1064 %, leather
+/// 0.1039 % (cotton to denim 3.0 %). The hips carry much of the skirt's
 /// weight, so the drops are smaller than a sheet hanging free would give
 /// (ρ·g·H/(2Y) over the 0.42 m skirt: 0.0137, 0.0069 and 0.0052 %).
 /// (With the solve started from free fall they were 0.128, 0.115, 0.120 and

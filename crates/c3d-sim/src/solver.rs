@@ -341,6 +341,9 @@ pub struct Solver<'g> {
     frame: usize,
     /// Wall time spent in per-frame proximity queries, s.
     pub prox_seconds: f64,
+    /// Frames solved a second time because contacts went stale
+    /// ([`Solver::step_frame`]).
+    pub resolved_frames: usize,
     /// The body at the last frame's end, for the quality report's
     /// independent penetration measure, and its fastest vertex over that
     /// frame, m/s.
@@ -524,6 +527,7 @@ impl<'g> Solver<'g> {
             exec,
             frame: 0,
             prox_seconds: 0.0,
+            resolved_frames: 0,
             body_end: Vec::new(),
             body_max_speed: 0.0,
             frame_start: Vec::new(),
@@ -922,7 +926,8 @@ impl<'g> Solver<'g> {
     }
 
     /// Advances one frame while the body moves from `body_from` to `body_to`
-    /// (both empty when there is no body).
+    /// (both empty when there is no body). A frame whose contacts went
+    /// stale is solved twice ([`Solver::resolved_frames`] counts them).
     pub fn step_frame(&mut self, body_from: &[Vec3], body_to: &[Vec3]) -> Result<(), SimError> {
         let has_body = !self.tris.is_empty();
         if has_body && (body_from.len() != self.body_vertices || body_to.len() != self.body_vertices) {
@@ -935,7 +940,92 @@ impl<'g> Solver<'g> {
             self.hold_attachments(body_from);
         }
         self.frame_start = self.positions();
+        let (pos0, vel0, cand0) = (self.pos.clone(), self.vel.clone(), self.candidates.clone());
+        let predicted = self.solve_frame(body_from, body_to, None)?;
+        if has_body {
+            // A vertex that left its predicted path may end beside body
+            // triangles its candidates lack, which its contact then never
+            // saw: a loose top's belly, pulled in 2.5–4.6 cm off its path
+            // as a jump's landing crouch bottomed out, ended 13.6 mm inside
+            // the navel's dent, 25 mm from all four of its candidates and
+            // 0.3 mm from triangles not among them. Such a frame is solved
+            // again from its start, those vertices' candidates found along
+            // the paths they took, every other vertex's as before (taking
+            // the paths for all let a ball at 3 m/s push a hanging sheet's
+            // vertex 3.2 mm inside it).
+            let t_prox = std::time::Instant::now();
+            let end = self.positions();
+            let stale = self.stale_contacts(body_from, body_to, &predicted, &end);
+            self.prox_seconds += t_prox.elapsed().as_secs_f64();
+            if !stale.is_empty() {
+                self.pos = pos0;
+                self.vel = vel0;
+                self.candidates = cand0;
+                self.upload_state();
+                self.frame -= 1;
+                self.resolved_frames += 1;
+                let mut taken = vec![None; end.len()];
+                for i in stale {
+                    taken[i] = Some(end[i] - self.frame_start[i]);
+                }
+                self.solve_frame(body_from, body_to, Some(&taken))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The cloth vertices that ended the frame (at `end`, having started at
+    /// `frame_start` and been predicted to move by `predicted`) more than
+    /// 5 mm off their predicted path, beside a body triangle at least 5 mm
+    /// nearer than any of their candidates (at the frame's end): in front
+    /// of it within the margin plus 5 mm, or behind it within 2 cm. (A
+    /// vertex that ends farther out needs nothing: the next frame's
+    /// candidates always keep the triangle nearest its start. Counting only
+    /// those within the margin in front solved 54 of a 360-frame jump's
+    /// frames again, not 92, but left 23 vertices of a loose top up to
+    /// 7.0 mm inside as it landed, where this leaves 2, 3.1 mm.)
+    fn stale_contacts(&self, body_from: &[Vec3], body_to: &[Vec3], predicted: &[Vec3], end: &[Vec3]) -> Vec<usize> {
+        const SLACK: f32 = 0.005;
+        const BEHIND: f32 = 0.02;
+        let off: Vec<usize> = (0..end.len())
+            .filter(|&i| self.pos[i].w != 0.0 && end[i].distance(self.frame_start[i] + predicted[i]) > SLACK)
+            .collect();
+        if off.is_empty() {
+            return off;
+        }
+        let bvh = BodyBvh::swept(body_from, body_to, &self.body_faces);
+        // (`candidates` measures from a point moved by the body's mean motion.)
+        let points: Vec<Vec3> = off.iter().map(|&i| end[i] - bvh.shift()).collect();
+        let (front, behind) = (self.config.margin + SLACK, self.config.margin + BEHIND);
+        let nearest = bvh.candidates(&points, behind);
+        let tri = |t: u32| self.body_faces[t as usize].map(|v| body_to[v as usize]);
+        let dist = |p: Vec3, t: u32| p.distance(cpu::solver::closest_on_triangle(p, tri(t)));
+        off.iter()
+            .zip(&nearest)
+            .filter(|(&i, near)| {
+                let Some(&t) = near.first().filter(|t| **t != NONE) else { return false };
+                let [a, b, c] = tri(t);
+                let (p, d) = (end[i], dist(end[i], t));
+                let in_front = (p - cpu::solver::closest_on_triangle(p, [a, b, c])).dot((b - a).cross(c - a)) >= 0.0;
+                let had = self.candidates[i].iter().filter(|t| **t != NONE).map(|&c| dist(p, c));
+                d <= if in_front { front } else { behind } && had.fold(f32::INFINITY, f32::min) > d + SLACK
+            })
+            .map(|(&i, _)| i)
+            .collect()
+    }
+
+    /// One frame's proximity and solve, from the frame's start; the cloth's
+    /// predicted motion over it is returned. A vertex given a motion in
+    /// `taken` (the path a first solve took) is predicted to move by it.
+    fn solve_frame(
+        &mut self,
+        body_from: &[Vec3],
+        body_to: &[Vec3],
+        taken: Option<&[Option<Vec3>]>,
+    ) -> Result<Vec<Vec3>, SimError> {
+        let has_body = !self.tris.is_empty();
         let t_prox = std::time::Instant::now();
+        let mut predicted = Vec::new();
         let candidates = if has_body {
             // Each vertex's path over the frame is predicted (proximity.rs):
             // one within a centimetre of its nearest body triangle of the
@@ -952,6 +1042,9 @@ impl<'g> Solver<'g> {
             let positions = &self.frame_start;
             let motion: Vec<Vec3> = (0..positions.len())
                 .map(|i| {
+                    if let Some(m) = taken.and_then(|t| t.get(i).copied().flatten()) {
+                        return m.clamp_length_max(0.25);
+                    }
                     let carrier = self.candidates.get(i).map(|c| c[0]).filter(|&t| t != NONE).and_then(|t| {
                         let f = self.body_faces[t as usize].map(|v| v as usize);
                         let tri = f.map(|v| body_from[v]);
@@ -969,6 +1062,7 @@ impl<'g> Solver<'g> {
             self.body_end.extend_from_slice(body_to);
             let fastest = body_from.iter().zip(body_to).map(|(a, b)| a.distance_squared(*b)).fold(0.0, f32::max);
             self.body_max_speed = fastest.sqrt() / dt.max(1e-9);
+            predicted = motion;
             found
         } else {
             Vec::new()
@@ -1142,7 +1236,7 @@ impl<'g> Solver<'g> {
         if vmax > 100.0 {
             return Err(SimError::Unstable { frame, what: format!("a vertex moves at {vmax:.0} m/s") });
         }
-        Ok(())
+        Ok(predicted)
     }
 
     /// Encodes one substep's implicit solve (shaders/implicit.wgsl) at
