@@ -941,8 +941,8 @@ impl<'g> Solver<'g> {
         }
         self.frame_start = self.positions();
         let (pos0, vel0, cand0) = (self.pos.clone(), self.vel.clone(), self.candidates.clone());
-        let predicted = self.solve_frame(body_from, body_to, None)?;
-        if has_body {
+        let (predicted, bvh) = self.solve_frame(body_from, body_to, None)?;
+        if let Some(bvh) = bvh {
             // A vertex that left its predicted path may end beside body
             // triangles its candidates lack, which its contact then never
             // saw: a loose top's belly, pulled in 2.5–4.6 cm off its path
@@ -955,7 +955,7 @@ impl<'g> Solver<'g> {
             // vertex 3.2 mm inside it).
             let t_prox = std::time::Instant::now();
             let end = self.positions();
-            let stale = self.stale_contacts(body_from, body_to, &predicted, &end);
+            let stale = self.stale_contacts(&bvh, body_to, &predicted, &end);
             self.prox_seconds += t_prox.elapsed().as_secs_f64();
             if !stale.is_empty() {
                 self.pos = pos0;
@@ -983,8 +983,9 @@ impl<'g> Solver<'g> {
     /// candidates always keep the triangle nearest its start. Counting only
     /// those within the margin in front solved 54 of a 360-frame jump's
     /// frames again, not 92, but left 23 vertices of a loose top up to
-    /// 7.0 mm inside as it landed, where this leaves 2, 3.1 mm.)
-    fn stale_contacts(&self, body_from: &[Vec3], body_to: &[Vec3], predicted: &[Vec3], end: &[Vec3]) -> Vec<usize> {
+    /// 7.0 mm inside as it landed, where this leaves 2, 3.1 mm.) `bvh` is
+    /// the frame's swept BVH, which the solve built.
+    fn stale_contacts(&self, bvh: &BodyBvh, body_to: &[Vec3], predicted: &[Vec3], end: &[Vec3]) -> Vec<usize> {
         const SLACK: f32 = 0.005;
         const BEHIND: f32 = 0.02;
         let off: Vec<usize> = (0..end.len())
@@ -993,7 +994,6 @@ impl<'g> Solver<'g> {
         if off.is_empty() {
             return off;
         }
-        let bvh = BodyBvh::swept(body_from, body_to, &self.body_faces);
         // (`candidates` measures from a point moved by the body's mean motion.)
         let points: Vec<Vec3> = off.iter().map(|&i| end[i] - bvh.shift()).collect();
         let (front, behind) = (self.config.margin + SLACK, self.config.margin + BEHIND);
@@ -1005,8 +1005,9 @@ impl<'g> Solver<'g> {
             .filter(|(&i, near)| {
                 let Some(&t) = near.first().filter(|t| **t != NONE) else { return false };
                 let [a, b, c] = tri(t);
-                let (p, d) = (end[i], dist(end[i], t));
-                let in_front = (p - cpu::solver::closest_on_triangle(p, [a, b, c])).dot((b - a).cross(c - a)) >= 0.0;
+                let p = end[i];
+                let q = cpu::solver::closest_on_triangle(p, [a, b, c]);
+                let (d, in_front) = (p.distance(q), (p - q).dot((b - a).cross(c - a)) >= 0.0);
                 let had = self.candidates[i].iter().filter(|t| **t != NONE).map(|&c| dist(p, c));
                 d <= if in_front { front } else { behind } && had.fold(f32::INFINITY, f32::min) > d + SLACK
             })
@@ -1015,17 +1016,19 @@ impl<'g> Solver<'g> {
     }
 
     /// One frame's proximity and solve, from the frame's start; the cloth's
-    /// predicted motion over it is returned. A vertex given a motion in
+    /// predicted motion over it is returned, with the frame's swept body
+    /// BVH (none without a body). A vertex given a motion in
     /// `taken` (the path a first solve took) is predicted to move by it.
     fn solve_frame(
         &mut self,
         body_from: &[Vec3],
         body_to: &[Vec3],
         taken: Option<&[Option<Vec3>]>,
-    ) -> Result<Vec<Vec3>, SimError> {
+    ) -> Result<(Vec<Vec3>, Option<BodyBvh>), SimError> {
         let has_body = !self.tris.is_empty();
         let t_prox = std::time::Instant::now();
         let mut predicted = Vec::new();
+        let mut swept = None;
         let candidates = if has_body {
             // Each vertex's path over the frame is predicted (proximity.rs):
             // one within a centimetre of its nearest body triangle of the
@@ -1063,6 +1066,7 @@ impl<'g> Solver<'g> {
             let fastest = body_from.iter().zip(body_to).map(|(a, b)| a.distance_squared(*b)).fold(0.0, f32::max);
             self.body_max_speed = fastest.sqrt() / dt.max(1e-9);
             predicted = motion;
+            swept = Some(bvh);
             found
         } else {
             Vec::new()
@@ -1236,7 +1240,7 @@ impl<'g> Solver<'g> {
         if vmax > 100.0 {
             return Err(SimError::Unstable { frame, what: format!("a vertex moves at {vmax:.0} m/s") });
         }
-        Ok(predicted)
+        Ok((predicted, swept))
     }
 
     /// Encodes one substep's implicit solve (shaders/implicit.wgsl) at
