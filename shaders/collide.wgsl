@@ -1,6 +1,12 @@
-// Substep stage 3 of 3: soft pins, then cloth and body contact, from `work`
-// into `pos` (reading `work` and writing `pos` keeps the neighbours'
-// positions unchanged while they are read).
+// Substep stage 3 of 3: the strain limit, soft pins, then cloth and body
+// contact, from `work` into `pos` (reading `work` and writing `pos` keeps
+// the neighbours' positions unchanged while they are read).
+// Strain limit (Provot 1995): each stretch edge longer than
+// (1 + max_stretch) × its rest length is shortened to it, both ends moving
+// by their share of the inverse mass; a vertex takes the mean of its
+// over-long edges' corrections (one Jacobi pass per substep, against its
+// neighbours' positions before it). Positions set the next velocities, so
+// the limit removes the motion that stretched the edge, as Provot's does.
 // Body collision: the body moves within the frame, its vertices interpolated
 // between the frame's start and end. Each cloth vertex checks the candidate
 // triangles found for it on the CPU once per frame (unused slots last) and
@@ -47,6 +53,11 @@
 // (start e0 e1 e2, end e0 e1 e2), edge k from corner k to corner k + 1.
 @group(0) @binding(14) var<storage, read> vertex_normals: array<vec4<f32>>;
 @group(0) @binding(15) var<storage, read> edge_normals: array<vec4<f32>>;
+// The stretch edges by vertex (CSR): vertex i's are
+// stretch_edges[stretch_offsets[i] .. stretch_offsets[i + 1]], each (the
+// other end, bits of the rest length).
+@group(0) @binding(16) var<storage, read> stretch_offsets: array<u32>;
+@group(0) @binding(17) var<storage, read> stretch_edges: array<vec2<u32>>;
 
 // Closest-point features (crates/c3d-core/src/geometry.rs): corner k,
 // edge k (corner k to k + 1), or the face.
@@ -335,6 +346,31 @@ fn self_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     return x + normal * min(gap - depth, 2.0 * p.layer_gap);
 }
 
+// Vertex i at x (its `work` position, inverse mass w) moved by the strain
+// limit.
+fn strain_limit(i: u32, x: vec3<f32>, w: f32) -> vec3<f32> {
+    if p.max_stretch <= 0.0 {
+        return x;
+    }
+    var sum = vec3<f32>(0.0);
+    var count = 0u;
+    for (var k = stretch_offsets[i]; k < stretch_offsets[i + 1u]; k++) {
+        let e = stretch_edges[k];
+        let other = work[e.x];
+        let longest = (1.0 + p.max_stretch) * bitcast<f32>(e.y);
+        let d = other.xyz - x;
+        let len = length(d);
+        if len > longest {
+            sum += d * ((len - longest) / len * w / (w + other.w));
+            count += 1u;
+        }
+    }
+    if count == 0u {
+        return x;
+    }
+    return x + sum / f32(count);
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = id.x;
@@ -346,7 +382,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         pos[i] = a;
         return;
     }
-    var x = a.xyz;
+    var x = strain_limit(i, a.xyz, a.w);
     // Soft pin: an XPBD spring of weight·PIN_RATE per unit mass to the goal.
     let g = goal[i];
     if g.w > 0.0 {

@@ -26,6 +26,12 @@ struct StepParams {
     layer_gap: f32,
     // Triangles of the cloth (layer candidates index them).
     cloth_faces: u32,
+    // Strain limit: a stretch edge is kept within (1 + this) × its rest
+    // length (0 = none; collide.wgsl).
+    max_stretch: f32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
 }
 
 // A weight-1 soft pin's stiffness per unit mass, 1/s². Keep in sync with

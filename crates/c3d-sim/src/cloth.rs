@@ -186,6 +186,12 @@ pub struct Cloth {
     /// order. The implicit solve (shaders/implicit.wgsl) gathers over them.
     pub spring_offsets: Vec<u32>,
     pub springs: Vec<Constraint>,
+    /// The stretch edges alone by vertex (CSR), for the strain limit in
+    /// shaders/collide.wgsl: vertex i's are
+    /// `stretch_edges[stretch_offsets[i]..stretch_offsets[i + 1]]`, each
+    /// (the other end, its rest length's bits).
+    pub stretch_offsets: Vec<u32>,
+    pub stretch_edges: Vec<[u32; 2]>,
     pub faces: Vec<[u32; 3]>,
     /// Kind of each constraint: 0 stretch, 2 elastic, 3 sewing.
     pub kinds: Vec<u8>,
@@ -330,6 +336,16 @@ impl Cloth {
             springs_of[c.j as usize].push(Constraint { i: c.j, j: c.i, ..*c });
         }
         let (spring_offsets, springs) = csr(springs_of);
+        let mut stretch_of: Vec<Vec<[u32; 2]>> = vec![Vec::new(); n];
+        for (c, _) in list.iter().filter(|c| c.1 == 0) {
+            stretch_of[c.i as usize].push([c.j, c.rest.to_bits()]);
+            stretch_of[c.j as usize].push([c.i, c.rest.to_bits()]);
+        }
+        let (stretch_offsets, mut stretch_edges) = csr(stretch_of);
+        if stretch_edges.is_empty() {
+            // GPU bindings can't be empty; no offset reaches this entry.
+            stretch_edges.push([0, 0]);
+        }
         let (hinge_offsets, hinge_refs) = csr(by_vertex);
         if hinges.is_empty() {
             hinges.push(Hinge { v: [0; 4], rest: 0.0, stiffness: 0.0, pad: [0; 2] });
@@ -337,6 +353,8 @@ impl Cloth {
         Ok(Cloth {
             spring_offsets,
             springs,
+            stretch_offsets,
+            stretch_edges,
             hinges,
             hinge_offsets,
             hinge_refs,

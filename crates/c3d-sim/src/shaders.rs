@@ -174,6 +174,10 @@ mod tests {
                 ("body_vertices", offset_of!(StepParams, body_vertices)),
                 ("layer_gap", offset_of!(StepParams, layer_gap)),
                 ("cloth_faces", offset_of!(StepParams, cloth_faces)),
+                ("max_stretch", offset_of!(StepParams, max_stretch)),
+                ("pad0", offset_of!(StepParams, pad0)),
+                ("pad1", offset_of!(StepParams, pad1)),
+                ("pad2", offset_of!(StepParams, pad2)),
             ];
             assert_layout(shader, "StepParams", &want, size_of::<StepParams>());
         }

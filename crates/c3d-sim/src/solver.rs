@@ -4,7 +4,8 @@
 //! and CPU twin): predict (which first finalizes the previous substep's
 //! velocities) → the springs by one linearised implicit Euler step solved
 //! with block-Jacobi preconditioned conjugate gradients (shaders/implicit.wgsl)
-//! (stretch, sewing and bending hinges) → soft pins and body and cloth contact; a frame ends with
+//! (stretch, sewing and bending hinges) → the strain limit, soft pins, and body
+//! and cloth contact; a frame ends with
 //! finalize. The CPU prepares data once per frame only (body positions at the
 //! frame's start and end, and each cloth vertex's candidate triangles);
 //! every substep of a frame is encoded into one GPU submission.
@@ -49,6 +50,11 @@ pub struct StepParams {
     pub body_vertices: u32,
     pub layer_gap: f32,
     pub cloth_faces: u32,
+    /// [`Config::max_stretch`]; 0 = no strain limit.
+    pub max_stretch: f32,
+    pub pad0: u32,
+    pub pad1: u32,
+    pub pad2: u32,
 }
 
 /// Bit 31 of a self-contact candidate: the vertex stays behind the triangle
@@ -154,6 +160,16 @@ pub struct Config {
     /// top strain is 1.15× the material's at 8 iterations, 3.5× at 4.
     pub cg_iterations: u32,
     pub cg_tolerance: f32,
+    /// The strain limit (Provot 1995): at the end of every substep, before
+    /// contact, a stretch edge longer than (1 + this) × its rest length is
+    /// shortened to it, its ends moved by their inverse masses (one Jacobi
+    /// pass, each vertex averaging its over-long edges' corrections). 0 turns
+    /// it off. The springs alone let a loose silk leg, flung at 3 m/s round a
+    /// running knee, stretch one vertex's edges to 4.5 × their rest, which
+    /// then cut 13 mm deep across the leg; real CLOTH3D garments' p99.9
+    /// strain is 26–34 % (formats.md), so 50 % leaves the cloth's own
+    /// stretch alone and bounds only such events.
+    pub max_stretch: f32,
 }
 
 impl Default for Config {
@@ -167,6 +183,7 @@ impl Default for Config {
             self_contact: false,
             cg_iterations: 8,
             cg_tolerance: 1e-2,
+            max_stretch: 0.5,
         }
     }
 }
@@ -604,6 +621,8 @@ impl<'g> Solver<'g> {
                 (&tris_b, true),
             ],
         );
+        let stretch_offsets = init("stretch offsets", bytemuck::cast_slice(&cloth.stretch_offsets));
+        let stretch_edges = init("stretch edges", bytemuck::cast_slice(&cloth.stretch_edges));
         let collide = pipeline(
             gpu,
             shaders::COLLIDE,
@@ -624,6 +643,8 @@ impl<'g> Solver<'g> {
                 (&self_candidates, true),
                 (&vertex_normals, true),
                 (&edge_normals, true),
+                (&stretch_offsets, true),
+                (&stretch_edges, true),
             ],
         );
         let finalize =
@@ -831,6 +852,10 @@ impl<'g> Solver<'g> {
             body_vertices: if self.tris.is_empty() { 0 } else { self.body_vertices as u32 },
             layer_gap: c.layer_gap,
             cloth_faces: self.cloth.faces.len() as u32,
+            max_stretch: c.max_stretch,
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
         }
     }
 
@@ -1161,6 +1186,10 @@ impl<'g> Solver<'g> {
                         &self.attach,
                         &s.self_candidates,
                         &cpu::solver::BodyNormals { vertex: &s.vertex_normals, edge: &s.edge_normals },
+                        &cpu::solver::StretchEdges {
+                            offsets: &self.cloth.stretch_offsets,
+                            edges: &self.cloth.stretch_edges,
+                        },
                     );
                 }
                 if let Some(p) = all_params.last().filter(|_| self.stages == Stages::All) {

@@ -100,6 +100,7 @@ pub fn collide(
     attach: &[Vec4],
     self_candidates: &[[u32; 4]],
     normals: &BodyNormals,
+    stretch: &StretchEdges,
 ) {
     let body_at = |v: u32| body_now[v as usize].xyz();
     pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
@@ -108,7 +109,7 @@ pub fn collide(
             *xi = a;
             return;
         }
-        let mut x = a.xyz();
+        let mut x = strain_limit(p, i, a.xyz(), a.w, work, stretch);
         let g = goal[i];
         if g.w > 0.0 {
             let at = attach[i];
@@ -120,6 +121,38 @@ pub fn collide(
         let y = layer_contact(p, y, work, faces, &layer_candidates[i]);
         *xi = body_contact(p, i, y, prev, body_from, body_to, tris, candidates, &body_at, normals).extend(a.w);
     });
+}
+
+/// The cloth's stretch edges by vertex, for the strain limit: bindings 16
+/// and 17 of collide.wgsl ([`crate::cloth::Cloth::stretch_offsets`]).
+pub struct StretchEdges<'a> {
+    pub offsets: &'a [u32],
+    /// (the other end, its rest length's bits).
+    pub edges: &'a [[u32; 2]],
+}
+
+/// `strain_limit` in collide.wgsl: vertex i at x (inverse mass w) moved by
+/// the mean correction of its stretch edges longer than (1 + max_stretch) ×
+/// rest, against the other ends' `work` positions.
+pub fn strain_limit(p: &StepParams, i: usize, x: Vec3, w: f32, work: &[Vec4], stretch: &StretchEdges) -> Vec3 {
+    if p.max_stretch <= 0.0 {
+        return x;
+    }
+    let (mut sum, mut count) = (Vec3::ZERO, 0u32);
+    for e in &stretch.edges[stretch.offsets[i] as usize..stretch.offsets[i + 1] as usize] {
+        let other = work[e[0] as usize];
+        let longest = (1.0 + p.max_stretch) * f32::from_bits(e[1]);
+        let d = other.xyz() - x;
+        let len = d.length();
+        if len > longest {
+            sum += d * ((len - longest) / len * w / (w + other.w));
+            count += 1;
+        }
+    }
+    if count == 0 {
+        return x;
+    }
+    x + sum / count as f32
 }
 
 /// The body's pseudo-normals for the collision kernel: per body vertex
