@@ -8,6 +8,8 @@
 //! - [`io`]: PC2/PC16 point caches, OBJ, MAT, previews;
 //! - [`sim`]: the GPU device and cloth solver with its CPU twin;
 //! - [`garment`]: templates, shaping, cuts, resizing, outfit sampling;
+//! - [`model`]: the learned garment model's ONNX runtime (the GCVAE
+//!   itself is not built yet);
 //!
 //! and the pipeline joins them: [`human`] (body and motion),
 //! [`outfit`] (garments on a body), [`simulate`] (one simulation),
@@ -17,6 +19,7 @@ pub use c3d_core::*;
 
 pub use c3d_garment as garment;
 pub use c3d_io as io;
+pub use c3d_model as model;
 pub use c3d_sim as sim;
 
 pub mod dataset;

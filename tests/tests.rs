@@ -5,3 +5,4 @@ mod cloth;
 mod codec;
 mod garment;
 mod gpu;
+mod model;

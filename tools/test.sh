@@ -15,6 +15,14 @@ fi
 # Silences a harmless Vulkan loader warning.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 
+# The Python side: numpy readers for the Python checks, and onnx with
+# onnxruntime, whose wheel also carries the ONNX Runtime library that
+# c3d-model loads at run time (Rust's tests run it through ORT_DYLIB_PATH).
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/pip install --quiet --disable-pip-version-check numpy pytest scipy pillow onnx onnxruntime==1.32.0
+ORT_DYLIB_PATH="${ORT_DYLIB_PATH:-$(ls "$PWD"/.venv/lib/python3*/site-packages/onnxruntime/capi/libonnxruntime.so.1.32.0)}"
+export ORT_DYLIB_PATH
+
 # Style and lints, where the toolchain has them (rustup's default profile does).
 if cargo fmt --version >/dev/null 2>&1; then cargo fmt --all --check; else echo "rustfmt missing: skipped"; fi
 if cargo clippy --version >/dev/null 2>&1; then
@@ -29,7 +37,5 @@ cargo test --workspace --all-targets --locked
 cargo test --workspace --doc --locked
 
 # Independent readers: numpy decodes c3d's files as CLOTH3D users do.
-echo "== Python checks (numpy)"
-[ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/pip install --quiet --disable-pip-version-check numpy pytest scipy pillow
+echo "== Python checks (numpy, onnx, onnxruntime)"
 .venv/bin/python -m pytest -q tests/python
