@@ -75,3 +75,56 @@ fn bad_models_and_inputs_get_one_line_errors_naming_the_file() {
     let e = model.run(&[("x", &Tensor::new(vec![12, 4], vec![0.0; 48]))]).unwrap_err().to_string();
     assert!(e.starts_with(&format!("{}: ", path.display())) && !e.contains('\n'), "{e}");
 }
+
+/// c3d's own templates on the open body's rest pose, registered onto the
+/// body graph and rebuilt from the offsets: the paper's Fig. 13 round trip.
+/// Upper garments and trousers follow the body, so they rebuild within a
+/// few millimetres; the skirt's panel between the legs has no graph vertex
+/// under it (the paper's joined-legs topology is not built), so its error
+/// is larger and only bounded.
+#[test]
+fn templates_round_trip_through_the_body_graph() {
+    use c3d::garment::Kind;
+    use c3d::model::register::{register, BodyGraph};
+    use c3d::{glam::Vec3, motion::rest_pose, Gender};
+    for gender in [Gender::Female, Gender::Male] {
+        let model = c3d::io::smpl::default_model(gender);
+        let body = model.pose(&[], &rest_pose(), Vec3::ZERO).unwrap().vertices;
+        let graph = BodyGraph::new(model);
+        let mut parts = [0usize; 24];
+        model.parts.iter().for_each(|&p| parts[p as usize] += 1);
+        eprintln!("{gender:?}: graph {} of {} vertices; per part {parts:?}", graph.len(), model.vertex_count());
+        // The open body spends most of its vertices on the head, hands and
+        // feet (MakeHuman's), which the graph leaves out.
+        let dropped: usize = c3d::model::register::DROPPED_PARTS.iter().map(|&p| parts[p as usize]).sum();
+        assert_eq!(graph.len(), model.vertex_count() - dropped);
+        assert!(graph.faces.len() > graph.len(), "{} faces", graph.faces.len());
+        let templates = c3d::outfit::templates(model, &Kind::ALL).unwrap();
+        for t in &templates {
+            let reg = register(&body, &graph, &t.mesh);
+            let e = reg.error(&body, &graph, &t.mesh).unwrap();
+            eprintln!(
+                "{gender:?} {:?}: {} of {} graph vertices covered; error mean {:.2} mm, p95 {:.2} mm, max {:.1} mm",
+                t.kind,
+                reg.covered(),
+                graph.len(),
+                e.mean * 1e3,
+                e.p95 * 1e3,
+                e.max * 1e3
+            );
+            if t.kind == Kind::Skirt {
+                // Above the crotch the skirt lies on the hips and registers
+                // as the others do; below it, it bridges the legs.
+                let d = reg.distances(&body, &graph, &t.mesh).unwrap();
+                let hips: Vec<f32> = d.iter().zip(&t.x).filter(|(_, &x)| x < 0.05).map(|(d, _)| *d).collect();
+                let mean = hips.iter().sum::<f32>() / hips.len() as f32;
+                eprintln!("  its {} vertices within 5 cm of the hip joints: mean {:.2} mm", hips.len(), mean * 1e3);
+                assert!(hips.len() > 100 && mean < 3e-3, "{mean}");
+                assert!(e.mean > 0.02, "the skirt now registers between the legs: tighten this test");
+            } else {
+                assert!(e.mean < 2.5e-3 && e.p95 < 0.015 && e.max < 0.05, "{e:?}");
+                assert!(reg.covered() > 1000, "{}", reg.covered());
+            }
+        }
+    }
+}

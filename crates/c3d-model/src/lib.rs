@@ -9,13 +9,18 @@
 //! convolution and a segment pooling built from the operators the GCVAE's
 //! export uses (Gather, Mul, ReduceSum, MatMul, ReduceMax;
 //! `tools/gcvae/fixture.py`).
-//! **Not built yet:** the registration of garments onto the body graph,
-//! the GCVAE and its training (`tools/gcvae/`), and `c3d model generate`.
+//! [`register`] puts a garment on the body graph (the open body without
+//! head, hands and feet) as per-vertex offsets and a mask, defined
+//! geometrically, and measures its own error as the paper's Fig. 13 does.
+//! **Not built yet:** the skirt topology (legs joined), static samples, the
+//! GCVAE and its training (`tools/gcvae/`), and `c3d model generate|eval`.
 //!
 //! Why load at run time: Debian has no onnxruntime, and ort's default
 //! build downloads a binary at build time, which a clean CI machine here
 //! cannot; the wheel's library needs only glibc and libstdc++
 //! (../shared/reference/toolchain.md).
+
+pub mod register;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,277 @@
+//! Registration of a garment onto the body graph (paper §4.1): the garment
+//! becomes one offset and one mask value per graph vertex, so that every
+//! garment, of any mesh, has the body's dimensionality.
+//!
+//! c3d's templates record their source body vertex, but that holds only for
+//! c3d's own meshes; the offsets here are defined geometrically, so that
+//! they hold for a user's garment too. For a graph vertex v of the rest
+//! body, with c the garment's closest point to v:
+//! - the garment **covers** v when c lies inside the garment's surface,
+//!   not on its boundary (beyond a sleeve's hem the closest point is the
+//!   hem itself), and v is, within [`RECIPROCAL_EDGES`] of the body's mean
+//!   edge, the body's own closest point to c (so the forearm does not take
+//!   the trousers' hip as its garment);
+//! - then the mask is 1 and the offset is c − v; otherwise both are 0.
+//!
+//! The paper matched by non-rigid ICP and nearest neighbours; this is the
+//! nearest-point half of it, without the ICP. Its error is reported the
+//! paper's way (Fig. 13): every garment vertex's distance to the surface
+//! rebuilt from the offsets ([`Registration::error`]). Skirts and dresses
+//! need the paper's second topology (inner legs joined), which is not
+//! built: on the body graph their panel between the legs is not covered.
+
+use c3d_core::geometry::{closest_feature, EDGE, FACE, VERTEX};
+use c3d_core::glam::Vec3;
+use c3d_core::measure::Inside;
+use c3d_core::{BodyModel, TriMesh};
+use std::collections::HashMap;
+
+/// Parts the graph leaves out, as the paper does (head, hands and feet):
+/// SMPL joint indices of [`c3d_core::JOINT_NAMES`].
+pub const DROPPED_PARTS: [u8; 5] = [15, 22, 23, 10, 11];
+
+/// How far, in mean body edges, the body's closest point to the garment
+/// point may lie from the vertex it registers.
+pub const RECIPROCAL_EDGES: f32 = 2.0;
+
+/// Garment points farther than this from the body register nowhere (m).
+pub const MAX_OFFSET: f32 = 0.3;
+
+/// The body mesh without head, hands and feet: the GCVAE's vertices.
+#[derive(Clone, Debug)]
+pub struct BodyGraph {
+    /// The body vertex of each graph vertex.
+    pub vertices: Vec<u32>,
+    /// The body's faces whose corners are all kept, in graph indices.
+    pub faces: Vec<[u32; 3]>,
+    /// The whole body's faces (closest points on the body use them all).
+    body_faces: Vec<[u32; 3]>,
+}
+
+impl BodyGraph {
+    /// The graph of `model`: every vertex whose part is not in
+    /// [`DROPPED_PARTS`].
+    pub fn new(model: &BodyModel) -> BodyGraph {
+        let keep: Vec<bool> = model.parts.iter().map(|p| !DROPPED_PARTS.contains(p)).collect();
+        Self::keeping(&model.faces, &keep)
+    }
+
+    /// The graph of the vertices `keep` marks, on a mesh of `faces`.
+    pub fn keeping(faces: &[[u32; 3]], keep: &[bool]) -> BodyGraph {
+        let mut index = vec![u32::MAX; keep.len()];
+        let mut vertices = Vec::new();
+        for (v, &k) in keep.iter().enumerate() {
+            if k {
+                index[v] = vertices.len() as u32;
+                vertices.push(v as u32);
+            }
+        }
+        let graph_faces = faces
+            .iter()
+            .filter(|f| f.iter().all(|&v| keep[v as usize]))
+            .map(|f| f.map(|v| index[v as usize]))
+            .collect();
+        BodyGraph { vertices, faces: graph_faces, body_faces: faces.to_vec() }
+    }
+
+    pub fn len(&self) -> usize {
+        self.vertices.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.vertices.is_empty()
+    }
+
+    /// The graph's vertices' positions on a body of `body` vertices.
+    pub fn positions(&self, body: &[Vec3]) -> Vec<Vec3> {
+        self.vertices.iter().map(|&v| body[v as usize]).collect()
+    }
+}
+
+/// A garment on the graph: per graph vertex, its offset from the body and
+/// whether the garment is there.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Registration {
+    pub offsets: Vec<Vec3>,
+    pub mask: Vec<bool>,
+}
+
+/// The registration's own error (m): each garment vertex's distance to the
+/// surface rebuilt from the offsets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RegistrationError {
+    pub mean: f32,
+    pub p95: f32,
+    pub max: f32,
+}
+
+/// Edges used by one face only: the garment's hems, cuffs and necklines.
+fn boundary_edges(faces: &[[u32; 3]]) -> HashMap<(u32, u32), u32> {
+    let mut uses: HashMap<(u32, u32), u32> = HashMap::new();
+    for f in faces {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            *uses.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    uses.retain(|_, n| *n == 1);
+    uses
+}
+
+fn mean_edge(positions: &[Vec3], faces: &[[u32; 3]]) -> f32 {
+    let sum: f32 = faces
+        .iter()
+        .flat_map(|f| (0..3).map(move |k| (f[k], f[(k + 1) % 3])))
+        .map(|(a, b)| positions[a as usize].distance(positions[b as usize]))
+        .sum();
+    sum / (3 * faces.len()).max(1) as f32
+}
+
+/// Registers `garment` on the graph of a rest body whose vertices are
+/// `body` (the body the garment was draped on, in the garment's frame).
+pub fn register(body: &[Vec3], graph: &BodyGraph, garment: &TriMesh) -> Registration {
+    let on_garment = Inside::new(&garment.positions, &garment.faces);
+    let on_body = Inside::new(body, &graph.body_faces);
+    let boundary = boundary_edges(&garment.faces);
+    let mut on_boundary = vec![false; garment.positions.len()];
+    for &(a, b) in boundary.keys() {
+        on_boundary[a as usize] = true;
+        on_boundary[b as usize] = true;
+    }
+    let reach = RECIPROCAL_EDGES * mean_edge(body, &graph.body_faces);
+    let mut reg = Registration { offsets: vec![Vec3::ZERO; graph.len()], mask: vec![false; graph.len()] };
+    for (g, &v) in graph.vertices.iter().enumerate() {
+        let p = body[v as usize];
+        let Some((c, d, t)) = on_garment.closest(p) else { continue };
+        if d > MAX_OFFSET {
+            continue;
+        }
+        let face = garment.faces[t];
+        let (_, feature) = closest_feature(p, on_garment.triangle(t));
+        let off_the_edge = match feature {
+            f if f >= FACE => false,
+            f if f >= EDGE => {
+                let (a, b) = (face[(f - EDGE) as usize], face[(f - EDGE + 1) as usize % 3]);
+                boundary.contains_key(&(a.min(b), a.max(b)))
+            }
+            f => on_boundary[face[(f - VERTEX) as usize] as usize],
+        };
+        if off_the_edge {
+            continue;
+        }
+        let back = on_body.closest(c).map_or(f32::INFINITY, |(q, _, _)| q.distance(p));
+        if back > reach.max(0.5 * d) {
+            continue;
+        }
+        reg.offsets[g] = c - p;
+        reg.mask[g] = true;
+    }
+    reg
+}
+
+impl Registration {
+    /// The garment rebuilt from the offsets: every graph vertex moved by
+    /// its offset, and the graph's faces whose corners are all masked.
+    pub fn rebuild(&self, body: &[Vec3], graph: &BodyGraph) -> TriMesh {
+        let positions = graph.positions(body).iter().zip(&self.offsets).map(|(p, o)| *p + *o).collect();
+        let faces = graph.faces.iter().filter(|f| f.iter().all(|&v| self.mask[v as usize])).copied().collect();
+        TriMesh { positions, faces, ..TriMesh::default() }
+    }
+
+    /// Each garment vertex's distance to the rebuilt surface (m; paper
+    /// Fig. 13's heat map). `None` when nothing was covered.
+    pub fn distances(&self, body: &[Vec3], graph: &BodyGraph, garment: &TriMesh) -> Option<Vec<f32>> {
+        let rebuilt = self.rebuild(body, graph);
+        if rebuilt.faces.is_empty() {
+            return None;
+        }
+        let near = Inside::new(&rebuilt.positions, &rebuilt.faces);
+        Some(garment.positions.iter().map(|&p| near.distance(p)).collect())
+    }
+
+    /// [`Registration::distances`] summed up: mean, 95th percentile, max.
+    pub fn error(&self, body: &[Vec3], graph: &BodyGraph, garment: &TriMesh) -> Option<RegistrationError> {
+        let mut d = self.distances(body, graph, garment)?;
+        if d.is_empty() {
+            return None;
+        }
+        d.sort_by(f32::total_cmp);
+        let mean = d.iter().sum::<f32>() / d.len() as f32;
+        let p95 = d[((d.len() - 1) as f32 * 0.95).round() as usize];
+        Some(RegistrationError { mean, p95, max: d[d.len() - 1] })
+    }
+
+    /// How many graph vertices the garment covers.
+    pub fn covered(&self) -> usize {
+        self.mask.iter().filter(|&&m| m).count()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A UV sphere of radius `r` (outward wound), vertices and faces, with
+    /// each vertex's polar angle.
+    fn sphere(r: f32, rings: u32, segs: u32, max_polar: f32) -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<f32>) {
+        let (mut v, mut f, mut polar) = (vec![Vec3::new(0.0, 0.0, r)], Vec::new(), vec![0.0]);
+        for i in 1..=rings {
+            let th = max_polar * i as f32 / rings as f32;
+            for j in 0..segs {
+                let ph = std::f32::consts::TAU * j as f32 / segs as f32;
+                v.push(r * Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()));
+                polar.push(th);
+            }
+        }
+        for j in 0..segs {
+            f.push([0, 1 + j, 1 + (j + 1) % segs]);
+        }
+        for i in 0..rings - 1 {
+            for j in 0..segs {
+                let (a, b) = (1 + i * segs + j, 1 + i * segs + (j + 1) % segs);
+                f.push([a, b + segs, b]);
+                f.push([a, a + segs, b + segs]);
+            }
+        }
+        (v, f, polar)
+    }
+
+    /// A cap 2 cm outside a ball covers exactly the ball's vertices under
+    /// it, at offsets of 2 cm along the normal, and rebuilds within the
+    /// ball mesh's chord error.
+    #[test]
+    fn a_cap_over_a_ball_registers_as_its_normal_offsets() {
+        // The "body": a ball of radius 0.1 closed at the far pole by the
+        // last ring converging (polar angle up to π).
+        let (body, faces, polar) = sphere(0.1, 24, 32, std::f32::consts::PI * 0.999);
+        let graph = BodyGraph::keeping(&faces, &vec![true; body.len()]);
+        let cap_angle = 1.0;
+        let (cap, cap_faces, _) = sphere(0.12, 30, 64, cap_angle);
+        let garment = TriMesh { positions: cap, faces: cap_faces, ..TriMesh::default() };
+        let reg = register(&body, &graph, &garment);
+        for (g, &v) in graph.vertices.iter().enumerate() {
+            let th = polar[v as usize];
+            if th < cap_angle - 0.05 {
+                assert!(reg.mask[g], "vertex {v} at polar {th} should be covered");
+                let n = body[v as usize].normalize();
+                assert!((reg.offsets[g].dot(n) - 0.02).abs() < 2e-3, "{:?}", reg.offsets[g]);
+                assert!(reg.offsets[g].reject_from(n).length() < 2e-3, "{:?}", reg.offsets[g]);
+            } else if th > cap_angle + 0.05 {
+                assert!(!reg.mask[g], "vertex {v} at polar {th} is beyond the cap");
+                assert_eq!(reg.offsets[g], Vec3::ZERO);
+            }
+        }
+        let e = reg.error(&body, &graph, &garment).unwrap();
+        // The cap's rim lies between ball rings (one ring is 7.5°, 1.6 cm
+        // at the cap's radius), so its rim vertices are up to a ring away.
+        assert!(e.mean < 2e-3 && e.max < 0.02, "{e:?}");
+    }
+
+    #[test]
+    fn the_graph_drops_head_hands_and_feet() {
+        let faces = [[0, 1, 2], [1, 3, 2], [2, 3, 4]];
+        let graph = BodyGraph::keeping(&faces, &[true, true, true, true, false]);
+        assert_eq!(graph.vertices, [0, 1, 2, 3]);
+        assert_eq!(graph.faces, [[0, 1, 2], [1, 3, 2]]);
+    }
+}
