@@ -36,6 +36,7 @@ mod merge;
 mod report;
 mod sample;
 mod thresholds;
+mod training;
 mod verify;
 
 pub use draw::{mix, split_of, Draw, MotionSource};
@@ -43,6 +44,7 @@ pub use manifest::{manifest, sort_entries, Entry, Status};
 pub use merge::merge;
 pub use report::{acceptance, reason_kind, redraw, Acceptance, Tally};
 pub use thresholds::{frame_problem, Thresholds};
+pub use training::{export_training, Exported, GARMENT_TYPES};
 pub use verify::{verify, Problem, Verified};
 
 use draw::*;

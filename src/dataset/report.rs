@@ -51,7 +51,7 @@ fn garment_names(o: &OutfitParams) -> Vec<String> {
 
 /// The run in `dir`'s `dataset.json`, and the motion chunks its draws
 /// come from (none for built-in motions).
-fn read_record(dir: &Path) -> Result<(DatasetJson, Vec<Chunk>), DatasetError> {
+pub(super) fn read_record(dir: &Path) -> Result<(DatasetJson, Vec<Chunk>), DatasetError> {
     let path = dir.join("dataset.json");
     let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
     let rec: DatasetJson =

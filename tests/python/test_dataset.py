@@ -158,3 +158,31 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
             # Its width runs along x and its depth along y, as in real samples.
             extent = rest.max(axis=0) - rest.min(axis=0)
             assert extent[0] > extent[1], extent
+
+    # The GCVAE's training arrays, read with numpy: each static row's
+    # offsets, added to its body, land on that garment's rest OBJ, and the
+    # OBJ's vertices lie near the points rebuilt from them.
+    from scipy.spatial import cKDTree
+
+    npz = tmp_path / "training.npz"
+    r = subprocess.run([C3D, "model", "export-data", str(out), "--out", str(npz)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    t = np.load(npz)
+    names = sorted((e["split"], e["sample"]) for e in done)
+    rows = 0
+    for k, (split, sample) in enumerate(names):
+        info = scipy.io.loadmat(out / split / sample / "info.mat", struct_as_record=False, squeeze_me=True)
+        for name in info["outfit"]._fieldnames:
+            assert t["sample"][rows] == k and t["split"][rows] == (split == "test")
+            m = t["mask"][rows].astype(bool)
+            rebuilt = (t["body"][rows] + t["offsets"][rows])[m]
+            rest = obj_vertices(out / split / sample / f"{name}.obj")
+            assert m.sum() > 300
+            to_garment = cKDTree(rest).query(rebuilt)[0]
+            assert np.median(to_garment) < 0.01, (name, np.median(to_garment))
+            if name not in ("Skirt", "Dress"):
+                to_rebuilt = cKDTree(rebuilt).query(rest)[0]
+                assert np.median(to_rebuilt) < 0.015, (name, np.median(to_rebuilt))
+            assert np.allclose(t["shape"][rows], info["shape"]) and t["gender"][rows] == int(info["gender"])
+            rows += 1
+    assert rows == len(t["garment"]) and t["offsets"].shape == (rows, len(t["graph_vertices"]), 3)

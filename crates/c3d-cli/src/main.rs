@@ -7,6 +7,7 @@
 
 mod dataset;
 mod human;
+mod model;
 mod outfit;
 mod pc16;
 mod simulate;
@@ -83,6 +84,9 @@ enum Command {
     /// List, show and export motions.
     #[command(subcommand)]
     Motion(human::MotionCmd),
+    /// The learned garment model's data: garments registered onto the body graph.
+    #[command(subcommand)]
+    Model(model::ModelCmd),
     /// Report the GPU adapter c3d would use.
     #[command(after_help = "Examples:\n  c3d device\n  C3D_ADAPTER=llvmpipe c3d device --json")]
     Device {
@@ -111,6 +115,7 @@ fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {
             human::body(&body, motion.as_deref(), frame, &motion_args, &path, out)
         }
         Command::Motion(cmd) => human::motion(cmd, out),
+        Command::Model(cmd) => model::run(cmd, out),
         Command::Simulate(args) => simulate::run(args, out),
         Command::Outfit(cmd) => outfit::run(cmd, out),
         Command::Dataset(cmd) => dataset::run(cmd, out),

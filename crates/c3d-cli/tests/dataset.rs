@@ -78,6 +78,7 @@ fn generate_verify_shard_merge_and_resume() {
             .and(predicate::str::contains("largest shift from the drawn mix")),
     );
     exports_as_gltf(&whole, tmp.path());
+    exports_training_data(&whole, tmp.path());
     verify_finds_each_break_of_cloth3d_conventions(&whole, tmp.path());
     draws_again_what_each_sample_was_made_from(&whole);
 
@@ -289,6 +290,62 @@ fn exports_as_gltf(dataset: &Path, tmp: &Path) {
             .fold(0.0f32, f32::max);
         assert!(worst < 1e-5, "{name}: frame 0 is {worst} m off");
     }
+}
+
+/// `c3d model export-data`: one static row per garment of each sample and
+/// one dynamic row per garment and frame, on one body graph; the rest
+/// garments rebuild from their offsets within a few millimetres (their
+/// registration's own error); a folder that is not a dataset is an error
+/// naming the file it lacks, and writes nothing.
+fn exports_training_data(dataset: &Path, tmp: &Path) {
+    let out = tmp.join("training.npz");
+    c3d()
+        .args(["model", "export-data"])
+        .arg(dataset)
+        .arg("--out")
+        .arg(&out)
+        .args(["--every", "1"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("3 samples").and(predicate::str::contains("registration error")));
+    let mut npz = c3d::io::npz::Npz::new(std::fs::File::open(&out).unwrap()).unwrap();
+    let (mut garments, mut frames) = (0, 0);
+    for sample in samples(dataset).keys().filter(|k| k.file_name().is_some_and(|n| n == "info.mat")) {
+        let vars = c3d::io::mat::read_mat(dataset.join(sample)).unwrap();
+        let get = |n: &str| vars.iter().find(|v| v.0 == n).map(|v| v.1.clone()).unwrap();
+        let c3d::io::mat::MatValue::Struct(outfit) = get("outfit") else { panic!("outfit") };
+        let c3d::io::mat::MatValue::Double { dims, .. } = get("poses") else { panic!("poses") };
+        garments += outfit.len();
+        frames += outfit.len() * dims[1];
+    }
+    let n = npz.i64("graph_vertices").unwrap().data.len();
+    assert!(n > 4000, "{n} graph vertices");
+    assert_eq!(npz.f32("offsets").unwrap().shape, [garments, n, 3]);
+    assert_eq!(npz.i64("mask").unwrap().shape, [garments, n]);
+    assert_eq!(npz.f32("frame_offsets").unwrap().shape, [frames, n, 3]);
+    assert_eq!(npz.f32("frame_pose").unwrap().shape, [frames, 72]);
+    let mask = npz.i64("mask").unwrap().data;
+    let kinds = npz.i64("garment").unwrap().data;
+    let errors = npz.f32("registration_error_mm").unwrap().data;
+    for (row, (&kind, &e)) in kinds.iter().zip(&errors).enumerate() {
+        let covered = mask[row * n..(row + 1) * n].iter().filter(|&&m| m == 1).count();
+        assert!(covered > 300, "row {row}: {covered} graph vertices covered");
+        // Skirts and dresses bridge the legs, which the graph cannot (yet).
+        if kind != 3 && kind != 5 {
+            assert!(e < 5.0, "row {row} (garment {kind}): registration error {e} mm");
+        }
+    }
+    let bad = tmp.join("not-a-dataset");
+    std::fs::create_dir_all(&bad).unwrap();
+    c3d()
+        .args(["model", "export-data"])
+        .arg(&bad)
+        .arg("--out")
+        .arg(tmp.join("x.npz"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("not-a-dataset/dataset.json"));
+    assert!(!tmp.join("x.npz").exists());
 }
 
 /// A sample of `dataset` copied and broken in one of CLOTH3D's conventions

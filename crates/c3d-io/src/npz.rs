@@ -1,6 +1,7 @@
 //! Reading numeric arrays and strings from `.npz` files (via `npyz`), with
 //! the conversions SMPL and AMASS files need: any float or integer dtype to
-//! f32 or i64, Fortran order to C order.
+//! f32 or i64, Fortran order to C order; and writing f32, i32 and u8 arrays
+//! as numpy's `np.savez` does ([`write_npz`], atomically).
 
 use std::io::{Read, Seek};
 
@@ -115,6 +116,67 @@ impl<R: Read + Seek> Npz<R> {
     }
 }
 
+/// The values of an array to write, in C order.
+#[derive(Clone, Copy, Debug)]
+pub enum Values<'a> {
+    F32(&'a [f32]),
+    I32(&'a [i32]),
+    U8(&'a [u8]),
+}
+
+impl Values<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Values::F32(v) => v.len(),
+            Values::I32(v) => v.len(),
+            Values::U8(v) => v.len(),
+        }
+    }
+}
+
+fn put<T: npyz::Serialize + npyz::AutoSerialize + Copy, W: std::io::Write + std::io::Seek>(
+    npz: &mut npyz::npz::NpzWriter<W>,
+    name: &str,
+    shape: &[u64],
+    values: &[T],
+) -> std::io::Result<()> {
+    use npyz::WriterBuilder;
+    let mut w = npz.array::<T>(name, Default::default())?.default_dtype().shape(shape).begin_nd()?;
+    w.extend(values.iter().copied())?;
+    w.finish()
+}
+
+/// Writes named arrays to an uncompressed `.npz` at `path` (a temporary
+/// file, then a rename). A shape that does not hold its values is an error
+/// naming the array, and nothing is written.
+pub fn write_npz(path: &std::path::Path, arrays: &[(&str, Vec<usize>, Values)]) -> crate::Result<()> {
+    use crate::error::AtPath;
+    for (name, shape, values) in arrays {
+        if shape.iter().product::<usize>() != values.len() {
+            return Err(crate::Error::new(
+                path,
+                bad(format!("array {name:?}: shape {shape:?} but {} values", values.len())),
+            ));
+        }
+    }
+    let temp = crate::atomic::temp_beside(path)?;
+    {
+        let mut npz = npyz::npz::NpzWriter::new(std::io::BufWriter::new(temp.as_file()));
+        for (name, shape, values) in arrays {
+            let shape: Vec<u64> = shape.iter().map(|&s| s as u64).collect();
+            match values {
+                Values::F32(v) => put(&mut npz, name, &shape, v),
+                Values::I32(v) => put(&mut npz, name, &shape, v),
+                Values::U8(v) => put(&mut npz, name, &shape, v),
+            }
+            .at(path)?;
+        }
+        let mut w = npz.zip_writer().finish().map_err(std::io::Error::other).at(path)?;
+        std::io::Write::flush(&mut w).at(path)?;
+    }
+    crate::atomic::persist(temp, path)
+}
+
 fn fortran_to_c<T: Copy>(data: &[T], shape: &[usize]) -> Vec<T> {
     let n = data.len();
     let mut out = Vec::with_capacity(n);
@@ -141,9 +203,35 @@ fn fortran_to_c<T: Copy>(data: &[T], shape: &[usize]) -> Vec<T> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    #[test]
+    fn written_arrays_read_back_and_a_bad_shape_writes_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.npz");
+        let f = [1.5f32, -2.0, 3.25, 4.0, 5.0, 6.0];
+        write_npz(
+            &path,
+            &[
+                ("f", vec![2, 3], Values::F32(&f)),
+                ("i", vec![2], Values::I32(&[7, -8])),
+                ("m", vec![3], Values::U8(&[0, 1, 1])),
+            ],
+        )
+        .unwrap();
+        let mut npz = Npz::new(std::fs::File::open(&path).unwrap()).unwrap();
+        assert_eq!(npz.f32("f").unwrap(), Array { shape: vec![2, 3], data: f.to_vec() });
+        assert_eq!(npz.i64("i").unwrap().data, [7, -8]);
+        assert_eq!(npz.i64("m").unwrap().data, [0, 1, 1]);
+        let bad = dir.path().join("b.npz");
+        let e = write_npz(&bad, &[("f", vec![4], Values::F32(&f))]).unwrap_err().to_string();
+        assert!(e.contains("b.npz") && e.contains("array \"f\": shape [4] but 6 values"), "{e}");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
     #[test]
     fn fortran_order_is_transposed() {
         // The 2x3 matrix [[1,2,3],[4,5,6]] in Fortran order is 1,4,2,5,3,6.
-        assert_eq!(super::fortran_to_c(&[1, 4, 2, 5, 3, 6], &[2, 3]), vec![1, 2, 3, 4, 5, 6]);
+        assert_eq!(fortran_to_c(&[1, 4, 2, 5, 3, 6], &[2, 3]), vec![1, 2, 3, 4, 5, 6]);
     }
 }

@@ -1,0 +1,231 @@
+//! `c3d model export-data`: a dataset's garments registered onto the body
+//! graph (`c3d_model::register`) as the GCVAE's training arrays, one `.npz`
+//! that numpy reads.
+//!
+//! Each garment of each sample gives one **static** row: its rest OBJ
+//! registered on the rest body it was fitted to (shape + tightness, rest
+//! pose, relative to the root joint: the OBJ's frame). Every `every`-th
+//! recorded frame gives one **dynamic** row: that PC16 frame registered on
+//! the body posed by info.mat's θ of that frame (shape β, relative to the
+//! root joint: the PC16's frame). Static samples draped after the shape
+//! transition (`dataset generate --static`) are not built yet, so static
+//! rows are the rest garments.
+
+use super::*;
+use c3d_core::{BodyModel, TriMesh};
+use c3d_model::register::{register, BodyGraph, Registration};
+
+/// The garment codes of the `garment` arrays.
+pub const GARMENT_TYPES: [&str; 6] = ["Tshirt", "Top", "Trousers", "Skirt", "Jumpsuit", "Dress"];
+
+/// What an export wrote, and the registration's own error by garment type:
+/// (rows, mean over the rows of each row's mean, and of its 95th
+/// percentile, m), for the static and the dynamic rows.
+#[derive(Clone, Debug, Default)]
+pub struct Exported {
+    pub samples: usize,
+    pub static_rows: usize,
+    pub dynamic_rows: usize,
+    pub graph_vertices: usize,
+    pub errors: BTreeMap<String, (usize, f32, f32)>,
+    pub frame_errors: BTreeMap<String, (usize, f32, f32)>,
+}
+
+fn tally(
+    into: &mut BTreeMap<String, (usize, f32, f32)>,
+    name: &str,
+    e: Option<c3d_model::register::RegistrationError>,
+) -> f32 {
+    let (mean, p95) = e.map_or((f32::NAN, f32::NAN), |e| (e.mean, e.p95));
+    let entry = into.entry(name.to_string()).or_default();
+    *entry = (entry.0 + 1, entry.1 + mean, entry.2 + p95);
+    mean
+}
+
+#[derive(Default)]
+struct Rows {
+    offsets: Vec<f32>,
+    mask: Vec<u8>,
+    body: Vec<f32>,
+    count: usize,
+}
+
+impl Rows {
+    fn push(&mut self, reg: &Registration, graph_body: &[Vec3]) {
+        self.offsets.extend(reg.offsets.iter().flat_map(|o| o.to_array()));
+        self.mask.extend(reg.mask.iter().map(|&m| m as u8));
+        self.body.extend(graph_body.iter().flat_map(|p| p.to_array()));
+        self.count += 1;
+    }
+}
+
+/// info.mat's values the export needs.
+struct Info {
+    shape: Vec<f32>,
+    gender: Gender,
+    tightness: [f32; 2],
+    poses: Vec<Theta>,
+    garments: Vec<String>,
+}
+
+fn read_info(sample: &Path) -> Result<Info, DatasetError> {
+    let path = sample.join("info.mat");
+    let bad = |what: String| DatasetError::File(c3d_io::Error::new(&path, c3d_io::ErrorKind::Format(what)));
+    let vars = c3d_io::mat::read_mat(&path)?;
+    let get = |name: &str| vars.iter().find(|(n, _)| n == name).map(|(_, v)| v);
+    let nums = |name: &str| verify::mat_dims(get(name)).ok_or_else(|| bad(format!("no numeric {name}")));
+    let (pdims, poses) = nums("poses")?;
+    if pdims.first() != Some(&72) {
+        return Err(bad(format!("poses is {pdims:?}, not 72 × N")));
+    }
+    let poses = poses
+        .chunks_exact(72)
+        .map(|p| std::array::from_fn(|j| Vec3::new(p[3 * j] as f32, p[3 * j + 1] as f32, p[3 * j + 2] as f32)))
+        .collect();
+    let (_, t) = nums("tightness")?;
+    let [t0, t1] = t[..] else { return Err(bad(format!("tightness holds {} values, not 2", t.len()))) };
+    let Some(MatValue::Struct(outfit)) = get("outfit") else {
+        return Err(bad("no outfit struct".into()));
+    };
+    Ok(Info {
+        shape: nums("shape")?.1.iter().map(|&b| b as f32).collect(),
+        gender: if nums("gender")?.1.first() == Some(&1.0) { Gender::Male } else { Gender::Female },
+        tightness: [t0 as f32, t1 as f32],
+        poses,
+        garments: outfit.iter().map(|(n, _)| n.clone()).collect(),
+    })
+}
+
+/// `model`'s vertices at `betas` and `theta`, relative to the root joint.
+fn at_root(model: &BodyModel, betas: &[f32], theta: &Theta, path: &Path) -> Result<Vec<Vec3>, DatasetError> {
+    let posed = model
+        .pose(betas, theta, Vec3::ZERO)
+        .map_err(|e| DatasetError::File(c3d_io::Error::new(path, c3d_io::ErrorKind::Format(e.to_string()))))?;
+    let r = posed.joints[0];
+    Ok(posed.vertices.iter().map(|p| *p - r).collect())
+}
+
+/// Registers every garment of the dataset in `dir` and writes the arrays
+/// to `out` (see the module, and `c3d model export-data --help` for the
+/// arrays). `every` ≥ 1 picks the dynamic frames; 0 writes none.
+pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported, DatasetError> {
+    let (rec, _) = report::read_record(dir)?;
+    let mut models: BTreeMap<u8, BodyModel> = BTreeMap::new();
+    let mut graph: Option<BodyGraph> = None;
+    let (mut stat, mut dynamic) = (Rows::default(), Rows::default());
+    let (mut shape, mut gender, mut tightness, mut garment, mut split, mut sample_of, mut error_mm) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut frame_pose, mut frame_static, mut frame_index, mut frame_error_mm) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut done = Exported::default();
+    let samples = samples_of(dir)?;
+    if samples.is_empty() {
+        return Err(DatasetError::Input(format!("{}: no samples under train/ or test/", dir.display())));
+    }
+    for (k, (sp, _, path)) in samples.iter().enumerate() {
+        let info = read_info(path)?;
+        let model = match models.entry(info.gender.code()) {
+            std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::btree_map::Entry::Vacant(e) => e.insert(match &rec.plan.body_models {
+                Some(m) => c3d_io::read_body_model(m.path(info.gender))?,
+                None => c3d_io::default_model(info.gender).clone(),
+            }),
+        };
+        let g = graph.get_or_insert_with(|| BodyGraph::new(model));
+        if g.vertices.last().is_some_and(|&v| v as usize >= model.vertex_count()) {
+            return Err(DatasetError::Input(format!(
+                "{}: the female and male body models differ in vertex count",
+                path.display()
+            )));
+        }
+        let mat = path.join("info.mat");
+        let garment_shape = c3d_garment::garment_betas(&info.shape, info.tightness, model.size_betas_grow());
+        let rest = at_root(model, &garment_shape, &c3d_core::motion::rest_pose(), &mat)?;
+        let rest_graph = g.positions(&rest);
+        let posed: Vec<(usize, Vec<Vec3>)> = match every {
+            0 => Vec::new(),
+            n => (0..info.poses.len())
+                .step_by(n)
+                .map(|f| Ok((f, at_root(model, &info.shape, &info.poses[f], &mat)?)))
+                .collect::<Result<_, DatasetError>>()?,
+        };
+        for name in &info.garments {
+            let Some(code) = GARMENT_TYPES.iter().position(|t| t == name) else {
+                return Err(DatasetError::Input(format!("{}: unknown garment {name:?} in info.mat", mat.display())));
+            };
+            let obj = c3d_io::read_obj(path.join(format!("{name}.obj")))?;
+            let reg = register(&rest, g, &obj);
+            let mean = tally(&mut done.errors, name, reg.error(&rest, g, &obj));
+            let row = stat.count as i32;
+            stat.push(&reg, &rest_graph);
+            shape.extend((0..10).map(|i| info.shape.get(i).copied().unwrap_or(0.0)));
+            gender.push(info.gender.code() as i32);
+            tightness.extend(info.tightness);
+            garment.push(code as i32);
+            split.push((sp == "test") as i32);
+            sample_of.push(k as i32);
+            error_mm.push(mean * 1e3);
+            if posed.is_empty() {
+                continue;
+            }
+            let pc_path = path.join(format!("{name}.pc16"));
+            let cache = c3d_io::PointCache::read(&pc_path)?;
+            if cache.points() != obj.positions.len() || cache.samples() != info.poses.len() {
+                return Err(DatasetError::File(c3d_io::Error::new(
+                    &pc_path,
+                    c3d_io::ErrorKind::Format(format!(
+                        "{} points × {} frames, but the OBJ has {} vertices and info.mat {} frames",
+                        cache.points(),
+                        cache.samples(),
+                        obj.positions.len(),
+                        info.poses.len()
+                    )),
+                )));
+            }
+            let frames: Vec<&[Vec3]> = cache.frames().collect();
+            for (f, body) in &posed {
+                let mesh = TriMesh { positions: frames[*f].to_vec(), faces: obj.faces.clone(), ..TriMesh::default() };
+                let reg = register(body, g, &mesh);
+                frame_error_mm.push(1e3 * tally(&mut done.frame_errors, name, reg.error(body, g, &mesh)));
+                dynamic.push(&reg, &g.positions(body));
+                frame_pose.extend(info.poses[*f].iter().flat_map(|t| t.to_array()));
+                frame_static.push(row);
+                frame_index.push(*f as i32);
+            }
+        }
+        done.samples += 1;
+    }
+    let g = graph.expect("a sample was read");
+    let (n, s, d) = (g.len(), stat.count, dynamic.count);
+    let graph_vertices: Vec<i32> = g.vertices.iter().map(|&v| v as i32).collect();
+    let graph_faces: Vec<i32> = g.faces.iter().flatten().map(|&v| v as i32).collect();
+    use c3d_io::npz::Values::{F32, I32, U8};
+    c3d_io::npz::write_npz(
+        out,
+        &[
+            ("graph_vertices", vec![n], I32(&graph_vertices)),
+            ("graph_faces", vec![g.faces.len(), 3], I32(&graph_faces)),
+            ("offsets", vec![s, n, 3], F32(&stat.offsets)),
+            ("mask", vec![s, n], U8(&stat.mask)),
+            ("body", vec![s, n, 3], F32(&stat.body)),
+            ("shape", vec![s, 10], F32(&shape)),
+            ("gender", vec![s], I32(&gender)),
+            ("tightness", vec![s, 2], F32(&tightness)),
+            ("garment", vec![s], I32(&garment)),
+            ("split", vec![s], I32(&split)),
+            ("sample", vec![s], I32(&sample_of)),
+            ("registration_error_mm", vec![s], F32(&error_mm)),
+            ("frame_offsets", vec![d, n, 3], F32(&dynamic.offsets)),
+            ("frame_mask", vec![d, n], U8(&dynamic.mask)),
+            ("frame_body", vec![d, n, 3], F32(&dynamic.body)),
+            ("frame_pose", vec![d, 72], F32(&frame_pose)),
+            ("frame_static", vec![d], I32(&frame_static)),
+            ("frame_index", vec![d], I32(&frame_index)),
+            ("frame_registration_error_mm", vec![d], F32(&frame_error_mm)),
+        ],
+    )?;
+    for e in done.errors.values_mut().chain(done.frame_errors.values_mut()) {
+        *e = (e.0, e.1 / e.0 as f32, e.2 / e.0 as f32);
+    }
+    Ok(Exported { static_rows: s, dynamic_rows: d, graph_vertices: n, ..done })
+}
