@@ -128,3 +128,45 @@ fn templates_round_trip_through_the_body_graph() {
         }
     }
 }
+
+/// The pooling hierarchy on the open body's graph: 21 segments, none
+/// empty; six levels (4,728 → 1,189 → 308 → 82 → 29 → 21), ending with
+/// one node per segment as the paper's does; no node pools across a
+/// segment.
+#[test]
+fn the_body_graph_pools_down_to_one_node_per_segment() {
+    use c3d::model::pool::{hierarchy, segments, SEGMENTS};
+    use c3d::model::register::BodyGraph;
+    use c3d::{glam::Vec3, motion::rest_pose, Gender};
+    let model = c3d::io::smpl::default_model(Gender::Female);
+    let rest = model.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
+    let graph = BodyGraph::new(model);
+    let seg = segments(model, &graph, &rest.vertices, rest.joints[0]);
+    let mut count = [0usize; SEGMENTS];
+    seg.iter().for_each(|&s| count[s as usize] += 1);
+    eprintln!("vertices per segment: {count:?}");
+    assert!(count.iter().all(|&c| c > 0), "{count:?}");
+    let h = hierarchy(&graph.positions(&rest.vertices), &graph.faces, &seg, 6);
+    let sizes: Vec<usize> = h.levels.iter().map(|l| l.positions.len()).collect();
+    eprintln!("level sizes: {sizes:?}");
+    assert_eq!(sizes[0], graph.len());
+    assert_eq!(*sizes.last().unwrap(), SEGMENTS);
+    // A quarter per level until the small segments (the collars: 37
+    // vertices) reach one node; the paper's last steps shrink less too
+    // (226 → 56 → 21).
+    for (k, w) in sizes.windows(2).enumerate() {
+        let ratio = w[0] as f32 / w[1] as f32;
+        let want = if k < 3 { 3.5..4.5 } else { 1.3..4.5 };
+        assert!(want.contains(&ratio), "{sizes:?}");
+    }
+    for (l, parent) in h.parent.iter().enumerate() {
+        for (i, &p) in parent.iter().enumerate() {
+            assert_eq!(h.levels[l].segment[i], h.levels[l + 1].segment[p as usize]);
+        }
+        let (_, width, _) = h.pool_table(l);
+        let mut sz = vec![0usize; h.levels[l + 1].positions.len()];
+        parent.iter().for_each(|&p| sz[p as usize] += 1);
+        sz.sort();
+        eprintln!("level {l} -> {}: pool width {width}, sizes {:?}", l + 1, &sz[sz.len().saturating_sub(8)..]);
+    }
+}

@@ -15,6 +15,10 @@ use super::*;
 use c3d_core::{BodyModel, TriMesh};
 use c3d_model::register::{register, BodyGraph, Registration};
 
+/// Levels of the pooling hierarchy written (the graph and five coarser
+/// ones, the last one node per segment: the paper's six).
+pub const POOL_LEVELS: usize = 6;
+
 /// The garment codes of the `garment` arrays.
 pub const GARMENT_TYPES: [&str; 6] = ["Tshirt", "Top", "Trousers", "Skirt", "Jumpsuit", "Dress"];
 
@@ -197,33 +201,61 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
     }
     let g = graph.expect("a sample was read");
     let (n, s, d) = (g.len(), stat.count, dynamic.count);
+    // The pooling hierarchy, on the first sample's body model at its mean
+    // shape (segments are the model's parts; both genders share them).
+    let model = models.values().next().expect("a sample was read");
+    let mean = model
+        .pose(&[], &c3d_core::motion::rest_pose(), Vec3::ZERO)
+        .map_err(|e| DatasetError::Input(format!("the body model: {e}")))?;
+    let segment = c3d_model::pool::segments(model, &g, &mean.vertices, mean.joints[0]);
+    let h = c3d_model::pool::hierarchy(&g.positions(&mean.vertices), &g.faces, &segment, POOL_LEVELS);
+    let segment: Vec<i32> = segment.iter().map(|&x| x as i32).collect();
+    let mut levels: Vec<(String, Vec<usize>, Vec<i32>)> = Vec::new();
+    for (l, level) in h.levels.iter().enumerate() {
+        let edges = level.edges.iter().flatten().map(|&v| v as i32).collect();
+        levels.push((format!("level{l}_edges"), vec![level.edges.len(), 2], edges));
+        levels.push((
+            format!("level{l}_segment"),
+            vec![level.segment.len()],
+            level.segment.iter().map(|&x| x as i32).collect(),
+        ));
+        if l + 1 < h.levels.len() {
+            let (rows, width, table) = h.pool_table(l);
+            levels.push((format!("level{l}_pool"), vec![rows, width], table.iter().map(|&x| x as i32).collect()));
+            levels.push((
+                format!("level{l}_unpool"),
+                vec![h.parent[l].len()],
+                h.parent[l].iter().map(|&x| x as i32).collect(),
+            ));
+        }
+    }
     let graph_vertices: Vec<i32> = g.vertices.iter().map(|&v| v as i32).collect();
     let graph_faces: Vec<i32> = g.faces.iter().flatten().map(|&v| v as i32).collect();
     use c3d_io::npz::Values::{F32, I32, U8};
-    c3d_io::npz::write_npz(
-        out,
-        &[
-            ("graph_vertices", vec![n], I32(&graph_vertices)),
-            ("graph_faces", vec![g.faces.len(), 3], I32(&graph_faces)),
-            ("offsets", vec![s, n, 3], F32(&stat.offsets)),
-            ("mask", vec![s, n], U8(&stat.mask)),
-            ("body", vec![s, n, 3], F32(&stat.body)),
-            ("shape", vec![s, 10], F32(&shape)),
-            ("gender", vec![s], I32(&gender)),
-            ("tightness", vec![s, 2], F32(&tightness)),
-            ("garment", vec![s], I32(&garment)),
-            ("split", vec![s], I32(&split)),
-            ("sample", vec![s], I32(&sample_of)),
-            ("registration_error_mm", vec![s], F32(&error_mm)),
-            ("frame_offsets", vec![d, n, 3], F32(&dynamic.offsets)),
-            ("frame_mask", vec![d, n], U8(&dynamic.mask)),
-            ("frame_body", vec![d, n, 3], F32(&dynamic.body)),
-            ("frame_pose", vec![d, 72], F32(&frame_pose)),
-            ("frame_static", vec![d], I32(&frame_static)),
-            ("frame_index", vec![d], I32(&frame_index)),
-            ("frame_registration_error_mm", vec![d], F32(&frame_error_mm)),
-        ],
-    )?;
+    let mut arrays = vec![
+        ("graph_vertices", vec![n], I32(&graph_vertices)),
+        ("graph_faces", vec![g.faces.len(), 3], I32(&graph_faces)),
+        ("offsets", vec![s, n, 3], F32(&stat.offsets)),
+        ("mask", vec![s, n], U8(&stat.mask)),
+        ("body", vec![s, n, 3], F32(&stat.body)),
+        ("shape", vec![s, 10], F32(&shape)),
+        ("gender", vec![s], I32(&gender)),
+        ("tightness", vec![s, 2], F32(&tightness)),
+        ("garment", vec![s], I32(&garment)),
+        ("split", vec![s], I32(&split)),
+        ("sample", vec![s], I32(&sample_of)),
+        ("registration_error_mm", vec![s], F32(&error_mm)),
+        ("frame_offsets", vec![d, n, 3], F32(&dynamic.offsets)),
+        ("frame_mask", vec![d, n], U8(&dynamic.mask)),
+        ("frame_body", vec![d, n, 3], F32(&dynamic.body)),
+        ("frame_pose", vec![d, 72], F32(&frame_pose)),
+        ("frame_static", vec![d], I32(&frame_static)),
+        ("frame_index", vec![d], I32(&frame_index)),
+        ("frame_registration_error_mm", vec![d], F32(&frame_error_mm)),
+        ("segment", vec![n], I32(&segment)),
+    ];
+    arrays.extend(levels.iter().map(|(name, shape, v)| (name.as_str(), shape.clone(), I32(v))));
+    c3d_io::npz::write_npz(out, &arrays)?;
     for e in done.errors.values_mut().chain(done.frame_errors.values_mut()) {
         *e = (e.0, e.1 / e.0 as f32, e.2 / e.0 as f32);
     }

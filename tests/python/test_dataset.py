@@ -186,3 +186,12 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
             assert np.allclose(t["shape"][rows], info["shape"]) and t["gender"][rows] == int(info["gender"])
             rows += 1
     assert rows == len(t["garment"]) and t["offsets"].shape == (rows, len(t["graph_vertices"]), 3)
+    # The pooling hierarchy: each coarse node's row lists only its own
+    # members, and the last level has one node per segment.
+    for level in range(5):
+        pool, unpool = t[f"level{level}_pool"], t[f"level{level}_unpool"]
+        assert (unpool[pool] == np.arange(len(pool))[:, None]).all()
+        assert len(np.unique(pool)) == len(unpool), "every node pools somewhere"
+        seg = t[f"level{level}_segment"]
+        assert (seg[pool] == t[f"level{level + 1}_segment"][:, None]).all(), "no pooling across segments"
+    assert len(t["level5_segment"]) == 21 and sorted(t["level5_segment"]) == list(range(21))

@@ -23,7 +23,11 @@ pub enum ModelCmd {
         split (S: 0 train, 1 test), sample (S: index of the sample folder in name order),\n  \
         registration_error_mm (S: mean distance of the garment's vertices to the surface rebuilt from the offsets)\n  \
         frame_offsets, frame_mask, frame_body (D x ...), frame_pose (D x 72), frame_static (D: its static row),\n  \
-        frame_index (D), frame_registration_error_mm (D)\n\
+        frame_index (D), frame_registration_error_mm (D)\n  \
+        segment (N: 21 body segments), and the pooling hierarchy, levels l = 0..5 (level 0 is the graph, level 5 one \
+        node per segment): levelL_edges (E x 2), levelL_segment, levelL_pool (nodes of level L+1 x width: members \
+        at level L, padded by repeating the first, for Gather + ReduceMax), levelL_unpool (nodes of level L: their \
+        node at level L+1)\n\
         Skirts and dresses register only above the crotch: the paper's joined-legs topology is not built.\n\n\
         Example:\n  c3d model export-data samples --out samples.npz\n  \
         python3 -c \"import numpy as np; d = np.load('samples.npz'); print(d['offsets'].shape)\""

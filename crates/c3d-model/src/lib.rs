@@ -11,7 +11,8 @@
 //! `tools/gcvae/fixture.py`).
 //! [`register`] puts a garment on the body graph (the open body without
 //! head, hands and feet) as per-vertex offsets and a mask, defined
-//! geometrically, and measures its own error as the paper's Fig. 13 does.
+//! geometrically, and measures its own error as the paper's Fig. 13 does;
+//! [`pool`] builds the segment-constrained pooling hierarchy.
 //! **Not built yet:** the skirt topology (legs joined), static samples, the
 //! GCVAE and its training (`tools/gcvae/`), and `c3d model generate|eval`.
 //!
@@ -20,6 +21,7 @@
 //! cannot; the wheel's library needs only glibc and libstdc++
 //! (../shared/reference/toolchain.md).
 
+pub mod pool;
 pub mod register;
 
 use std::ffi::OsString;
