@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use c3d_core::body::{BodyModel, Gender};
+use c3d_core::body::{BodyModel, Gender, Theta};
 use c3d_core::glam::{Mat3, Vec3};
 use c3d_core::motion::FPS;
 use c3d_io::mat::MatValue;
@@ -15,9 +15,23 @@ fn bad(path: &Path, what: String) -> DatasetError {
     DatasetError::File(c3d_io::Error::new(path, c3d_io::ErrorKind::Format(what)))
 }
 
-/// Writes `sample`'s body and garments, animated, to `out`. `model`
-/// replaces the open body of the sample's gender (for SMPL data).
-pub fn gltf(sample: &Path, out: &Path, model: Option<&BodyModel>) -> Result<(usize, usize), DatasetError> {
+/// What c3d's readers take from a sample's info.mat: β, gender, zrot,
+/// tightness, θ and the root per frame, and the outfit's garments (name
+/// and struct) in file order.
+pub struct SampleInfo {
+    pub path: std::path::PathBuf,
+    pub shape: Vec<f32>,
+    pub gender: Gender,
+    pub zrot: f32,
+    pub tightness: [f32; 2],
+    pub poses: Vec<Theta>,
+    pub trans: Vec<Vec3>,
+    pub outfit: Vec<(String, MatValue)>,
+}
+
+/// Reads `<sample>/info.mat`; a missing or misshapen value is an error
+/// naming the file.
+pub fn read_info(sample: &Path) -> Result<SampleInfo, DatasetError> {
     let mat_path = sample.join("info.mat");
     let vars = c3d_io::mat::read_mat(&mat_path)?;
     let get = |name: &str| vars.iter().find(|(n, _)| n == name).map(|(_, v)| v);
@@ -31,42 +45,58 @@ pub fn gltf(sample: &Path, out: &Path, model: Option<&BodyModel>) -> Result<(usi
     if pdims.first() != Some(&72) || tdims != [3, frames] || frames == 0 {
         return Err(bad(&mat_path, format!("poses {pdims:?} and trans {tdims:?} are not 72 × N and 3 × N")));
     }
-    let shape: Vec<f32> = nums("shape")?.1.iter().map(|&b| b as f32).collect();
-    let gender = if nums("gender")?.1.first() == Some(&1.0) { Gender::Male } else { Gender::Female };
-    let zrot = nums("zrot")?.1.first().copied().unwrap_or(0.0) as f32;
-    let rz = Mat3::from_rotation_z(zrot);
-    let root = |f: usize| Vec3::new(trans[3 * f] as f32, trans[3 * f + 1] as f32, trans[3 * f + 2] as f32);
-    let model = model.unwrap_or_else(|| c3d_io::default_model(gender));
-    let mut body = Vec::with_capacity(frames);
-    for f in 0..frames {
-        let mut theta = [Vec3::ZERO; 24];
-        for (j, t) in theta.iter_mut().enumerate() {
-            let k = 72 * f + 3 * j;
-            *t = Vec3::new(poses[k] as f32, poses[k + 1] as f32, poses[k + 2] as f32);
-        }
-        let posed = model.pose(&shape, &theta, Vec3::ZERO).map_err(|e| bad(&mat_path, e.to_string()))?;
-        let r0 = posed.joints[0];
-        body.push(posed.vertices.iter().map(|p| rz * (*p - r0 + root(f))).collect::<Vec<Vec3>>());
-    }
+    let (_, t) = nums("tightness")?;
+    let [t0, t1] = t[..] else { return Err(bad(&mat_path, format!("tightness holds {} values, not 2", t.len()))) };
     let Some(MatValue::Struct(outfit)) = get("outfit") else {
         return Err(bad(&mat_path, "no outfit struct".into()));
     };
+    Ok(SampleInfo {
+        shape: nums("shape")?.1.iter().map(|&b| b as f32).collect(),
+        gender: if nums("gender")?.1.first() == Some(&1.0) { Gender::Male } else { Gender::Female },
+        zrot: nums("zrot")?.1.first().copied().unwrap_or(0.0) as f32,
+        tightness: [t0 as f32, t1 as f32],
+        poses: poses
+            .chunks_exact(72)
+            .map(|p| std::array::from_fn(|j| Vec3::new(p[3 * j] as f32, p[3 * j + 1] as f32, p[3 * j + 2] as f32)))
+            .collect(),
+        trans: trans.chunks_exact(3).map(|r| Vec3::new(r[0] as f32, r[1] as f32, r[2] as f32)).collect(),
+        outfit: outfit.clone(),
+        path: mat_path,
+    })
+}
+
+/// `<sample>/<name>.pc16`, checked to hold `points` points × `frames`
+/// frames (its OBJ's vertices, info.mat's frames).
+pub fn read_cache(sample: &Path, name: &str, points: usize, frames: usize) -> Result<c3d_io::PointCache, DatasetError> {
+    let pc_path = sample.join(format!("{name}.pc16"));
+    let cache = c3d_io::PointCache::read(&pc_path)?;
+    if cache.points() != points || cache.samples() != frames {
+        return Err(bad(
+            &pc_path,
+            format!("{} points × {} frames, want {points} × {frames}", cache.points(), cache.samples()),
+        ));
+    }
+    Ok(cache)
+}
+
+/// Writes `sample`'s body and garments, animated, to `out`. `model`
+/// replaces the open body of the sample's gender (for SMPL data).
+pub fn gltf(sample: &Path, out: &Path, model: Option<&BodyModel>) -> Result<(usize, usize), DatasetError> {
+    let info = read_info(sample)?;
+    let (mat_path, frames, gender) = (&info.path, info.poses.len(), info.gender);
+    let rz = Mat3::from_rotation_z(info.zrot);
+    let root = |f: usize| info.trans[f];
+    let model = model.unwrap_or_else(|| c3d_io::default_model(gender));
+    let mut body = Vec::with_capacity(frames);
+    for (f, theta) in info.poses.iter().enumerate() {
+        let posed = model.pose(&info.shape, theta, Vec3::ZERO).map_err(|e| bad(mat_path, e.to_string()))?;
+        let r0 = posed.joints[0];
+        body.push(posed.vertices.iter().map(|p| rz * (*p - r0 + root(f))).collect::<Vec<Vec3>>());
+    }
     let mut garments = Vec::new();
-    for (name, g) in outfit {
+    for (name, g) in &info.outfit {
         let mesh = c3d_io::read_obj(sample.join(format!("{name}.obj")))?;
-        let pc_path = sample.join(format!("{name}.pc16"));
-        let cache = c3d_io::PointCache::read(&pc_path)?;
-        if cache.points() != mesh.positions.len() || cache.samples() != frames {
-            return Err(bad(
-                &pc_path,
-                format!(
-                    "{} points × {} frames, want {} × {frames}",
-                    cache.points(),
-                    cache.samples(),
-                    mesh.positions.len()
-                ),
-            ));
-        }
+        let cache = read_cache(sample, name, mesh.positions.len(), frames)?;
         let world: Vec<Vec<Vec3>> =
             cache.frames().enumerate().map(|(f, p)| p.iter().map(|q| rz * (*q + root(f))).collect()).collect();
         let colour = match g.field("texture").and_then(|t| t.field("data")) {

@@ -63,43 +63,6 @@ impl Rows {
     }
 }
 
-/// info.mat's values the export needs.
-struct Info {
-    shape: Vec<f32>,
-    gender: Gender,
-    tightness: [f32; 2],
-    poses: Vec<Theta>,
-    garments: Vec<String>,
-}
-
-fn read_info(sample: &Path) -> Result<Info, DatasetError> {
-    let path = sample.join("info.mat");
-    let bad = |what: String| DatasetError::File(c3d_io::Error::new(&path, c3d_io::ErrorKind::Format(what)));
-    let vars = c3d_io::mat::read_mat(&path)?;
-    let get = |name: &str| vars.iter().find(|(n, _)| n == name).map(|(_, v)| v);
-    let nums = |name: &str| verify::mat_dims(get(name)).ok_or_else(|| bad(format!("no numeric {name}")));
-    let (pdims, poses) = nums("poses")?;
-    if pdims.first() != Some(&72) {
-        return Err(bad(format!("poses is {pdims:?}, not 72 × N")));
-    }
-    let poses = poses
-        .chunks_exact(72)
-        .map(|p| std::array::from_fn(|j| Vec3::new(p[3 * j] as f32, p[3 * j + 1] as f32, p[3 * j + 2] as f32)))
-        .collect();
-    let (_, t) = nums("tightness")?;
-    let [t0, t1] = t[..] else { return Err(bad(format!("tightness holds {} values, not 2", t.len()))) };
-    let Some(MatValue::Struct(outfit)) = get("outfit") else {
-        return Err(bad("no outfit struct".into()));
-    };
-    Ok(Info {
-        shape: nums("shape")?.1.iter().map(|&b| b as f32).collect(),
-        gender: if nums("gender")?.1.first() == Some(&1.0) { Gender::Male } else { Gender::Female },
-        tightness: [t0 as f32, t1 as f32],
-        poses,
-        garments: outfit.iter().map(|(n, _)| n.clone()).collect(),
-    })
-}
-
 /// `model`'s vertices at `betas` and `theta`, relative to the root joint.
 fn at_root(model: &BodyModel, betas: &[f32], theta: &Theta, path: &Path) -> Result<Vec<Vec3>, DatasetError> {
     let posed = model
@@ -127,7 +90,7 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
         return Err(DatasetError::Input(format!("{}: no samples under train/ or test/", dir.display())));
     }
     for (k, (sp, _, path)) in samples.iter().enumerate() {
-        let info = read_info(path)?;
+        let info = crate::export::read_info(path)?;
         let model = match models.entry(info.gender.code()) {
             std::collections::btree_map::Entry::Occupied(e) => e.into_mut(),
             std::collections::btree_map::Entry::Vacant(e) => e.insert(match &rec.plan.body_models {
@@ -153,7 +116,7 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
                 .map(|f| Ok((f, at_root(model, &info.shape, &info.poses[f], &mat)?)))
                 .collect::<Result<_, DatasetError>>()?,
         };
-        for name in &info.garments {
+        for (name, _) in &info.outfit {
             let Some(code) = GARMENT_TYPES.iter().position(|t| t == name) else {
                 return Err(DatasetError::Input(format!("{}: unknown garment {name:?} in info.mat", mat.display())));
             };
@@ -172,20 +135,7 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
             if posed.is_empty() {
                 continue;
             }
-            let pc_path = path.join(format!("{name}.pc16"));
-            let cache = c3d_io::PointCache::read(&pc_path)?;
-            if cache.points() != obj.positions.len() || cache.samples() != info.poses.len() {
-                return Err(DatasetError::File(c3d_io::Error::new(
-                    &pc_path,
-                    c3d_io::ErrorKind::Format(format!(
-                        "{} points × {} frames, but the OBJ has {} vertices and info.mat {} frames",
-                        cache.points(),
-                        cache.samples(),
-                        obj.positions.len(),
-                        info.poses.len()
-                    )),
-                )));
-            }
+            let cache = crate::export::read_cache(path, name, obj.positions.len(), info.poses.len())?;
             let frames: Vec<&[Vec3]> = cache.frames().collect();
             for (f, body) in &posed {
                 let mesh = TriMesh { positions: frames[*f].to_vec(), faces: obj.faces.clone(), ..TriMesh::default() };
