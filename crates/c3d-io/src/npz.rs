@@ -141,7 +141,13 @@ fn put<T: npyz::Serialize + npyz::AutoSerialize + Copy, W: std::io::Write + std:
     values: &[T],
 ) -> std::io::Result<()> {
     use npyz::WriterBuilder;
-    let mut w = npz.array::<T>(name, Default::default())?.default_dtype().shape(shape).begin_nd()?;
+    // Stored, with a fixed timestamp (the zip epoch): zip's default stamps
+    // each member with the time of writing, so the same arrays gave
+    // different bytes, and numpy's `np.savez` stores uncompressed too.
+    let options = zip::write::FileOptions::default()
+        .compression_method(zip::CompressionMethod::Stored)
+        .last_modified_time(zip::DateTime::default());
+    let mut w = npz.array::<T>(name, options)?.default_dtype().shape(shape).begin_nd()?;
     w.extend(values.iter().copied())?;
     w.finish()
 }
@@ -223,6 +229,21 @@ mod tests {
         assert_eq!(npz.f32("f").unwrap(), Array { shape: vec![2, 3], data: f.to_vec() });
         assert_eq!(npz.i64("i").unwrap().data, [7, -8]);
         assert_eq!(npz.i64("m").unwrap().data, [0, 1, 1]);
+        // The same arrays give the same bytes, a second later too (the
+        // zip members carry no time of writing).
+        std::thread::sleep(std::time::Duration::from_millis(2100));
+        let again = dir.path().join("again.npz");
+        write_npz(
+            &again,
+            &[
+                ("f", vec![2, 3], Values::F32(&f)),
+                ("i", vec![2], Values::I32(&[7, -8])),
+                ("m", vec![3], Values::U8(&[0, 1, 1])),
+            ],
+        )
+        .unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), std::fs::read(&again).unwrap());
+        std::fs::remove_file(&again).unwrap();
         let bad = dir.path().join("b.npz");
         let e = write_npz(&bad, &[("f", vec![4], Values::F32(&f))]).unwrap_err().to_string();
         assert!(e.contains("b.npz") && e.contains("array \"f\": shape [4] but 6 values"), "{e}");
