@@ -12,7 +12,8 @@
 //! [`register`] puts a garment on the body graph (the open body without
 //! head, hands and feet) as per-vertex offsets and a mask, defined
 //! geometrically, and measures its own error as the paper's Fig. 13 does;
-//! [`pool`] builds the segment-constrained pooling hierarchy.
+//! [`pool`] builds the segment-constrained pooling hierarchy; [`smooth`]
+//! is the decoded garment's boundary smoothing (Eq. 6).
 //! **Not built yet:** the skirt topology (legs joined), static samples, the
 //! GCVAE and its training (`tools/gcvae/`), and `c3d model generate|eval`.
 //!
@@ -23,6 +24,7 @@
 
 pub mod pool;
 pub mod register;
+pub mod smooth;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};

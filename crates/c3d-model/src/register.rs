@@ -106,7 +106,7 @@ pub struct RegistrationError {
 }
 
 /// Edges used by one face only: the garment's hems, cuffs and necklines.
-fn boundary_edges(faces: &[[u32; 3]]) -> HashMap<(u32, u32), u32> {
+pub(crate) fn boundary_edges(faces: &[[u32; 3]]) -> HashMap<(u32, u32), u32> {
     let mut uses: HashMap<(u32, u32), u32> = HashMap::new();
     for f in faces {
         for k in 0..3 {
