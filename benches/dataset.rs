@@ -30,6 +30,7 @@ fn dataset(c: &mut Criterion) {
         motions: None,
         substeps: Config::default().substeps,
         body_models: None,
+        still: false,
     };
     let run = |out: &std::path::Path| {
         let opts = Options {

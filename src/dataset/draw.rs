@@ -112,6 +112,9 @@ pub(super) fn draw(plan: &Plan, chunks: &[Chunk], slot: usize, attempt: u32) -> 
         let (speed, amplitude) = (rng.random_range(0.8..=1.2), rng.random_range(0.8..=1.2));
         let mseed = rng.random::<u64>();
         let seconds = plan.frames as f32 / FPS + 0.1;
+        // A static sample draws the same body and outfit as the dynamic
+        // slot of its seed (the same draws are taken), then holds still.
+        let name = if plan.still { procedural::REST.to_string() } else { name };
         let sequence = format!("{name}{slot:05}");
         let sample = format!("{sequence}_s0");
         (MotionSource::Builtin { name, speed, amplitude, seed: mseed, seconds }, None, sequence, sample)

@@ -87,6 +87,11 @@ pub struct Plan {
     /// The user's SMPL-layout models (default: c3d's open body).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub body_models: Option<BodyModels>,
+    /// Static samples (`--static`; paper §4, SVAE's data): each outfit
+    /// draped in the rest pose after the shape transition, the body held
+    /// still ([`procedural::REST`]) instead of a drawn motion.
+    #[serde(default, rename = "static", skip_serializing_if = "std::ops::Not::not")]
+    pub still: bool,
 }
 
 /// A pair of SMPL-layout body models, one per gender: the whole dataset
@@ -231,6 +236,9 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
     }
     if opts.plan.frames == 0 {
         return Err(DatasetError::Input("frames must be at least 1".into()));
+    }
+    if opts.plan.still && opts.plan.motions.is_some() {
+        return Err(DatasetError::Input("--static holds the rest pose; it takes no --motions".into()));
     }
     if let Some(m) = &opts.plan.body_models {
         // Read both up front: a bad file is one error, not eight rejections per slot.
@@ -452,6 +460,12 @@ fn simulate_draw(
 ) -> Result<Simulated, SimulateError> {
     let stop: crate::simulate::StopIf = &|q, counts| frame_problem(q, counts, thresholds);
     crate::simulate::run(&request(d, loaded, plan, Some(stop), Some(thresholds.slide), out), gpu, progress)
+}
+
+/// What slot `slot` draws at attempt `attempt` under `plan` with built-in
+/// motions (for a dataset's own plan, [`redraw`] reads it from its folder).
+pub fn draw_builtin(plan: &Plan, slot: usize, attempt: u32) -> Draw {
+    draw(plan, &[], slot, attempt).0
 }
 
 /// The body stage of slot `slot`, attempt `attempt` alone (built-in

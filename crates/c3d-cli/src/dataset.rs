@@ -60,9 +60,14 @@ pub struct GenerateArgs {
     sequences: usize,
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Recorded frames per sample, at most (CLOTH3D: 300).
-    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u64).range(1..=100_000))]
-    frames: u64,
+    /// Recorded frames per sample, at most (CLOTH3D: 300) [default: 300, or 1 with --static]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    frames: Option<u64>,
+    /// Static samples (SVAE's training data): each outfit draped in the
+    /// rest pose after the shape transition, with no motion (the body held
+    /// still for the pose transition's second, then recorded)
+    #[arg(long = "static", conflicts_with = "motions")]
+    still: bool,
     /// A folder of AMASS .npz / CMU .bvh motions (default: built-in motions).
     #[arg(long, value_name = "DIR")]
     motions: Option<PathBuf>,
@@ -187,7 +192,7 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         plan: Plan {
             seed: a.seed,
             sequences: a.sequences,
-            frames: a.frames as usize,
+            frames: a.frames.unwrap_or(if a.still { 1 } else { 300 }) as usize,
             motions: a.motions.clone(),
             substeps: a.steps_per_frame,
             body_models: match (&a.body_model_female, &a.body_model_male, &a.body_models) {
@@ -195,6 +200,7 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                 (_, _, Some(dir)) => Some(c3d::dataset::BodyModels::in_folder(dir)?),
                 _ => None,
             },
+            still: a.still,
         },
         shard: a.shard,
         jobs: a.jobs as usize,

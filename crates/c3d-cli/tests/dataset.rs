@@ -441,3 +441,71 @@ fn unreadable_motions_are_skipped_and_named() {
     // Bad flags are usage errors.
     c3d().args(["dataset", "generate", "--shard", "2/2"]).assert().code(2);
 }
+
+/// `--static` (issue 13): one frame per sample, the outfit draped in the
+/// rest pose after the shape transition, the body held still; it draws
+/// the same bodies and outfits as the dynamic run of its seed, and
+/// verify and export-data take it as any dataset.
+#[test]
+fn static_samples_hold_the_rest_pose() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("static");
+    c3d()
+        .args(["dataset", "generate", "--static", "--sequences", "1", "--seed", "5", "--quiet", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let sample = first_sample(&out);
+    assert_eq!(sample.file_name().unwrap(), "rest00000_s0");
+    let vars = c3d::io::mat::read_mat(sample.join("info.mat")).unwrap();
+    let get = |n: &str| vars.iter().find(|v| v.0 == n).map(|v| v.1.clone()).unwrap();
+    let c3d::io::mat::MatValue::Double { dims, data } = get("poses") else { panic!("poses") };
+    assert_eq!(dims, [72, 1]);
+    let rest: Vec<f64> = c3d::motion::rest_pose().iter().flat_map(|v| v.to_array()).map(f64::from).collect();
+    let off = data.iter().zip(&rest).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(off < 1e-6, "poses differ from the rest pose by {off}");
+    // The same body as the dynamic draw of slot 0 at seed 5.
+    let c3d::io::mat::MatValue::Double { data: shape, .. } = get("shape") else { panic!("shape") };
+    let plan = c3d::dataset::Plan {
+        seed: 5,
+        sequences: 1,
+        frames: 300,
+        motions: None,
+        substeps: c3d::sim::solver::Config::default().substeps,
+        body_models: None,
+        still: false,
+    };
+    let dynamic = c3d::dataset::draw_builtin(&plan, 0, 0);
+    let drawn: Vec<f64> = dynamic.shape.iter().map(|&b| f64::from(b)).collect();
+    assert!(shape.iter().zip(&drawn).all(|(a, b)| (a - b).abs() < 1e-6), "{shape:?} vs {drawn:?}");
+    let (_, again) = c3d::dataset::redraw(&out, 0, 0).unwrap();
+    assert_eq!((again.outfit.seed, again.gender), (dynamic.outfit.seed, dynamic.gender));
+    assert!(matches!(&dynamic.motion, c3d::dataset::MotionSource::Builtin { name, .. } if name != "rest"));
+    // One settled frame per garment.
+    let quality: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sample.join("quality.json")).unwrap()).unwrap();
+    let frames = quality["quality"].as_array().unwrap();
+    assert_eq!(frames.len(), 1);
+    // Settled: under 1 mJ, as if an outfit of half a kilogram moved at
+    // 6 cm/s. (Its fastest vertex is not a measure: where the outer
+    // garment rests on the inner one, a few vertices jitter at 0.2–0.6 m/s
+    // on a still body, with 0.01–0.07 mJ in all, for seconds on end.)
+    let energy = frames[0]["kinetic_energy"].as_f64().unwrap();
+    assert!(energy < 1e-3, "kinetic energy {energy} J");
+    for e in std::fs::read_dir(&sample).unwrap().flatten() {
+        if e.path().extension().is_some_and(|x| x == "pc16") {
+            assert_eq!(c3d::io::PointCache::read(e.path()).unwrap().samples(), 1, "{}", e.path().display());
+        }
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("dataset.json")).unwrap()).unwrap();
+    assert_eq!(json["plan"]["static"], true, "{json}");
+    c3d().args(["dataset", "verify"]).arg(&out).assert().success().stdout(predicate::str::contains("0 problems"));
+    c3d().args(["model", "export-data"]).arg(&out).arg("--out").arg(tmp.path().join("static.npz")).assert().success();
+    // A static run holds the rest pose, so it takes no motions.
+    c3d()
+        .args(["dataset", "generate", "--static", "--motions", "x", "--out"])
+        .arg(tmp.path().join("no"))
+        .assert()
+        .code(2);
+}

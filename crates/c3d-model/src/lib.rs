@@ -14,7 +14,7 @@
 //! geometrically, and measures its own error as the paper's Fig. 13 does;
 //! [`pool`] builds the segment-constrained pooling hierarchy; [`smooth`]
 //! is the decoded garment's boundary smoothing (Eq. 6).
-//! **Not built yet:** the skirt topology (legs joined), static samples, the
+//! **Not built yet:** the skirt topology (legs joined), the
 //! GCVAE and its training (`tools/gcvae/`), and `c3d model generate|eval`.
 //!
 //! Why load at run time: Debian has no onnxruntime, and ort's default

@@ -32,7 +32,7 @@ pub enum MotionError {
     NonFiniteTrans { frame: usize },
     #[error("invalid frame rate {0} (must be positive and finite)")]
     BadFps(f32),
-    #[error("unknown motion {name:?}; built-in motions: {}", procedural::names().join(", "))]
+    #[error("unknown motion {name:?}; built-in motions: {}, {}", procedural::names().join(", "), procedural::REST)]
     Unknown { name: String },
     #[error("invalid parameter: {0}")]
     BadParameter(String),

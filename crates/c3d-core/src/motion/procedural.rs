@@ -159,11 +159,21 @@ const LIBRARY: &[Entry] = &[
     Entry { name: "squat", about: "repeated deep squats, arms forward", generate: squat },
     Entry { name: "arms_raise", about: "raising both arms overhead and lowering them", generate: arms_raise },
     Entry { name: "dance", about: "spinning on the spot with swaying hips and arms", generate: dance },
+    Entry {
+        name: REST,
+        about: "the rest pose, held still (static samples: dataset generate --static)",
+        generate: rest,
+    },
 ];
 
-/// The built-in motions' names.
+/// The motion that holds the rest pose ([`super::rest_pose`]): a static
+/// sample's. It is built in, but not among [`names`], so a dataset never
+/// draws it as one of its motions.
+pub const REST: &str = "rest";
+
+/// The built-in motions a dataset draws from: all but [`REST`].
 pub fn names() -> Vec<&'static str> {
-    LIBRARY.iter().map(|e| e.name).collect()
+    LIBRARY.iter().map(|e| e.name).filter(|&n| n != REST).collect()
 }
 
 /// Name and one-line description of each built-in motion.
@@ -513,6 +523,10 @@ fn turn(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
     }
     pose.spine(0.02, 0.0, s, t);
     (pose.theta(), Vec3::ZERO)
+}
+
+fn rest(_: f32, _: &Params, _: &Style) -> (Theta, Vec3) {
+    (super::rest_pose(), Vec3::ZERO)
 }
 
 fn wave(t: f32, p: &Params, s: &Style) -> (Theta, Vec3) {
