@@ -8,12 +8,12 @@
 //! - [`io`]: PC2/PC16 point caches, OBJ, MAT, previews;
 //! - [`sim`]: the GPU device and cloth solver with its CPU twin;
 //! - [`garment`]: templates, shaping, cuts, resizing, outfit sampling;
-//! - [`model`]: the learned garment model's ONNX runtime (the GCVAE
-//!   itself is not built yet);
+//! - [`model`]: the learned garment model's data side and ONNX runtime;
 //!
 //! and the pipeline joins them: [`human`] (body and motion),
 //! [`outfit`] (garments on a body), [`simulate`] (one simulation),
-//! [`dataset`] (many, in CLOTH3D's layout).
+//! [`dataset`] (many, in CLOTH3D's layout), [`generate`] (a garment from
+//! the trained SVAE decoder, no simulation).
 
 pub use c3d_core::*;
 
@@ -25,6 +25,7 @@ pub use c3d_sim as sim;
 pub mod dataset;
 pub mod demo;
 pub mod export;
+pub mod generate;
 pub mod human;
 pub mod outfit;
 pub mod simulate;

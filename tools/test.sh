@@ -18,8 +18,14 @@ export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 # The Python side: numpy readers for the Python checks, and onnx with
 # onnxruntime, whose wheel also carries the ONNX Runtime library that
 # c3d-model loads at run time (Rust's tests run it through ORT_DYLIB_PATH).
+# PyTorch (with onnxscript, its ONNX exporter) trains the GCVAE
+# (tools/gcvae/); the tests run a few epochs of it on a tiny graph. PyPI's
+# Linux wheel is the CUDA build (about 3 GB with its nvidia-* wheels; the
+# CPU-only index is not reachable from here); it runs on the CPU when no
+# GPU is present.
 [ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/pip install --quiet --disable-pip-version-check numpy pytest scipy pillow onnx onnxruntime==1.32.0
+.venv/bin/pip install --quiet --disable-pip-version-check numpy pytest scipy pillow onnx onnxruntime==1.32.0 \
+    torch==2.16.0 onnxscript==0.7.2
 ORT_DYLIB_PATH="${ORT_DYLIB_PATH:-$(ls "$PWD"/.venv/lib/python3*/site-packages/onnxruntime/capi/libonnxruntime.so.1.32.0)}"
 export ORT_DYLIB_PATH
 
@@ -37,5 +43,5 @@ cargo test --workspace --all-targets --locked
 cargo test --workspace --doc --locked
 
 # Independent readers: numpy decodes c3d's files as CLOTH3D users do.
-echo "== Python checks (numpy, onnx, onnxruntime)"
+echo "== Python checks (numpy, onnx, onnxruntime, PyTorch)"
 .venv/bin/python -m pytest -q tests/python

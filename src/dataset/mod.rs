@@ -35,6 +35,7 @@ mod manifest;
 mod merge;
 mod report;
 mod sample;
+pub use sample::{info_vars, InfoVars};
 mod thresholds;
 mod training;
 mod verify;

@@ -13,12 +13,50 @@ pub(super) fn rz(zrot: f32) -> Mat3 {
     Mat3::from_rotation_z(zrot)
 }
 
-/// `info.mat`'s variables.
+/// What info.mat says of one sample, whoever made it (a dataset's draw
+/// and simulation, or `c3d model generate`).
+pub struct InfoVars<'a> {
+    pub shape: &'a [f32],
+    pub gender: Gender,
+    pub zrot: f32,
+    pub tightness: [f32; 2],
+    /// Each garment's name, fabric and texture.
+    pub garments: Vec<(String, &'a str, &'a Texture)>,
+    /// θ and the root joint per frame.
+    pub poses: &'a [Theta],
+    pub roots: &'a [Vec3],
+    /// The body's vertices of every frame in world space before zrot
+    /// (where the camera must see it).
+    pub body_world: Vec<Vec3>,
+}
+
+/// `info.mat`'s variables of a dataset sample.
 pub(super) fn info_mat(d: &Draw, s: &Simulated, names: &[String]) -> Vec<(&'static str, MatValue)> {
-    let n = s.roots.len();
+    let body_world = s.body_cache.frames().zip(&s.roots).flat_map(|(f, t)| f.iter().map(move |p| *p + *t)).collect();
+    info_vars(&InfoVars {
+        shape: &d.shape,
+        gender: d.gender,
+        zrot: d.zrot,
+        tightness: d.outfit.tightness,
+        garments: names
+            .iter()
+            .map(|name| {
+                let g = params_of(&d.outfit, name);
+                (name.clone(), g.fabric.as_str(), &g.texture)
+            })
+            .collect(),
+        poses: &s.poses,
+        roots: &s.roots,
+        body_world,
+    })
+}
+
+/// `info.mat`'s variables, in CLOTH3D's names and layout.
+pub fn info_vars(v: &InfoVars) -> Vec<(&'static str, MatValue)> {
+    let n = v.roots.len();
     let poses: Vec<f64> =
-        s.poses.iter().flat_map(|t: &Theta| t.iter().flat_map(|j| j.to_array())).map(f64::from).collect();
-    let trans: Vec<f64> = s.roots.iter().flat_map(|r| r.to_array()).map(f64::from).collect();
+        v.poses.iter().flat_map(|t: &Theta| t.iter().flat_map(|j| j.to_array())).map(f64::from).collect();
+    let trans: Vec<f64> = v.roots.iter().flat_map(|r| r.to_array()).map(f64::from).collect();
     let texture = |t: &Texture| match t {
         Texture::Color(c) => MatValue::Struct(vec![
             ("type".into(), MatValue::Char("color".into())),
@@ -27,33 +65,32 @@ pub(super) fn info_mat(d: &Draw, s: &Simulated, names: &[String]) -> Vec<(&'stat
         // The image is `<Garment>.png`, mapped by the OBJ's UVs.
         Texture::Pattern => MatValue::Struct(vec![("type".into(), MatValue::Char("pattern".into()))]),
     };
-    let garments: Vec<(String, MatValue)> = names
+    let garments: Vec<(String, MatValue)> = v
+        .garments
         .iter()
-        .map(|name| (name, params_of(&d.outfit, name)))
-        .map(|(name, g)| {
+        .map(|(name, fabric, tex)| {
             (
                 name.clone(),
                 MatValue::Struct(vec![
-                    ("fabric".into(), MatValue::Char(g.fabric.clone())),
-                    ("texture".into(), texture(&g.texture)),
+                    ("fabric".into(), MatValue::Char(fabric.to_string())),
+                    ("texture".into(), texture(tex)),
                 ]),
             )
         })
         .collect();
     // The kit's camera (on +X, looking along −X) placed to see the body on
     // every frame, and a sun from above, as CLOTH3D's renders had.
-    let r = rz(d.zrot);
-    let root = r * s.roots.first().copied().unwrap_or(Vec3::ZERO);
-    let world: Vec<Vec3> =
-        s.body_cache.frames().zip(&s.roots).flat_map(|(f, t)| f.iter().map(move |p| r * (*p + *t))).collect();
+    let r = rz(v.zrot);
+    let root = r * v.roots.first().copied().unwrap_or(Vec3::ZERO);
+    let world: Vec<Vec3> = v.body_world.iter().map(|p| r * *p).collect();
     let cam = c3d_core::camera::place(&world, root);
     vec![
         ("poses", MatValue::matrix(72, n, poses)),
-        ("shape", MatValue::row(&d.shape.iter().map(|&b| b as f64).collect::<Vec<_>>())),
-        ("gender", MatValue::int(i64::from(d.gender == Gender::Male))),
+        ("shape", MatValue::row(&v.shape.iter().map(|&b| b as f64).collect::<Vec<_>>())),
+        ("gender", MatValue::int(i64::from(v.gender == Gender::Male))),
         ("trans", MatValue::matrix(3, n, trans)),
-        ("zrot", MatValue::scalar(d.zrot as f64)),
-        ("tightness", MatValue::row(&d.outfit.tightness.map(f64::from))),
+        ("zrot", MatValue::scalar(v.zrot as f64)),
+        ("tightness", MatValue::row(&v.tightness.map(f64::from))),
         ("outfit", MatValue::Struct(garments)),
         ("camLoc", MatValue::row(&cam.to_array().map(f64::from))),
         (
@@ -64,7 +101,7 @@ pub(super) fn info_mat(d: &Draw, s: &Simulated, names: &[String]) -> Vec<(&'stat
                     "data".into(),
                     MatValue::Struct(vec![
                         ("pwr".into(), MatValue::scalar(3.0)),
-                        ("rot".into(), MatValue::row(&[0.6, 0.0, d.zrot as f64 + 0.8])),
+                        ("rot".into(), MatValue::row(&[0.6, 0.0, v.zrot as f64 + 0.8])),
                     ]),
                 ),
             ]),

@@ -7,9 +7,10 @@
 //! pose, relative to the root joint: the OBJ's frame). Every `every`-th
 //! recorded frame gives one **dynamic** row: that PC16 frame registered on
 //! the body posed by info.mat's θ of that frame (shape β, relative to the
-//! root joint: the PC16's frame). Static samples draped after the shape
-//! transition (`dataset generate --static`) are not built yet, so static
-//! rows are the rest garments.
+//! root joint: the PC16's frame). In a `dataset generate --static`
+//! dataset, the frame rows (`--every 1`) are the outfits draped in the rest
+//! pose after the shape transition: the paper's SVAE data, which
+//! `tools/gcvae/train.py` takes from them.
 
 use super::*;
 use c3d_core::{BodyModel, TriMesh};

@@ -127,7 +127,7 @@ impl BodyArgs {
     }
 }
 
-fn parse_gender(s: &str) -> Result<Gender, String> {
+pub fn parse_gender(s: &str) -> Result<Gender, String> {
     s.parse::<Gender>().map_err(|e| e.to_string())
 }
 

@@ -1,6 +1,6 @@
-//! `c3d model`: the learned garment model's data (issue 13). Only the
-//! training-data export exists; `generate` and `eval` need the GCVAE,
-//! which is not built yet.
+//! `c3d model`: the learned garment model (issue 13): its training data
+//! (`export-data`) and generation from a trained decoder (`generate`).
+//! `eval` is not built yet.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -41,6 +41,46 @@ pub enum ModelCmd {
         #[arg(long, default_value_t = 10)]
         every: usize,
     },
+    /// A garment from a trained SVAE decoder, with no simulation: take or sample the garment code
+    /// z, decode offsets and mask on the body graph of this body, keep the masked faces, smooth
+    /// the boundary (Eq. 6). Writes <NAME>.obj, generated.json and preview.png; with --motion also <NAME>.pc16
+    /// and info.mat, in a dataset sample's layout (c3d export gltf reads it).
+    #[command(after_help = "ONNX Runtime's library comes from ORT_DYLIB_PATH (the onnxruntime wheel's \
+        libonnxruntime.so; tools/test.sh installs it in .venv).\n\n\
+        Examples:\n  c3d model generate --model assets/models/svae_decoder.onnx --seed 3 --out out/gen3\n  \
+        c3d model generate --model assets/models/svae_decoder.onnx --gender male --shape 1,-0.5 \
+        --tightness 0.2,-0.5 --motion walk --frames 60 --out out/gen-walk")]
+    Generate {
+        /// The decoder (svae_decoder.onnx, as tools/gcvae/train.py exports it).
+        #[arg(long)]
+        model: PathBuf,
+        /// female or male.
+        #[arg(long, default_value = "female", value_parser = crate::human::parse_gender)]
+        gender: c3d::Gender,
+        /// Shape β as comma-separated numbers (missing ones are 0).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        shape: Vec<f32>,
+        /// γ as two numbers.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, default_value = "0,0")]
+        tightness: Vec<f32>,
+        /// The garment code z: 128 comma-separated numbers (default: drawn with --seed).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, conflicts_with = "seed")]
+        garment_code: Option<Vec<f32>>,
+        /// Seed of z ~ N(0, I).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// A built-in motion, an AMASS .npz or a CMU .bvh: the garment follows the body.
+        #[arg(long)]
+        motion: Option<String>,
+        /// Frames of the motion to write.
+        #[arg(long, default_value_t = 300, requires = "motion")]
+        frames: usize,
+        /// The garment's file name stem.
+        #[arg(long, default_value = "Garment")]
+        name: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
@@ -70,6 +110,38 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                     )?;
                 }
             }
+            Ok(Outcome::Success)
+        }
+        ModelCmd::Generate { model, gender, shape, tightness, garment_code, seed, motion, frames, name, out } => {
+            let [t0, t1] = tightness[..] else {
+                anyhow::bail!("--tightness: {tightness:?} is not two numbers");
+            };
+            let motion = motion.as_deref().map(|m| (c3d::human::MotionRequest::new(m), frames));
+            let req = c3d::generate::Request {
+                model: &model,
+                library: None,
+                gender,
+                shape: &shape,
+                tightness: [t0, t1],
+                code: garment_code.map_or(c3d::generate::Code::Seed(seed), c3d::generate::Code::Given),
+                motion,
+                name: &name,
+                out: &out,
+            };
+            let g = c3d::generate::generate(&req)?;
+            writeln!(
+                w,
+                "model opened and decoded in {:.1} ms: {} of {} graph vertices kept; {} vertices, {} faces, {} frames",
+                g.decode_seconds * 1e3,
+                g.kept,
+                g.graph_vertices,
+                g.vertices,
+                g.faces,
+                g.frames
+            )?;
+            let names: Vec<String> =
+                g.files.iter().map(|f| f.file_name().map_or(String::new(), |n| n.to_string_lossy().into())).collect();
+            writeln!(w, "wrote {}/{{{}}}", out.display(), names.join(", "))?;
             Ok(Outcome::Success)
         }
     }

@@ -1,0 +1,280 @@
+//! `c3d model generate` (issue 13): a garment from the learned model, with
+//! no simulation. Four steps, as the paper's supplementary §9.6 runs them:
+//! 1. take the garment code z, or sample it from N(0, I) with a seed;
+//! 2. run the SVAE decoder ((z, cvar) → per graph vertex offsets and mask
+//!    probability; cvar = β, gender, γ) through ONNX Runtime;
+//! 3. keep the graph's faces whose three corners the mask keeps (> 0.5),
+//!    on the rest body of β (rest pose, relative to the root joint: the
+//!    frame `export-data`'s rows and the OBJ of a sample use);
+//! 4. smooth the boundary by Eq. 6 (`c3d_model::smooth`).
+//!
+//! It writes `<name>.obj`, `generated.json` (the z and cvar used) and
+//! `preview.png` (the garment on its rest body). With
+//! a motion it also writes `<name>.pc16` and `info.mat` in a dataset
+//! sample's layout, so `c3d export gltf` and CLOTH3D's readers take it:
+//! each garment vertex is skinned with the weights of the body vertex it
+//! was decoded on (its rest position, offset included, carried back to the
+//! body's zero pose through that vertex's own rest-pose transform, then
+//! posed), so it follows the body as SMPL+D offsets do.
+
+use std::path::{Path, PathBuf};
+
+use c3d_core::body::{BodyModel, Gender, Shaped, Theta};
+use c3d_core::glam::{Mat3, Vec3};
+use c3d_core::TriMesh;
+use c3d_model::register::BodyGraph;
+use c3d_model::{Model, ModelError, Tensor};
+use rand::SeedableRng;
+
+use crate::human::{self, MotionRequest};
+
+/// The decoder's latent size (tools/gcvae/gcvae.py's LATENT).
+pub const LATENT: usize = 128;
+
+#[derive(Debug, thiserror::Error)]
+pub enum GenerateError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error(transparent)]
+    File(#[from] c3d_io::Error),
+    #[error(transparent)]
+    Human(#[from] human::HumanError),
+    #[error("{0}")]
+    Input(String),
+}
+
+/// The garment code: given, or drawn from N(0, I) with a seed.
+#[derive(Clone, Debug)]
+pub enum Code {
+    Given(Vec<f32>),
+    Seed(u64),
+}
+
+pub struct Request<'a> {
+    /// The decoder (`svae_decoder.onnx`).
+    pub model: &'a Path,
+    /// ONNX Runtime's library (default: `ORT_DYLIB_PATH`).
+    pub library: Option<&'a Path>,
+    pub gender: Gender,
+    pub shape: &'a [f32],
+    pub tightness: [f32; 2],
+    pub code: Code,
+    /// A motion and how many of its frames to record.
+    pub motion: Option<(MotionRequest<'a>, usize)>,
+    /// The garment's file name stem.
+    pub name: &'a str,
+    pub out: &'a Path,
+}
+
+/// What was written.
+#[derive(Clone, Debug)]
+pub struct Generated {
+    pub vertices: usize,
+    pub faces: usize,
+    pub kept: usize,
+    pub graph_vertices: usize,
+    pub frames: usize,
+    /// Opening the model and running the decoder.
+    pub decode_seconds: f64,
+    pub files: Vec<PathBuf>,
+}
+
+/// z from `code`. Drawn with rand_distr's standard normal from a seeded
+/// StdRng, so the same seed gives the same garment.
+fn latent(code: &Code) -> Result<Vec<f32>, GenerateError> {
+    match code {
+        Code::Given(z) if z.len() == LATENT && z.iter().all(|x| x.is_finite()) => Ok(z.clone()),
+        Code::Given(z) => {
+            Err(GenerateError::Input(format!("garment code: {} finite values wanted, got {}", LATENT, z.len())))
+        }
+        Code::Seed(s) => {
+            let mut rng = rand::rngs::StdRng::seed_from_u64(*s);
+            Ok((0..LATENT).map(|_| rand::Rng::sample(&mut rng, rand_distr::StandardNormal)).collect())
+        }
+    }
+}
+
+/// The vertices of `model` at β = `shape` in the rest pose, relative to
+/// the root joint, and the shaped (zero-pose) body they come from.
+fn rest_body(model: &BodyModel, shape: &[f32]) -> Result<(Vec<Vec3>, Shaped), GenerateError> {
+    let err = |e: c3d_core::body::BodyError| GenerateError::Input(format!("the body model: {e}"));
+    let shaped = model.shape(shape).map_err(err)?;
+    let posed = model.pose_shaped(&shaped, &c3d_core::motion::rest_pose(), Vec3::ZERO).map_err(err)?;
+    let r = posed.joints[0];
+    Ok((posed.vertices.iter().map(|p| *p - r).collect(), shaped))
+}
+
+/// Each body vertex's linear skinning transform in the rest pose (its
+/// 3 × 3 part: skinning is affine per vertex, so the part is the change
+/// of the posed vertex as its zero-pose position moves by a unit step).
+fn rest_skin(model: &BodyModel, shaped: &Shaped) -> Result<Vec<Mat3>, GenerateError> {
+    let err = |e: c3d_core::body::BodyError| GenerateError::Input(format!("the body model: {e}"));
+    let rest = c3d_core::motion::rest_pose();
+    let base = model.pose_shaped(shaped, &rest, Vec3::ZERO).map_err(err)?.vertices;
+    let mut cols = Vec::new();
+    for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
+        let moved = Shaped { vertices: shaped.vertices.iter().map(|p| *p + axis).collect(), joints: shaped.joints };
+        let p = model.pose_shaped(&moved, &rest, Vec3::ZERO).map_err(err)?.vertices;
+        cols.push(p.iter().zip(&base).map(|(a, b)| *a - *b).collect::<Vec<Vec3>>());
+    }
+    Ok((0..base.len()).map(|v| Mat3::from_cols(cols[0][v], cols[1][v], cols[2][v])).collect())
+}
+
+/// Runs `req` (see the module).
+pub fn generate(req: &Request) -> Result<Generated, GenerateError> {
+    if req.name.is_empty() || !req.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+        return Err(GenerateError::Input(format!("--name {:?}: use letters, digits, _ and -", req.name)));
+    }
+    let model = c3d_io::default_model(req.gender);
+    if req.shape.len() > model.num_betas {
+        return Err(GenerateError::Input(format!(
+            "shape: {} values, but the body model has {} shape coefficients",
+            req.shape.len(),
+            model.num_betas
+        )));
+    }
+    let z = latent(&req.code)?;
+    let mut cvar: Vec<f32> = (0..10).map(|i| req.shape.get(i).copied().unwrap_or(0.0)).collect();
+    cvar.push(f32::from(req.gender.code()));
+    cvar.extend(req.tightness);
+    let graph = BodyGraph::new(model);
+    let t0 = std::time::Instant::now();
+    let mut decoder = Model::open(req.model, req.library)?;
+    let out = decoder
+        .run(&[("z", &Tensor::new(vec![1, LATENT], z.clone())), ("cvar", &Tensor::new(vec![1, 13], cvar.clone()))])?;
+    let decode_seconds = t0.elapsed().as_secs_f64();
+    let get = |name: &str| out.iter().find(|(n, _)| n == name).map(|(_, t)| t);
+    let bad = |why: String| GenerateError::Input(format!("{}: {why}", req.model.display()));
+    let (Some(offsets), Some(mask)) = (get("offsets"), get("mask")) else {
+        return Err(bad("the model has no outputs named offsets and mask".into()));
+    };
+    let n = graph.len();
+    if offsets.shape != [1, n, 3] || mask.shape != [1, n] {
+        return Err(bad(format!(
+            "offsets {:?} and mask {:?}, but the body graph has {n} vertices ([1, {n}, 3] and [1, {n}])",
+            offsets.shape, mask.shape
+        )));
+    }
+    let (rest, shaped) = rest_body(model, req.shape)?;
+    let graph_rest = graph.positions(&rest);
+    let off: Vec<Vec3> = offsets.data.chunks_exact(3).map(|o| Vec3::new(o[0], o[1], o[2])).collect();
+    let keep: Vec<bool> = mask.data.iter().map(|&m| m > 0.5).collect();
+    let placed: Vec<Vec3> = graph_rest.iter().zip(&off).map(|(p, o)| *p + *o).collect();
+    let smoothed = c3d_model::smooth::smooth_boundary(&placed, &graph.faces, &keep, c3d_model::smooth::ITERATIONS);
+    // The kept faces, on the graph vertices they use, renumbered.
+    let faces: Vec<[u32; 3]> = graph.faces.iter().filter(|f| f.iter().all(|&v| keep[v as usize])).copied().collect();
+    if faces.is_empty() {
+        return Err(GenerateError::Input(format!(
+            "{}: the mask keeps no face of the body graph ({} of {n} vertices above 0.5)",
+            req.model.display(),
+            keep.iter().filter(|&&k| k).count()
+        )));
+    }
+    let mut index = vec![u32::MAX; n];
+    let mut used = Vec::new();
+    for f in &faces {
+        for &v in f {
+            if index[v as usize] == u32::MAX {
+                index[v as usize] = used.len() as u32;
+                used.push(v as usize);
+            }
+        }
+    }
+    let mesh = TriMesh {
+        positions: used.iter().map(|&v| smoothed[v]).collect(),
+        faces: faces.iter().map(|f| f.map(|v| index[v as usize])).collect(),
+        ..TriMesh::default()
+    };
+    // Posed frames: each used graph vertex's rest point carried to the
+    // zero pose by its body vertex's rest transform, then skinned.
+    let mut frames: Vec<(Vec<Vec3>, Vec3, Theta)> = Vec::new();
+    if let Some((motion, count)) = &req.motion {
+        let motion = human::load_motion(motion)?;
+        let skin = rest_skin(model, &shaped)?;
+        let mut zero = shaped.clone();
+        for (k, &g) in used.iter().enumerate() {
+            let v = graph.vertices[g] as usize;
+            let delta = mesh.positions[k] - rest[v];
+            zero.vertices[v] = shaped.vertices[v] + skin[v].inverse() * delta;
+        }
+        for f in 0..(*count).min(motion.poses.len()) {
+            let posed = model
+                .pose_shaped(&zero, &motion.poses[f], motion.trans[f])
+                .map_err(|e| GenerateError::Input(format!("the motion, frame {f}: {e}")))?;
+            let root = posed.joints[0];
+            let pts = used.iter().map(|&g| posed.vertices[graph.vertices[g] as usize] - root).collect();
+            frames.push((pts, root, motion.poses[f]));
+        }
+    }
+    let record = serde_json::json!({
+        "model": req.model.display().to_string(),
+        "gender": req.gender.name(),
+        "shape": req.shape,
+        "tightness": req.tightness,
+        "z": z,
+        "cvar": cvar,
+        "mask_threshold": 0.5,
+        "smoothing_iterations": c3d_model::smooth::ITERATIONS,
+        "frames": frames.len(),
+        "conventions": "The OBJ is the garment on the rest body of shape (rest pose), relative to its root joint; \
+            the .pc16 and info.mat follow a dataset sample's (world = Rz(zrot) (pc16[f] + trans[:, f]), zrot 0).",
+    });
+    let name = req.name;
+    let mut files =
+        vec![req.out.join(format!("{name}.obj")), req.out.join("generated.json"), req.out.join("preview.png")];
+    if !frames.is_empty() {
+        files.push(req.out.join(format!("{name}.pc16")));
+        files.push(req.out.join("info.mat"));
+    }
+    c3d_io::atomic::write_dir(req.out, None, c3d_io::atomic::Existing::RefuseUnlessEmpty, |dir| {
+        c3d_io::write_obj(dir.join(format!("{name}.obj")), &mesh)?;
+        let text = serde_json::to_string_pretty(&record).expect("json") + "\n";
+        std::fs::write(dir.join("generated.json"), text)
+            .map_err(|e| c3d_io::Error::new(dir.join("generated.json"), e))?;
+        let image = crate::outfit::preview(&model.faces, &rest, &[(&mesh, crate::outfit::PALETTE[0])]);
+        c3d_io::preview::write_png(dir.join("preview.png"), &image)?;
+        if !frames.is_empty() {
+            let data: Vec<Vec3> = frames.iter().flat_map(|f| f.0.iter().copied()).collect();
+            let cache = c3d_io::PointCache::from_frames(mesh.positions.len(), data)
+                .map_err(|e| c3d_io::Error::new(dir.join(format!("{name}.pc16")), e))?;
+            cache.write(dir.join(format!("{name}.pc16")))?;
+            let poses: Vec<Theta> = frames.iter().map(|f| f.2).collect();
+            let roots: Vec<Vec3> = frames.iter().map(|f| f.1).collect();
+            let texture = c3d_garment::outfit::Texture::Color([0.6, 0.6, 0.6]);
+            let vars = crate::dataset::info_vars(&crate::dataset::InfoVars {
+                shape: req.shape,
+                gender: req.gender,
+                zrot: 0.0,
+                tightness: req.tightness,
+                garments: vec![(name.to_string(), "generated", &texture)],
+                poses: &poses,
+                roots: &roots,
+                body_world: body_world(model, req.shape, &poses, &roots)?,
+            });
+            c3d_io::mat::write_mat(dir.join("info.mat"), &vars)?;
+        }
+        Ok::<(), GenerateError>(())
+    })?;
+    Ok(Generated {
+        vertices: mesh.positions.len(),
+        faces: mesh.faces.len(),
+        kept: keep.iter().filter(|&&k| k).count(),
+        graph_vertices: n,
+        frames: frames.len(),
+        decode_seconds,
+        files,
+    })
+}
+
+/// The body's vertices in world space on every frame (for the camera).
+fn body_world(model: &BodyModel, shape: &[f32], poses: &[Theta], roots: &[Vec3]) -> Result<Vec<Vec3>, c3d_io::Error> {
+    let mut out = Vec::new();
+    for (theta, root) in poses.iter().zip(roots) {
+        let posed = model
+            .pose(shape, theta, Vec3::ZERO)
+            .map_err(|e| c3d_io::Error::new(Path::new("info.mat"), c3d_io::ErrorKind::Format(e.to_string())))?;
+        let r0 = posed.joints[0];
+        out.extend(posed.vertices.iter().map(|p| *p - r0 + *root));
+    }
+    Ok(out)
+}

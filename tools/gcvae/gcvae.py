@@ -1,0 +1,243 @@
+"""c3d's GCVAE (paper §4.3 and supplementary §9): the static network, SVAE.
+
+Everything the network needs about the body graph comes from the arrays
+`c3d model export-data` writes (see its --help): the graph's faces, and per
+level of the segment-constrained hierarchy its edges, its pool table
+(members of each coarser node, padded by repeating the first) and its
+unpool table (each node's coarser node). So the same code runs on the open
+body's 4,728-vertex graph and on a test's tiny grid.
+
+Operators are limited to what the issue allows in the ONNX export: graph
+convolutions gather a padded neighbour table and sum (Gather, Mul,
+ReduceSum); pooling gathers the pool table and takes the max (Gather,
+ReduceMax); unpooling gathers (copies). No sparse tensors, no scatter.
+
+- Graph convolution: Chebyshev with K = 1, y = W0·x + W1·T1(L̂)·x, with
+  L̂ = 2L/λmax − I and λmax taken as 2 (the usual bound for the normalised
+  Laplacian L = I − D^-1/2 A D^-1/2), so T1(L̂)·x = −D^-1/2 A D^-1/2 x:
+  each neighbour j of i weighs −1/sqrt(d_i d_j).
+- Blocks are residual (a skip connection around every convolution).
+- Conditioning Γ: an MLP autoencoder of cvar = (β, gender, γ) with one
+  skip connection; its middle layer is cvar^z. It is trained first, then
+  frozen.
+- Encoder Ψ(X̄, T̄): offsets and body vertices in, convolutions and max
+  pooling down to one node per segment, a fully connected layer, then
+  μ and log σ² of z ∈ R^128 and a branch regressing cvar^z.
+- Decoder Φ(z, cvar^z): a fully connected layer to the coarsest level,
+  unpooling by copying and convolutions up to the graph, then two
+  branches: offsets (in metres, de-normalised inside the network) and
+  the mask (a probability).
+"""
+import numpy as np
+import torch
+from torch import nn
+
+LATENT = 128
+CVAR = 13  # β (10), gender (1), γ (2)
+CVAR_Z = 32
+
+
+def levels(data):
+    """How many levels the npz's hierarchy has (level 0 is the graph)."""
+    n = 0
+    while f"level{n}_edges" in data:
+        n += 1
+    return n
+
+
+def neighbour_table(edges, n):
+    """The padded T1(L̂) table of a graph of `n` nodes and `edges` (E x 2):
+    (indices n x K, weights n x K x 1), padding pointing at the node itself
+    with weight 0."""
+    nbrs = [[] for _ in range(n)]
+    for a, b in np.asarray(edges, dtype=np.int64).reshape(-1, 2):
+        if a != b:
+            nbrs[a].append(b)
+            nbrs[b].append(a)
+    nbrs = [sorted(set(x)) for x in nbrs]
+    deg = np.array([max(len(x), 1) for x in nbrs], np.float64)
+    k = max(1, max(len(x) for x in nbrs))
+    idx = np.tile(np.arange(n, dtype=np.int64)[:, None], (1, k))
+    wts = np.zeros((n, k, 1), np.float32)
+    for i, x in enumerate(nbrs):
+        for s, j in enumerate(x):
+            idx[i, s] = j
+            wts[i, s, 0] = -1.0 / np.sqrt(deg[i] * deg[j])
+    return idx, wts
+
+
+class Graph(nn.Module):
+    """The hierarchy's tables, as buffers (they go into the ONNX graph as
+    constants)."""
+
+    def __init__(self, data):
+        super().__init__()
+        self.depth = levels(data)
+        self.sizes = []
+        for level in range(self.depth):
+            n = len(data[f"level{level}_segment"])
+            self.sizes.append(n)
+            idx, wts = neighbour_table(data[f"level{level}_edges"], n)
+            self.register_buffer(f"nbr{level}", torch.from_numpy(idx))
+            self.register_buffer(f"wts{level}", torch.from_numpy(wts))
+            if level + 1 < self.depth:
+                self.register_buffer(f"pool{level}", torch.from_numpy(data[f"level{level}_pool"].astype(np.int64)))
+                self.register_buffer(f"unpool{level}", torch.from_numpy(data[f"level{level}_unpool"].astype(np.int64)))
+
+    def buf(self, name, level):
+        return getattr(self, f"{name}{level}")
+
+
+def gather_nodes(x, index):
+    """x (B, n, F) gathered at `index` (any shape of node indices):
+    (B, *index.shape, F), as one Gather."""
+    flat = torch.index_select(x, 1, index.reshape(-1))
+    return flat.reshape((x.shape[0],) + tuple(index.shape) + (x.shape[2],))
+
+
+class ChebConv(nn.Module):
+    """K = 1: W0·x + W1·(T1(L̂)·x) + b over a padded neighbour table."""
+
+    def __init__(self, graph, level, fin, fout):
+        super().__init__()
+        self.graph, self.level = graph, level
+        self.w0 = nn.Linear(fin, fout)
+        self.w1 = nn.Linear(fin, fout, bias=False)
+
+    def forward(self, x):
+        nbr, wts = self.graph.buf("nbr", self.level), self.graph.buf("wts", self.level)
+        t1 = (gather_nodes(x, nbr) * wts).sum(dim=2)
+        return self.w0(x) + self.w1(t1)
+
+
+class Block(nn.Module):
+    """A residual graph-convolution block: ELU(conv(x)) + skip(x)."""
+
+    def __init__(self, graph, level, fin, fout):
+        super().__init__()
+        self.conv = ChebConv(graph, level, fin, fout)
+        self.skip = nn.Identity() if fin == fout else nn.Linear(fin, fout, bias=False)
+
+    def forward(self, x):
+        return torch.nn.functional.elu(self.conv(x)) + self.skip(x)
+
+
+def pool(graph, level, x):
+    """Max over each coarser node's members: level → level + 1."""
+    return gather_nodes(x, graph.buf("pool", level)).amax(dim=2)
+
+
+def unpool(graph, level, x):
+    """Copy each coarser node's features to its members: level + 1 → level."""
+    return gather_nodes(x, graph.buf("unpool", level))
+
+
+class Conditioning(nn.Module):
+    """Γ: cvar → (cvar reconstructed, cvar^z), one skip connection."""
+
+    def __init__(self):
+        super().__init__()
+        self.a, self.b = nn.Linear(CVAR, 64), nn.Linear(64, CVAR_Z)
+        self.c, self.d = nn.Linear(CVAR_Z, 64), nn.Linear(64, CVAR)
+
+    def code(self, cvar):
+        return self.b(torch.nn.functional.elu(self.a(cvar)))
+
+    def forward(self, cvar):
+        h = torch.nn.functional.elu(self.a(cvar))
+        z = self.b(h)
+        return self.d(torch.nn.functional.elu(self.c(z)) + h), z
+
+
+def widths(depth, base=16, top=128):
+    """Features per level: doubling from `base`, capped at `top`."""
+    return [min(base * 2**level, top) for level in range(depth)]
+
+
+class SVAE(nn.Module):
+    def __init__(self, data, stats, base=16):
+        super().__init__()
+        self.graph = Graph(data)
+        d = self.graph.depth
+        w = widths(d, base)
+        self.w = w
+        self.gamma = Conditioning()
+        # Normalisation (from the training rows): offsets by one scale,
+        # body vertices by mean and scale, cvar by mean and std.
+        for name, value in stats.items():
+            self.register_buffer(name, torch.as_tensor(np.asarray(value, np.float32)))
+        self.enc_in = Block(self.graph, 0, 6, w[0])
+        self.enc = nn.ModuleList([Block(self.graph, level, w[level - 1], w[level]) for level in range(1, d)])
+        coarse = self.graph.sizes[-1] * w[-1]
+        self.enc_fc = nn.Linear(coarse, 256)
+        self.mu, self.logvar = nn.Linear(256, LATENT), nn.Linear(256, LATENT)
+        self.cvar_branch = nn.Sequential(nn.Linear(256, 64), nn.ELU(), nn.Linear(64, CVAR_Z))
+        self.dec_fc = nn.Linear(LATENT + CVAR_Z, coarse)
+        self.dec = nn.ModuleList([Block(self.graph, level, w[level + 1], w[level]) for level in reversed(range(d - 1))])
+        self.dec_out = Block(self.graph, 0, w[0], w[0])
+        self.offsets_head = ChebConv(self.graph, 0, w[0], 3)
+        self.mask_head = ChebConv(self.graph, 0, w[0], 1)
+
+    def normalise_cvar(self, cvar):
+        return (cvar - self.cvar_mean) / self.cvar_std
+
+    def encode(self, offsets, body, cvar):
+        """(μ, log σ², regressed cvar^z) of garments given in metres."""
+        x = torch.cat([offsets / self.offset_scale, (body - self.body_mean) / self.body_scale], dim=2)
+        h = self.enc_in(x)
+        for level, block in enumerate(self.enc, start=1):
+            h = block(pool(self.graph, level - 1, h))
+        h = torch.nn.functional.elu(self.enc_fc(h.reshape(h.shape[0], -1)))
+        return self.mu(h), self.logvar(h), self.cvar_branch(h)
+
+    def decode(self, z, cvar):
+        """(offsets in metres, mask probability) from z and raw cvar."""
+        cz = self.gamma.code(self.normalise_cvar(cvar))
+        h = self.dec_fc(torch.cat([z, cz], dim=1))
+        h = torch.nn.functional.elu(h).reshape(z.shape[0], self.graph.sizes[-1], self.w[-1])
+        for k, block in enumerate(self.dec):
+            level = self.graph.depth - 2 - k
+            h = block(unpool(self.graph, level, h))
+        h = self.dec_out(h)
+        offsets = self.offsets_head(h) * self.offset_scale
+        mask = torch.sigmoid(self.mask_head(h)[..., 0])
+        return offsets, mask
+
+
+class Decoder(nn.Module):
+    """What is exported: (z, cvar) → (offsets, mask)."""
+
+    def __init__(self, svae):
+        super().__init__()
+        self.svae = svae
+
+    def forward(self, z, cvar):
+        return self.svae.decode(z, cvar)
+
+
+class Encoder(nn.Module):
+    """What is exported: (offsets, body, cvar) → (μ, log σ², cvar^z)."""
+
+    def __init__(self, svae):
+        super().__init__()
+        self.svae = svae
+
+    def forward(self, offsets, body, cvar):
+        return self.svae.encode(offsets, body, cvar)
+
+
+def face_normals(positions, faces):
+    """Unit normals (B, F, 3) of faces (F x 3) over positions (B, n, 3)."""
+    a, b, c = (positions[:, faces[:, k]] for k in range(3))
+    n = torch.linalg.cross(b - a, c - a, dim=2)
+    return n / n.norm(dim=2, keepdim=True).clamp_min(1e-12)
+
+
+def vertex_normals(positions, faces):
+    """Area-weighted unit vertex normals (training only: it scatters)."""
+    a, b, c = (positions[:, faces[:, k]] for k in range(3))
+    fn = torch.linalg.cross(b - a, c - a, dim=2)
+    out = torch.zeros_like(positions)
+    for k in range(3):
+        out.index_add_(1, faces[:, k], fn)
+    return out / out.norm(dim=2, keepdim=True).clamp_min(1e-12)
