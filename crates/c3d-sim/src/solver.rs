@@ -1001,15 +1001,18 @@ impl<'g> Solver<'g> {
 
     /// The cloth vertices that ended the frame (at `end`, having started at
     /// `frame_start` and been predicted to move by `predicted`) more than
-    /// 5 mm off their predicted path, beside a body triangle at least 5 mm
-    /// nearer than any of their candidates (at the frame's end): in front
-    /// of it within the margin plus 5 mm, or behind it within 2 cm. (A
-    /// vertex that ends farther out needs nothing: the next frame's
-    /// candidates always keep the triangle nearest its start. Counting only
-    /// those within the margin in front solved 54 of a 360-frame jump's
-    /// frames again, not 92, but left 23 vertices of a loose top up to
-    /// 7.0 mm inside as it landed, where this leaves 2, 3.1 mm.) `bvh` is
-    /// the frame's swept BVH, which the solve built.
+    /// 5 mm off their predicted path, behind (inside) a body triangle, within
+    /// the margin plus 2 cm, that is at least 5 mm nearer than any of their
+    /// candidates (at the frame's end). A vertex that ends outside needs
+    /// nothing: the next frame's candidates always keep the triangle
+    /// nearest its start. (Counting those within the margin plus 5 mm in
+    /// front too, as at 475ca8d, solved 48 of a run's 120 frames again and
+    /// 82 of a jump's 360; counting only those inside, 18 and 3, with no
+    /// vertex deeper: 9.2 and 0.3 mm where it was 9.2 and 0.8, with the
+    /// strain limit that came since. At 475ca8d, before the limit, counting
+    /// only those within the margin in front had left 23 vertices of that
+    /// jump's loose top up to 7.0 mm inside as it landed.) `bvh` is the
+    /// frame's swept BVH, which the solve built.
     fn stale_contacts(&self, bvh: &BodyBvh, body_to: &[Vec3], predicted: &[Vec3], end: &[Vec3]) -> Vec<usize> {
         const SLACK: f32 = 0.005;
         const BEHIND: f32 = 0.02;
@@ -1021,7 +1024,7 @@ impl<'g> Solver<'g> {
         }
         // (`candidates` measures from a point moved by the body's mean motion.)
         let points: Vec<Vec3> = off.iter().map(|&i| end[i] - bvh.shift()).collect();
-        let (front, behind) = (self.config.margin + SLACK, self.config.margin + BEHIND);
+        let behind = self.config.margin + BEHIND;
         let nearest = bvh.candidates(&points, behind);
         let tri = |t: u32| self.body_faces[t as usize].map(|v| body_to[v as usize]);
         let dist = |p: Vec3, t: u32| p.distance(cpu::solver::closest_on_triangle(p, tri(t)));
@@ -1034,7 +1037,7 @@ impl<'g> Solver<'g> {
                 let q = cpu::solver::closest_on_triangle(p, [a, b, c]);
                 let (d, in_front) = (p.distance(q), (p - q).dot((b - a).cross(c - a)) >= 0.0);
                 let had = self.candidates[i].iter().filter(|t| **t != NONE).map(|&c| dist(p, c));
-                d <= if in_front { front } else { behind } && had.fold(f32::INFINITY, f32::min) > d + SLACK
+                !in_front && d <= behind && had.fold(f32::INFINITY, f32::min) > d + SLACK
             })
             .map(|(&i, _)| i)
             .collect()
