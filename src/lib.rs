@@ -13,7 +13,8 @@
 //! and the pipeline joins them: [`human`] (body and motion),
 //! [`outfit`] (garments on a body), [`simulate`] (one simulation),
 //! [`dataset`] (many, in CLOTH3D's layout), [`generate`] (a garment from
-//! the trained SVAE decoder, no simulation).
+//! the trained SVAE decoder, no simulation), [`evaluate`] (Tab. 3 on a
+//! dataset's held-out split).
 
 pub use c3d_core::*;
 
@@ -24,6 +25,7 @@ pub use c3d_sim as sim;
 
 pub mod dataset;
 pub mod demo;
+pub mod evaluate;
 pub mod export;
 pub mod generate;
 pub mod human;

@@ -170,3 +170,144 @@ fn the_body_graph_pools_down_to_one_node_per_segment() {
         eprintln!("level {l} -> {}: pool width {width}, sizes {:?}", l + 1, &sz[sz.len().saturating_sub(8)..]);
     }
 }
+
+fn asset(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models").join(name)
+}
+
+/// The committed SVAE decoder (assets/models, tools/gcvae/train.py) run
+/// through ort equals Python onnxruntime's outputs stored beside it.
+#[test]
+fn trained_svae_decoder_matches_python_onnxruntime() {
+    let reference: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(asset("svae_decoder.json")).unwrap()).unwrap();
+    let mut model = Model::open(&asset("svae_decoder.onnx"), Some(&library())).unwrap();
+    assert_eq!(model.input_names(), ["z", "cvar"]);
+    assert_eq!(model.output_names(), ["offsets", "mask"]);
+    let out = model.run(&[("z", &tensor(&reference["z"])), ("cvar", &tensor(&reference["cvar"]))]).unwrap();
+    for (name, got) in &out {
+        let want = tensor(&reference[name.as_str()]);
+        assert_eq!(got.shape, want.shape, "{name}");
+        let worst = got.data.iter().zip(&want.data).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(worst <= 1e-5, "{name}: differs from onnxruntime's by {worst}");
+    }
+    assert_eq!(
+        out[0].1.shape,
+        [1, c3d::model::register::BodyGraph::new(c3d::io::default_model(c3d::Gender::Female)).len(), 3]
+    );
+}
+
+fn generate_to(out: &Path, code: c3d::generate::Code, motion: Option<(&str, usize)>) -> c3d::generate::Generated {
+    let lib = library();
+    let model = asset("svae_decoder.onnx");
+    let req = c3d::generate::Request {
+        model: &model,
+        library: Some(&lib),
+        gender: c3d::Gender::Female,
+        shape: &[0.5, -0.3],
+        tightness: [-0.5, 0.2],
+        code,
+        motion: motion.map(|(m, n)| (c3d::human::MotionRequest::new(m), n)),
+        name: "Garment",
+        out,
+    };
+    c3d::generate::generate(&req).unwrap()
+}
+
+/// `c3d model generate`'s four steps: the OBJ's vertices are the decoder's
+/// offsets on the rest body where the mask keeps them (interior ones
+/// exactly; boundary ones moved only by Eq. 6); the same seed gives the
+/// same bytes; on the `rest` motion the PC16's frame is the OBJ, and on a
+/// walk the garment moves with the body and `export gltf` reads it.
+#[test]
+fn generated_garments_are_the_masked_decoder_output_and_follow_the_body() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let g = generate_to(&a, c3d::generate::Code::Seed(3), None);
+    generate_to(&b, c3d::generate::Code::Seed(3), None);
+    for f in ["Garment.obj", "generated.json", "preview.png"] {
+        assert!(std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(), "{f} differs between runs");
+    }
+    let obj = c3d::io::read_obj(a.join("Garment.obj")).unwrap();
+    assert_eq!(obj.positions.len(), g.vertices);
+    assert!(g.vertices > 0 && g.vertices <= g.kept && g.kept < g.graph_vertices, "{g:?}");
+    // Decode again here: each OBJ vertex is a kept graph vertex's rest
+    // position plus its offset; off the mask's rim, exactly.
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("generated.json")).unwrap()).unwrap();
+    let floats = |k: &str| record[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<_>>();
+    let mut model = Model::open(&asset("svae_decoder.onnx"), Some(&library())).unwrap();
+    let out = model
+        .run(&[("z", &Tensor::new(vec![1, 128], floats("z"))), ("cvar", &Tensor::new(vec![1, 13], floats("cvar")))])
+        .unwrap();
+    let body = c3d::io::default_model(c3d::Gender::Female);
+    let graph = c3d::model::register::BodyGraph::new(body);
+    let posed = body.pose(&[0.5, -0.3], &c3d::motion::rest_pose(), c3d::glam::Vec3::ZERO).unwrap();
+    let rest: Vec<c3d::glam::Vec3> = posed.vertices.iter().map(|p| *p - posed.joints[0]).collect();
+    let keep: Vec<bool> = out[1].1.data.iter().map(|&m| m > 0.5).collect();
+    let rim = c3d::model::smooth::boundary_neighbours(&graph.faces, &keep);
+    let placed: Vec<c3d::glam::Vec3> = graph
+        .positions(&rest)
+        .iter()
+        .zip(out[0].1.data.chunks_exact(3))
+        .map(|(p, o)| *p + c3d::glam::Vec3::new(o[0], o[1], o[2]))
+        .collect();
+    // The vertices of the kept faces: the OBJ's, all of them; those off
+    // the rim are in it unmoved, bit for bit.
+    let mut used = vec![false; keep.len()];
+    for f in graph.faces.iter().filter(|f| f.iter().all(|&v| keep[v as usize])) {
+        for &v in f {
+            used[v as usize] = true;
+        }
+    }
+    assert_eq!(obj.positions.len(), used.iter().filter(|&&u| u).count());
+    let interior: Vec<usize> = (0..keep.len()).filter(|&i| used[i] && rim[i].is_empty()).collect();
+    let exact: std::collections::HashSet<[u32; 3]> =
+        obj.positions.iter().map(|p| p.to_array().map(f32::to_bits)).collect();
+    let found = interior.iter().filter(|&&i| exact.contains(&placed[i].to_array().map(f32::to_bits))).count();
+    assert!(!interior.is_empty() && found == interior.len(), "{found} of {} interior vertices unmoved", interior.len());
+    // On the rest pose held, the cache's frame is the OBJ (skinning
+    // reproduces the rest garment); on a walk it follows the body.
+    let c = tmp.path().join("c");
+    generate_to(&c, c3d::generate::Code::Seed(3), Some(("rest", 1)));
+    let cache = c3d::io::PointCache::read(c.join("Garment.pc16")).unwrap();
+    let frame0 = cache.frames().next().unwrap();
+    let off = frame0.iter().zip(&obj.positions).map(|(p, q)| p.distance(*q)).fold(0.0f32, f32::max);
+    assert!(off < 1e-3, "rest-pose frame differs from the OBJ by {off} m (f16 cache)");
+    let w = tmp.path().join("w");
+    let walked = generate_to(&w, c3d::generate::Code::Seed(3), Some(("walk", 5)));
+    assert_eq!(walked.frames, 5);
+    let (meshes, frames) = c3d::export::gltf(&w, &tmp.path().join("w.glb"), None).unwrap();
+    assert_eq!((meshes, frames), (2, 5));
+}
+
+#[test]
+fn generate_refuses_a_bad_code_and_a_missing_model_in_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let lib = library();
+    let missing = tmp.path().join("none.onnx");
+    for (model, code, want) in [
+        (
+            asset("svae_decoder.onnx"),
+            c3d::generate::Code::Given(vec![0.0; 5]),
+            "garment code: 128 finite values wanted, got 5".to_string(),
+        ),
+        (missing.clone(), c3d::generate::Code::Seed(0), format!("{}: no such file", missing.display())),
+    ] {
+        let out = tmp.path().join("out");
+        let req = c3d::generate::Request {
+            model: &model,
+            library: Some(&lib),
+            gender: c3d::Gender::Male,
+            shape: &[],
+            tightness: [0.0, 0.0],
+            code,
+            motion: None,
+            name: "Garment",
+            out: &out,
+        };
+        let e = c3d::generate::generate(&req).unwrap_err().to_string();
+        assert_eq!(e, want);
+        assert!(!out.exists());
+    }
+}

@@ -463,6 +463,11 @@ fn simulate_draw(
     crate::simulate::run(&request(d, loaded, plan, Some(stop), Some(thresholds.slide), out), gpu, progress)
 }
 
+/// The plan a dataset folder was made with (its dataset.json).
+pub fn plan_of(dir: &Path) -> Result<Plan, DatasetError> {
+    Ok(report::read_record(dir)?.0.plan)
+}
+
 /// What slot `slot` draws at attempt `attempt` under `plan` with built-in
 /// motions (for a dataset's own plan, [`redraw`] reads it from its folder).
 pub fn draw_builtin(plan: &Plan, slot: usize, attempt: u32) -> Draw {

@@ -185,6 +185,7 @@ def main(argv=None):
     ap.add_argument("--base", type=int, default=16, help="features at the finest level")
     ap.add_argument("--rows", choices=["auto", "static", "frames"], default="auto")
     ap.add_argument("--gamma-steps", type=int, default=500)
+    ap.add_argument("--dataset", default=None, help="the dataset's name, for the model card")
     a = ap.parse_args(argv)
     t0 = time.time()
     torch.manual_seed(a.seed)
@@ -252,6 +253,8 @@ def main(argv=None):
     metrics["onnx_vs_torch_max_abs"] = {k: v for _, (_, d) in paths.items() for k, v in d.items()}
     counts = {GARMENTS[g]: int((garment[train] == g).sum()) for g in range(len(GARMENTS)) if (garment[train] == g).any()}
     metrics["train_rows_by_garment"] = counts
+    metrics["dataset"] = a.dataset or str(a.data)
+    metrics["samples"] = int(len(np.unique(data["sample"])))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
     (out / "model_card.md").write_text(card(metrics, a.data))
     print(json.dumps(metrics["test"]["all"]))
@@ -266,7 +269,7 @@ def card(m, data):
         "",
         "Trained by `tools/gcvae/train.py` (`bash tools/gcvae/train.sh DATASET OUT` rebuilds it).",
         "",
-        f"- **Data:** `{pathlib.Path(data).name}` ({m['rows']} rows: "
+        f"- **Data:** `{m['dataset']}`, {m['samples']} samples ({m['rows']} rows: "
         + ("outfits draped in the rest pose" if m["rows"] == "frames" else "rest OBJs on the body of β + γ")
         + f"); {m['train_rows']} training rows ({', '.join(f'{k} {v}' for k, v in m['train_rows_by_garment'].items())}),"
         f" {m['test_rows']} held out (the dataset's own split, by sequence).",

@@ -29,4 +29,4 @@ if [ ! -x "$c3d" ]; then
 fi
 mkdir -p "$out"
 "$c3d" model export-data "$dataset" --out "$out/data.npz" --every 1
-"$python" "$root/tools/gcvae/train.py" "$out/data.npz" "$out" "$@"
+"$python" "$root/tools/gcvae/train.py" "$out/data.npz" "$out" --dataset "$(basename "$dataset")" "$@"

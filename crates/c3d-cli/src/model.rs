@@ -1,6 +1,6 @@
 //! `c3d model`: the learned garment model (issue 13): its training data
-//! (`export-data`) and generation from a trained decoder (`generate`).
-//! `eval` is not built yet.
+//! (`export-data`), generation from a trained decoder (`generate`) and
+//! the paper's Tab. 3 on a dataset's held-out split (`eval`).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -50,6 +50,22 @@ pub enum ModelCmd {
         Examples:\n  c3d model generate --model assets/models/svae_decoder.onnx --seed 3 --out out/gen3\n  \
         c3d model generate --model assets/models/svae_decoder.onnx --gender male --shape 1,-0.5 \
         --tightness 0.2,-0.5 --motion walk --frames 60 --out out/gen-walk")]
+    /// The paper's Tab. 3 for a trained SVAE on a dataset's held-out split: surface error (mm),
+    /// normals (rad), mask IoU and KL, overall and per garment type, beside the paper's figures.
+    #[command(after_help = "Rows are those tools/gcvae/train.py trains on: a --static dataset's draped \
+        frames, else each garment's rest OBJ. z is the encoder's mean.\n\n\
+        Example:\n  c3d model eval --model assets/models/svae_decoder.onnx --data static-samples")]
+    Eval {
+        /// The decoder (svae_decoder.onnx).
+        #[arg(long)]
+        model: PathBuf,
+        /// The encoder (default: svae_encoder.onnx beside --model).
+        #[arg(long)]
+        encoder: Option<PathBuf>,
+        /// The dataset folder.
+        #[arg(long)]
+        data: PathBuf,
+    },
     Generate {
         /// The decoder (svae_decoder.onnx, as tools/gcvae/train.py exports it).
         #[arg(long)]
@@ -110,6 +126,40 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                     )?;
                 }
             }
+            Ok(Outcome::Success)
+        }
+        ModelCmd::Eval { model, encoder, data } => {
+            let encoder = encoder.unwrap_or_else(|| model.with_file_name("svae_encoder.onnx"));
+            let e = c3d::evaluate::evaluate(&model, &encoder, None, &data)?;
+            writeln!(
+                w,
+                "{} {} rows of {} ({} rows), z = the encoder's mean",
+                e.all.0,
+                e.split,
+                data.display(),
+                e.rows
+            )?;
+            writeln!(
+                w,
+                "{:<28} {:>5} {:>11} {:>12} {:>9} {:>7}",
+                "", "rows", "surface mm", "normals rad", "mask IoU", "KL"
+            )?;
+            let line = |w: &mut dyn Write, name: &str, n: usize, m: &c3d::evaluate::Measures| {
+                writeln!(
+                    w,
+                    "{name:<28} {n:>5} {:>11.1} {:>12.2} {:>9.4} {:>7.3}",
+                    m.surface_mm, m.normals_rad, m.mask_iou, m.kl
+                )
+            };
+            line(w, "all", e.all.0, &e.all.1)?;
+            for (name, (n, m)) in &e.by_garment {
+                line(w, name, *n, m)?;
+            }
+            writeln!(
+                w,
+                "{:<28} {:>5} {:>11.1} {:>12.2} {:>9.4} {:>7.3}",
+                "paper, all (Tab. 3)", "", 14.3, 1.04, 0.9518, 0.982
+            )?;
             Ok(Outcome::Success)
         }
         ModelCmd::Generate { model, gender, shape, tightness, garment_code, seed, motion, frames, name, out } => {

@@ -502,10 +502,77 @@ fn static_samples_hold_the_rest_pose() {
     assert_eq!(json["plan"]["static"], true, "{json}");
     c3d().args(["dataset", "verify"]).arg(&out).assert().success().stdout(predicate::str::contains("0 problems"));
     c3d().args(["model", "export-data"]).arg(&out).arg("--out").arg(tmp.path().join("static.npz")).assert().success();
+    // The committed SVAE evaluates on it (Tab. 3: one row per garment, all
+    // measures finite) and generates a garment that follows a walk, which
+    // export gltf reads as a sample.
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/svae_decoder.onnx");
+    let text = c3d()
+        .env("ORT_DYLIB_PATH", ort_library())
+        .args(["model", "eval", "--model"])
+        .arg(&model)
+        .arg("--data")
+        .arg(&out)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(text).unwrap();
+    let all = text.lines().find(|l| l.starts_with("all ")).unwrap_or_else(|| panic!("{text}"));
+    let v: Vec<f64> = all.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
+    assert!(
+        v.len() == 5 && v[0] >= 1.0 && v[1..].iter().all(|x| x.is_finite()) && (0.0..=1.0).contains(&v[3]),
+        "{text}"
+    );
+    let gen = tmp.path().join("gen");
+    c3d()
+        .env("ORT_DYLIB_PATH", ort_library())
+        .args(["model", "generate", "--seed", "2", "--motion", "walk", "--frames", "3", "--model"])
+        .arg(&model)
+        .arg("--out")
+        .arg(&gen)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("3 frames"));
+    c3d().args(["export", "gltf"]).arg(&gen).arg("--out").arg(tmp.path().join("gen.glb")).assert().success();
+    // Without ONNX Runtime: one line naming the variable, nothing written.
+    c3d()
+        .env_remove("ORT_DYLIB_PATH")
+        .args(["model", "generate", "--model"])
+        .arg(&model)
+        .arg("--out")
+        .arg(tmp.path().join("none"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("ORT_DYLIB_PATH is not set"));
+    assert!(!tmp.path().join("none").exists());
     // A static run holds the rest pose, so it takes no motions.
     c3d()
         .args(["dataset", "generate", "--static", "--motions", "x", "--out"])
         .arg(tmp.path().join("no"))
         .assert()
         .code(2);
+}
+
+/// ONNX Runtime's library: `ORT_DYLIB_PATH`, else the onnxruntime wheel in
+/// the venv that `tools/test.sh` makes.
+fn ort_library() -> PathBuf {
+    if let Some(p) = std::env::var_os("ORT_DYLIB_PATH").filter(|p| !p.is_empty()) {
+        return PathBuf::from(p);
+    }
+    let lib = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv/lib");
+    std::fs::read_dir(&lib)
+        .ok()
+        .into_iter()
+        .flatten()
+        .flatten()
+        .find_map(|py| {
+            let capi = py.path().join("site-packages/onnxruntime/capi");
+            std::fs::read_dir(capi)
+                .ok()?
+                .flatten()
+                .map(|f| f.path())
+                .find(|f| f.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("libonnxruntime.so.")))
+        })
+        .expect("no ONNX Runtime: set ORT_DYLIB_PATH or run tools/test.sh")
 }

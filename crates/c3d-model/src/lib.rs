@@ -14,8 +14,9 @@
 //! geometrically, and measures its own error as the paper's Fig. 13 does;
 //! [`pool`] builds the segment-constrained pooling hierarchy; [`smooth`]
 //! is the decoded garment's boundary smoothing (Eq. 6).
-//! **Not built yet:** the skirt topology (legs joined), the
-//! GCVAE and its training (`tools/gcvae/`), and `c3d model generate|eval`.
+//! The network itself is trained in Python (`tools/gcvae/`) and run
+//! through [`Model`] by the root crate's `generate` and `evaluate`.
+//! **Not built yet:** the skirt topology (legs joined) and DVAE.
 //!
 //! Why load at run time: Debian has no onnxruntime, and ort's default
 //! build downloads a binary at build time, which a clean CI machine here
