@@ -76,7 +76,8 @@ def fixture(tmp_path, rows=12, side=8):
     offsets = np.zeros((rows, n, 3), np.float32)
     offsets[..., 2] = mask * (0.02 - 0.005 * tight[:, :1])
     data.update(offsets=offsets, mask=mask, body=body, shape=shape, gender=(np.arange(rows) % 3 == 0).astype(np.int64),
-                tightness=tight, garment=garment, split=(np.arange(rows) >= rows - 3).astype(np.int64))
+                tightness=tight, garment=garment, split=(np.arange(rows) >= rows - 3).astype(np.int64),
+                sample=np.arange(rows) // 2)
     path = tmp_path / "data.npz"
     np.savez(path, **data)
     return path
@@ -89,6 +90,7 @@ def test_svae_trains_a_few_epochs_and_exports_onnx_that_matches_torch(tmp_path):
     # It learns: the offsets' loss falls over the epochs.
     first = json.loads((out / "metrics.json").read_text())
     assert first["rows"] == "static" and first["train_rows"] == 9 and first["test_rows"] == 3
+    assert first["samples"] == 6
     assert metrics["levels"] == [64, 16, 4, 2]
     for name in ("svae_decoder.onnx", "svae_encoder.onnx", "svae_decoder.json"):
         assert (out / name).exists(), name

@@ -254,7 +254,7 @@ def main(argv=None):
     counts = {GARMENTS[g]: int((garment[train] == g).sum()) for g in range(len(GARMENTS)) if (garment[train] == g).any()}
     metrics["train_rows_by_garment"] = counts
     metrics["dataset"] = a.dataset or str(a.data)
-    metrics["samples"] = int(len(np.unique(data["sample"])))
+    metrics["samples"] = int(len(np.unique(data["sample"]))) if "sample" in data else len(split)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
     (out / "model_card.md").write_text(card(metrics, a.data))
     print(json.dumps(metrics["test"]["all"]))
