@@ -186,8 +186,10 @@ def main(argv=None):
     ap.add_argument("--rows", choices=["auto", "static", "frames"], default="auto")
     ap.add_argument("--gamma-steps", type=int, default=500)
     ap.add_argument("--dataset", default=None, help="the dataset's name, for the model card")
+    ap.add_argument("--kl", type=float, default=LAMBDA["kl"], help="λKL, the KL term's weight")
     a = ap.parse_args(argv)
     t0 = time.time()
+    LAMBDA["kl"] = a.kl
     torch.manual_seed(a.seed)
     if a.threads:
         torch.set_num_threads(a.threads)
@@ -242,7 +244,7 @@ def main(argv=None):
     metrics = {
         "rows": which, "train_rows": int(len(train)), "test_rows": int(len(test)),
         "evaluated_on": "test" if len(test) else "train (no test rows)",
-        "epochs": a.epochs, "batch": a.batch, "seed": a.seed, "base_features": a.base,
+        "epochs": a.epochs, "batch": a.batch, "seed": a.seed, "base_features": a.base, "lambda": dict(LAMBDA),
         "graph_vertices": int(model.graph.sizes[0]), "levels": model.graph.sizes,
         "parameters": int(sum(p.numel() for p in model.parameters())),
         "train_seconds": wall, "gamma_l1": gamma_loss, "last_epoch": history[-1] if history else None,
