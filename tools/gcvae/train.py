@@ -277,7 +277,8 @@ def card(m, data):
         f" {m['test_rows']} held out (the dataset's own split, by sequence).",
         f"- **Graph:** {m['graph_vertices']} vertices, levels {' → '.join(map(str, m['levels']))};"
         f" {m['parameters']:,} parameters; finest features {m['base_features']}.",
-        f"- **Training:** {m['epochs']} epochs, batch {m['batch']}, seed {m['seed']}, Adam 1e-3;"
+        f"- **Training:** {m['epochs']} epochs, batch {m['batch']}, seed {m['seed']}, Adam 1e-3,"
+        f" λKL {m.get('lambda', LAMBDA)['kl']:g};"
         f" {m['train_seconds']:.0f} s wall on {torch.get_num_threads()} CPU threads.",
         f"- **Export:** ONNX opset 18; onnxruntime matches PyTorch within"
         f" {m['onnx_vs_torch_max_abs']['offsets']:.1e} m (offsets), {m['onnx_vs_torch_max_abs']['mask']:.1e} (mask),"
@@ -294,7 +295,7 @@ def card(m, data):
     p = m["paper_tab3_all"]
     lines.append(f"| paper, all (30k static samples) | | {p['surface_mm']} | {p['normals_rad']} | {p['mask_iou']} | {p['kl']} |")
     lines += ["", "KL is the mean over z's 128 dimensions per row. This is a small model on few samples: it is",
-              "for the pipeline and its tests, not for use as a garment prior.", ""]
+              "for the pipeline and its tests; samples from its prior are often fragments, not whole garments.", ""]
     return "\n".join(lines)
 
 
