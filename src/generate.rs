@@ -94,28 +94,29 @@ fn latent(code: &Code) -> Result<Vec<f32>, GenerateError> {
     }
 }
 
-/// The vertices of `model` at β = `shape` in the rest pose, relative to
-/// the root joint, and the shaped (zero-pose) body they come from.
-fn rest_body(model: &BodyModel, shape: &[f32]) -> Result<(Vec<Vec3>, Shaped), GenerateError> {
-    let err = |e: c3d_core::body::BodyError| GenerateError::Input(format!("the body model: {e}"));
-    let shaped = model.shape(shape).map_err(err)?;
-    let posed = model.pose_shaped(&shaped, &c3d_core::motion::rest_pose(), Vec3::ZERO).map_err(err)?;
-    let r = posed.joints[0];
-    Ok((posed.vertices.iter().map(|p| *p - r).collect(), shaped))
+fn body_err(e: c3d_core::body::BodyError) -> GenerateError {
+    GenerateError::Input(format!("the body model: {e}"))
+}
+
+/// `model` at β = `shape`: the shaped (zero-pose) body, and its vertices
+/// posed in the rest pose.
+fn rest_body(model: &BodyModel, shape: &[f32]) -> Result<(Shaped, c3d_core::body::Posed), GenerateError> {
+    let shaped = model.shape(shape).map_err(body_err)?;
+    let posed = model.pose_shaped(&shaped, &c3d_core::motion::rest_pose(), Vec3::ZERO).map_err(body_err)?;
+    Ok((shaped, posed))
 }
 
 /// Each body vertex's linear skinning transform in the rest pose (its
 /// 3 × 3 part: skinning is affine per vertex, so the part is the change
-/// of the posed vertex as its zero-pose position moves by a unit step).
-fn rest_skin(model: &BodyModel, shaped: &Shaped) -> Result<Vec<Mat3>, GenerateError> {
-    let err = |e: c3d_core::body::BodyError| GenerateError::Input(format!("the body model: {e}"));
+/// of the posed vertex, from `base` (the rest pose of `shaped`), as its
+/// zero-pose position moves by a unit step).
+fn rest_skin(model: &BodyModel, shaped: &Shaped, base: &[Vec3]) -> Result<Vec<Mat3>, GenerateError> {
     let rest = c3d_core::motion::rest_pose();
-    let base = model.pose_shaped(shaped, &rest, Vec3::ZERO).map_err(err)?.vertices;
     let mut cols = Vec::new();
     for axis in [Vec3::X, Vec3::Y, Vec3::Z] {
         let moved = Shaped { vertices: shaped.vertices.iter().map(|p| *p + axis).collect(), joints: shaped.joints };
-        let p = model.pose_shaped(&moved, &rest, Vec3::ZERO).map_err(err)?.vertices;
-        cols.push(p.iter().zip(&base).map(|(a, b)| *a - *b).collect::<Vec<Vec3>>());
+        let p = model.pose_shaped(&moved, &rest, Vec3::ZERO).map_err(body_err)?.vertices;
+        cols.push(p.iter().zip(base).map(|(a, b)| *a - *b).collect::<Vec<Vec3>>());
     }
     Ok((0..base.len()).map(|v| Mat3::from_cols(cols[0][v], cols[1][v], cols[2][v])).collect())
 }
@@ -155,7 +156,9 @@ pub fn generate(req: &Request) -> Result<Generated, GenerateError> {
             offsets.shape, mask.shape
         )));
     }
-    let (rest, shaped) = rest_body(model, req.shape)?;
+    let (shaped, posed_rest) = rest_body(model, req.shape)?;
+    let root = posed_rest.joints[0];
+    let rest: Vec<Vec3> = posed_rest.vertices.iter().map(|p| *p - root).collect();
     let graph_rest = graph.positions(&rest);
     let off: Vec<Vec3> = offsets.data.chunks_exact(3).map(|o| Vec3::new(o[0], o[1], o[2])).collect();
     let keep: Vec<bool> = mask.data.iter().map(|&m| m > 0.5).collect();
@@ -190,7 +193,7 @@ pub fn generate(req: &Request) -> Result<Generated, GenerateError> {
     let mut frames: Vec<(Vec<Vec3>, Vec3, Theta)> = Vec::new();
     if let Some((motion, count)) = &req.motion {
         let motion = human::load_motion(motion)?;
-        let skin = rest_skin(model, &shaped)?;
+        let skin = rest_skin(model, &shaped, &posed_rest.vertices)?;
         let mut zero = shaped.clone();
         for (k, &g) in used.iter().enumerate() {
             let v = graph.vertices[g] as usize;

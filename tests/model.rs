@@ -17,15 +17,7 @@ fn library() -> PathBuf {
     if let Some(p) = std::env::var_os(DYLIB_VAR).filter(|p| !p.is_empty()) {
         return PathBuf::from(p);
     }
-    let lib = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/lib");
-    let found = std::fs::read_dir(&lib).ok().into_iter().flatten().flatten().find_map(|py| {
-        let capi = py.path().join("site-packages/onnxruntime/capi");
-        std::fs::read_dir(capi)
-            .ok()?
-            .flatten()
-            .map(|f| f.path())
-            .find(|f| f.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("libonnxruntime.so.")))
-    });
+    let found = c3d::model::venv_library(&Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv"));
     found.unwrap_or_else(|| panic!("no ONNX Runtime: set {DYLIB_VAR} or run tools/test.sh, which installs the wheel"))
 }
 

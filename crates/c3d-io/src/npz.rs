@@ -216,15 +216,12 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("a.npz");
         let f = [1.5f32, -2.0, 3.25, 4.0, 5.0, 6.0];
-        write_npz(
-            &path,
-            &[
-                ("f", vec![2, 3], Values::F32(&f)),
-                ("i", vec![2], Values::I32(&[7, -8])),
-                ("m", vec![3], Values::U8(&[0, 1, 1])),
-            ],
-        )
-        .unwrap();
+        let arrays = [
+            ("f", vec![2, 3], Values::F32(&f)),
+            ("i", vec![2], Values::I32(&[7, -8])),
+            ("m", vec![3], Values::U8(&[0, 1, 1])),
+        ];
+        write_npz(&path, &arrays).unwrap();
         let mut npz = Npz::new(std::fs::File::open(&path).unwrap()).unwrap();
         assert_eq!(npz.f32("f").unwrap(), Array { shape: vec![2, 3], data: f.to_vec() });
         assert_eq!(npz.i64("i").unwrap().data, [7, -8]);
@@ -233,15 +230,7 @@ mod tests {
         // zip members carry no time of writing).
         std::thread::sleep(std::time::Duration::from_millis(2100));
         let again = dir.path().join("again.npz");
-        write_npz(
-            &again,
-            &[
-                ("f", vec![2, 3], Values::F32(&f)),
-                ("i", vec![2], Values::I32(&[7, -8])),
-                ("m", vec![3], Values::U8(&[0, 1, 1])),
-            ],
-        )
-        .unwrap();
+        write_npz(&again, &arrays).unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), std::fs::read(&again).unwrap());
         std::fs::remove_file(&again).unwrap();
         let bad = dir.path().join("b.npz");

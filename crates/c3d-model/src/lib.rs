@@ -83,6 +83,20 @@ pub fn library_path(given: Option<&Path>, var: Option<OsString>) -> Result<PathB
     Ok(path)
 }
 
+/// The onnxruntime wheel's library inside the Python venv at `venv` (as
+/// `tools/test.sh` makes it: `lib/python3*/site-packages/onnxruntime/capi/
+/// libonnxruntime.so.*`), if there is one.
+pub fn venv_library(venv: &Path) -> Option<PathBuf> {
+    std::fs::read_dir(venv.join("lib")).ok()?.flatten().find_map(|py| {
+        let capi = py.path().join("site-packages/onnxruntime/capi");
+        std::fs::read_dir(capi)
+            .ok()?
+            .flatten()
+            .map(|f| f.path())
+            .find(|f| f.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("libonnxruntime.so.")))
+    })
+}
+
 /// The process's one ONNX Runtime environment. ort loads the library once
 /// per process; a later call reuses it whatever path it is given.
 fn environment(library: &Path) -> Result<Environment, ModelError> {
