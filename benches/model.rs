@@ -1,0 +1,71 @@
+//! The learned garment model through `ort` on the CPU (issue 13): one
+//! garment's SVAE decoder run ((z, cvar) → offsets and mask on the 4,728
+//! graph vertices), the encoder's run, and the whole `c3d model generate`
+//! path for one static garment (open the model, decode, mask, Eq. 6
+//! smoothing, write the OBJ), with the committed `assets/models`.
+//!
+//!     cargo bench --bench model
+//!
+//! ONNX Runtime comes from `ORT_DYLIB_PATH`, else the wheel in `.venv`
+//! (`tools/test.sh` installs it).
+
+use std::path::{Path, PathBuf};
+
+use c3d::model::{Model, Tensor};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+fn library() -> PathBuf {
+    if let Some(p) = std::env::var_os("ORT_DYLIB_PATH").filter(|p| !p.is_empty()) {
+        return PathBuf::from(p);
+    }
+    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv");
+    c3d::model::venv_library(&venv)
+        .expect("the model bench needs ONNX Runtime: set ORT_DYLIB_PATH or run tools/test.sh")
+}
+
+fn model(c: &mut Criterion) {
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models");
+    let lib = library();
+    let (decoder, encoder) = (models.join("svae_decoder.onnx"), models.join("svae_encoder.onnx"));
+    let mut dec = Model::open(&decoder, Some(&lib)).unwrap();
+    let mut enc = Model::open(&encoder, Some(&lib)).unwrap();
+    let z = Tensor::new(vec![1, 128], (0..128).map(|k| ((k as f32) * 0.37).sin()).collect());
+    let cvar = Tensor::new(vec![1, 13], vec![0.5, -0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.5, 0.2]);
+    // The encoder's inputs: a decoded garment's offsets on a body at the origin.
+    let out = dec.run(&[("z", &z), ("cvar", &cvar)]).unwrap();
+    let offsets = out.iter().find(|(k, _)| k == "offsets").unwrap().1.clone();
+    let n = offsets.shape[1];
+    let body = Tensor::new(vec![1, n, 3], vec![0.0; n * 3]);
+
+    let mut group = c.benchmark_group("model");
+    group.sample_size(20);
+    group.bench_function("decoder", |b| b.iter(|| dec.run(&[("z", &z), ("cvar", &cvar)]).unwrap()));
+    group.bench_function("encoder", |b| {
+        b.iter(|| enc.run(&[("offsets", &offsets), ("body", &body), ("cvar", &cvar)]).unwrap())
+    });
+    // `generate` writes into a new folder: each run gets its own.
+    let out_dir = tempfile::tempdir().unwrap();
+    let mut runs = 0u64;
+    group.bench_function("generate_static", |b| {
+        b.iter(|| {
+            runs += 1;
+            let out = out_dir.path().join(runs.to_string());
+            let req = c3d::generate::Request {
+                model: &decoder,
+                library: Some(&lib),
+                gender: c3d::Gender::Female,
+                shape: &[0.5, -0.3],
+                tightness: [-0.5, 0.2],
+                code: c3d::generate::Code::Seed(3),
+                motion: None,
+                name: "Garment",
+                out: &out,
+            };
+            c3d::generate::generate(&req).unwrap()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, model);
+criterion_main!(benches);
