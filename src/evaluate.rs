@@ -100,35 +100,18 @@ pub fn evaluate(
     let mut dec = Model::open(decoder, library)?;
     let mut enc = Model::open(encoder, library)?;
     let still = crate::dataset::plan_of(dataset).map_err(|e| GenerateError::Input(e.to_string()))?.still;
-    let scratch = tempfile::tempdir().map_err(|e| c3d_io::Error::new(dataset, e))?;
-    let npz_path = scratch.path().join("rows.npz");
-    crate::dataset::export_training(dataset, &npz_path, usize::from(still))
+    let reg = crate::dataset::register_dataset(dataset, usize::from(still))
         .map_err(|e| GenerateError::Input(e.to_string()))?;
-    let file = std::fs::File::open(&npz_path).map_err(|e| c3d_io::Error::new(&npz_path, e))?;
-    let mut npz = c3d_io::npz::Npz::new(file).map_err(|e| c3d_io::Error::new(&npz_path, e))?;
-    let bad = |e: c3d_io::ErrorKind| GenerateError::File(c3d_io::Error::new(&npz_path, e));
-    let prefix = if still { "frame_" } else { "" };
-    let offsets = npz.f32(&format!("{prefix}offsets")).map_err(bad)?;
-    let mask = npz.i64(&format!("{prefix}mask")).map_err(bad)?;
-    let body = npz.f32(&format!("{prefix}body")).map_err(bad)?;
-    let row_of: Vec<usize> = if still {
-        npz.i64("frame_static").map_err(bad)?.data.iter().map(|&r| r as usize).collect()
+    let (rows, row_of): (&crate::dataset::Rows, Vec<usize>) = if still {
+        (&reg.frames, reg.frame_static.iter().map(|&r| r as usize).collect())
     } else {
-        (0..mask.shape[0]).collect()
+        (&reg.rows, (0..reg.rows.count).collect())
     };
-    let shape = npz.f32("shape").map_err(bad)?.data;
-    let gender = npz.i64("gender").map_err(bad)?.data;
-    let tightness = npz.f32("tightness").map_err(bad)?.data;
-    let split = npz.i64("split").map_err(bad)?.data;
-    let garment = npz.i64("garment").map_err(bad)?.data;
-    let faces: Vec<[u32; 3]> = npz
-        .i64("graph_faces")
-        .map_err(bad)?
-        .data
-        .chunks_exact(3)
-        .map(|f| [f[0], f[1], f[2]].map(|v| v as u32))
-        .collect();
-    let n = mask.shape.get(1).copied().unwrap_or(0);
+    let (offsets, mask, body) = (&rows.offsets, &rows.mask, &rows.body);
+    let (shape, gender, tightness, split, garment) =
+        (&reg.shape, &reg.gender, &reg.tightness, &reg.split, &reg.garment);
+    let faces = &reg.graph.faces;
+    let n = reg.graph.len();
     let test: Vec<usize> = (0..row_of.len()).filter(|&r| split[row_of[r]] == 1).collect();
     let (chosen, split_name) = if test.is_empty() { ((0..row_of.len()).collect(), "train") } else { (test, "test") };
     let v3 = |d: &[f32]| d.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>();
@@ -139,8 +122,8 @@ pub fn evaluate(
         cvar.push(gender[s] as f32);
         cvar.extend_from_slice(&tightness[s * 2..s * 2 + 2]);
         let cvar = Tensor::new(vec![1, 13], cvar);
-        let off = &offsets.data[r * n * 3..(r + 1) * n * 3];
-        let b = &body.data[r * n * 3..(r + 1) * n * 3];
+        let off = &offsets[r * n * 3..(r + 1) * n * 3];
+        let b = &body[r * n * 3..(r + 1) * n * 3];
         let coded = enc.run(&[
             ("offsets", &Tensor::new(vec![1, n, 3], off.to_vec())),
             ("body", &Tensor::new(vec![1, n, 3], b.to_vec())),
@@ -168,8 +151,8 @@ pub fn evaluate(
                 p_mask.len()
             )));
         }
-        let t_mask: Vec<bool> = mask.data[r * n..(r + 1) * n].iter().map(|&m| m != 0).collect();
-        let m = measure(&faces, &v3(b), (&v3(off), &t_mask), (&v3(&p_off), &p_mask), &mu, &logvar);
+        let t_mask: Vec<bool> = mask[r * n..(r + 1) * n].iter().map(|&m| m != 0).collect();
+        let m = measure(faces, &v3(b), (&v3(off), &t_mask), (&v3(&p_off), &p_mask), &mu, &logvar);
         per.push((garment[s] as usize, m));
     }
     let mut by_garment = BTreeMap::new();

@@ -47,12 +47,42 @@ fn tally(
     mean
 }
 
-#[derive(Default)]
-struct Rows {
-    offsets: Vec<f32>,
-    mask: Vec<u8>,
-    body: Vec<f32>,
-    count: usize,
+/// Registered rows: per row the graph's offsets (x, y, z per vertex), mask
+/// and body positions, flat.
+#[derive(Clone, Debug, Default)]
+pub struct Rows {
+    pub offsets: Vec<f32>,
+    pub mask: Vec<u8>,
+    pub body: Vec<f32>,
+    pub count: usize,
+}
+
+/// A dataset registered onto the body graph, in memory: what
+/// [`export_training`] writes, and what `c3d model eval` measures.
+pub struct Registered {
+    pub graph: BodyGraph,
+    /// One static row per garment of each sample.
+    pub rows: Rows,
+    /// Per static row: β (10), gender code, γ (2), garment code
+    /// ([`GARMENT_TYPES`]), split (1 = test), sample index, registration
+    /// error (mm).
+    pub shape: Vec<f32>,
+    pub gender: Vec<i32>,
+    pub tightness: Vec<f32>,
+    pub garment: Vec<i32>,
+    pub split: Vec<i32>,
+    pub sample: Vec<i32>,
+    pub error_mm: Vec<f32>,
+    /// The dynamic rows, and per row θ (72), its static row, its frame and
+    /// its registration error (mm).
+    pub frames: Rows,
+    pub frame_pose: Vec<f32>,
+    pub frame_static: Vec<i32>,
+    pub frame_index: Vec<i32>,
+    pub frame_error_mm: Vec<f32>,
+    /// The body models read, by gender code.
+    pub models: BTreeMap<u8, BodyModel>,
+    pub exported: Exported,
 }
 
 impl Rows {
@@ -73,10 +103,9 @@ fn at_root(model: &BodyModel, betas: &[f32], theta: &Theta, path: &Path) -> Resu
     Ok(posed.vertices.iter().map(|p| *p - r).collect())
 }
 
-/// Registers every garment of the dataset in `dir` and writes the arrays
-/// to `out` (see the module, and `c3d model export-data --help` for the
-/// arrays). `every` ≥ 1 picks the dynamic frames; 0 writes none.
-pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported, DatasetError> {
+/// Registers every garment of the dataset in `dir` (see the module).
+/// `every` ≥ 1 picks the dynamic frames; 0 registers none.
+pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetError> {
     let (rec, _) = report::read_record(dir)?;
     let mut models: BTreeMap<u8, BodyModel> = BTreeMap::new();
     let mut graph: Option<BodyGraph> = None;
@@ -150,15 +179,46 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
         }
         done.samples += 1;
     }
-    let g = graph.expect("a sample was read");
+    let graph = graph.expect("a sample was read");
+    for e in done.errors.values_mut().chain(done.frame_errors.values_mut()) {
+        *e = (e.0, e.1 / e.0 as f32, e.2 / e.0 as f32);
+    }
+    let exported =
+        Exported { static_rows: stat.count, dynamic_rows: dynamic.count, graph_vertices: graph.len(), ..done };
+    Ok(Registered {
+        graph,
+        rows: stat,
+        shape,
+        gender,
+        tightness,
+        garment,
+        split,
+        sample: sample_of,
+        error_mm,
+        frames: dynamic,
+        frame_pose,
+        frame_static,
+        frame_index,
+        frame_error_mm,
+        models,
+        exported,
+    })
+}
+
+/// Registers every garment of the dataset in `dir` and writes the arrays
+/// to `out` (see the module, and `c3d model export-data --help` for the
+/// arrays). `every` ≥ 1 picks the dynamic frames; 0 writes none.
+pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported, DatasetError> {
+    let r = register_dataset(dir, every)?;
+    let (g, stat, dynamic) = (&r.graph, &r.rows, &r.frames);
     let (n, s, d) = (g.len(), stat.count, dynamic.count);
     // The pooling hierarchy, on the first sample's body model at its mean
     // shape (segments are the model's parts; both genders share them).
-    let model = models.values().next().expect("a sample was read");
+    let model = r.models.values().next().expect("a sample was read");
     let mean = model
         .pose(&[], &c3d_core::motion::rest_pose(), Vec3::ZERO)
         .map_err(|e| DatasetError::Input(format!("the body model: {e}")))?;
-    let segment = c3d_model::pool::segments(model, &g, &mean.vertices, mean.joints[0]);
+    let segment = c3d_model::pool::segments(model, g, &mean.vertices, mean.joints[0]);
     let h = c3d_model::pool::hierarchy(&g.positions(&mean.vertices), &g.faces, &segment, POOL_LEVELS);
     let segment: Vec<i32> = segment.iter().map(|&x| x as i32).collect();
     let mut levels: Vec<(String, Vec<usize>, Vec<i32>)> = Vec::new();
@@ -189,26 +249,23 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
         ("offsets", vec![s, n, 3], F32(&stat.offsets)),
         ("mask", vec![s, n], U8(&stat.mask)),
         ("body", vec![s, n, 3], F32(&stat.body)),
-        ("shape", vec![s, 10], F32(&shape)),
-        ("gender", vec![s], I32(&gender)),
-        ("tightness", vec![s, 2], F32(&tightness)),
-        ("garment", vec![s], I32(&garment)),
-        ("split", vec![s], I32(&split)),
-        ("sample", vec![s], I32(&sample_of)),
-        ("registration_error_mm", vec![s], F32(&error_mm)),
+        ("shape", vec![s, 10], F32(&r.shape)),
+        ("gender", vec![s], I32(&r.gender)),
+        ("tightness", vec![s, 2], F32(&r.tightness)),
+        ("garment", vec![s], I32(&r.garment)),
+        ("split", vec![s], I32(&r.split)),
+        ("sample", vec![s], I32(&r.sample)),
+        ("registration_error_mm", vec![s], F32(&r.error_mm)),
         ("frame_offsets", vec![d, n, 3], F32(&dynamic.offsets)),
         ("frame_mask", vec![d, n], U8(&dynamic.mask)),
         ("frame_body", vec![d, n, 3], F32(&dynamic.body)),
-        ("frame_pose", vec![d, 72], F32(&frame_pose)),
-        ("frame_static", vec![d], I32(&frame_static)),
-        ("frame_index", vec![d], I32(&frame_index)),
-        ("frame_registration_error_mm", vec![d], F32(&frame_error_mm)),
+        ("frame_pose", vec![d, 72], F32(&r.frame_pose)),
+        ("frame_static", vec![d], I32(&r.frame_static)),
+        ("frame_index", vec![d], I32(&r.frame_index)),
+        ("frame_registration_error_mm", vec![d], F32(&r.frame_error_mm)),
         ("segment", vec![n], I32(&segment)),
     ];
     arrays.extend(levels.iter().map(|(name, shape, v)| (name.as_str(), shape.clone(), I32(v))));
     c3d_io::npz::write_npz(out, &arrays)?;
-    for e in done.errors.values_mut().chain(done.frame_errors.values_mut()) {
-        *e = (e.0, e.1 / e.0 as f32, e.2 / e.0 as f32);
-    }
-    Ok(Exported { static_rows: s, dynamic_rows: d, graph_vertices: n, ..done })
+    Ok(r.exported.clone())
 }
