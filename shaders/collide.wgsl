@@ -4,8 +4,9 @@
 // Strain limit (Provot 1995): each stretch edge longer than
 // (1 + max_stretch) × its rest length is shortened to it, both ends moving
 // by their share of the inverse mass; a vertex takes the mean of its
-// over-long edges' corrections (one Jacobi pass per substep, against its
-// neighbours' positions before it). Positions set the next velocities, so
+// over-long edges' corrections (a Jacobi pass against its neighbours'
+// positions before it: this is the last of Config::strain_limit_passes,
+// the others are limit.wgsl's). Positions set the next velocities, so
 // the limit removes the motion that stretched the edge, as Provot's does.
 // Body collision: the body moves within the frame, its vertices interpolated
 // between the frame's start and end. Each cloth vertex checks the candidate
@@ -346,30 +347,7 @@ fn self_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     return x + normal * min(gap - depth, 2.0 * p.layer_gap);
 }
 
-// Vertex i at x (its `work` position, inverse mass w) moved by the strain
-// limit.
-fn strain_limit(i: u32, x: vec3<f32>, w: f32) -> vec3<f32> {
-    if p.max_stretch <= 0.0 {
-        return x;
-    }
-    var sum = vec3<f32>(0.0);
-    var count = 0u;
-    for (var k = stretch_offsets[i]; k < stretch_offsets[i + 1u]; k++) {
-        let e = stretch_edges[k];
-        let other = work[e.x];
-        let longest = (1.0 + p.max_stretch) * bitcast<f32>(e.y);
-        let d = other.xyz - x;
-        let len = length(d);
-        if len > longest {
-            sum += d * ((len - longest) / len * w / (w + other.w));
-            count += 1u;
-        }
-    }
-    if count == 0u {
-        return x;
-    }
-    return x + sum / f32(count);
-}
+#import strain_limit
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {

@@ -438,9 +438,11 @@ fn gpu_and_cpu_kernels_agree() {
 /// The strain limit, kernel against twin: a sheet of a very soft test
 /// fabric (its springs barely act in one substep) whose vertices are
 /// scattered by up to ±12 mm on its 25 mm grid (edges up to twice their
-/// rest), one substep cut after collide. The GPU and the CPU twin agree
-/// within 1e-6 m, and the limit does its work: the longest edge, 2.0 ×
-/// its rest, comes out nearer 1.5 × than without the limit.
+/// rest), one substep cut after collide, with the default passes (limit.wgsl's
+/// and collide.wgsl's). The GPU and the CPU twin agree within 1e-6 m, and
+/// the limit does its work: the longest edge, 2.0 × its rest, comes out
+/// nearer 1.5 × than without the limit, and nearer with three passes than
+/// with one.
 #[test]
 fn strain_limit_kernel_matches_cpu_twin() {
     use c3d::sim::Stages;
@@ -456,8 +458,8 @@ fn strain_limit_kernel_matches_cpu_twin() {
         let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
         cloth.constraints.iter().map(|c| p[c.i as usize].distance(p[c.j as usize]) / c.rest).fold(0.0, f32::max)
     };
-    let step = |g: Option<&Gpu>, max_stretch: f32| {
-        let config = Config { substeps: 1, max_stretch, ..Default::default() };
+    let step = |g: Option<&Gpu>, max_stretch: f32, passes: u32| {
+        let config = Config { substeps: 1, max_stretch, strain_limit_passes: passes, ..Default::default() };
         let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
         let mut s = Solver::new(g, cloth, fabric.clone(), config, &[], 0);
         s.stages = Stages::Collide;
@@ -465,21 +467,27 @@ fn strain_limit_kernel_matches_cpu_twin() {
         s.step_frame(&[], &[]).unwrap();
         s.positions()
     };
-    let (on_gpu, on_cpu, unlimited) = (step(Some(gpu()), 0.5), step(None, 0.5), step(None, 0.0));
+    let passes = Config::default().strain_limit_passes;
+    assert_eq!(passes, 3);
+    let (on_gpu, on_cpu) = (step(Some(gpu()), 0.5, passes), step(None, 0.5, passes));
+    let (one_pass, unlimited) = (step(None, 0.5, 1), step(None, 0.0, passes));
     let worst = on_gpu.iter().zip(&on_cpu).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
-    let (before, with, without) = (longest(&scattered), longest(&on_cpu), longest(&unlimited));
-    eprintln!("strain limit: GPU vs CPU {worst:.2e} m; longest edge {before:.2} x rest, then {with:.2} (without the limit {without:.2})");
+    let (before, with, one, without) = (longest(&scattered), longest(&on_cpu), longest(&one_pass), longest(&unlimited));
+    eprintln!(
+        "strain limit: GPU vs CPU {worst:.2e} m; longest edge {before:.2} x rest, then {with:.2} ({one:.2} with one pass, {without:.2} without the limit)"
+    );
     assert!(worst < 1e-6, "{worst}");
     assert!(before > 1.9 && without > 1.6, "{before} {without}");
-    assert!(with < without - 0.1, "{with} against {without}");
+    assert!(with < one && one < without - 0.1, "{with}, {one} against {without}");
 }
 
 /// The strain limit, analytically: an equilateral triangle of free
 /// vertices, scaled to 3 × its rest about its centre, in a fabric too soft
 /// for its springs to matter and without gravity. Each vertex moves by half
 /// of each edge's excess over 1.5 × rest, averaged over its two edges, so
-/// the triangle stays equilateral and its side after one substep is
-/// 3 − ¾ × (3 − 1.5) = 1.875 × rest, on the GPU and the CPU twin alike.
+/// the triangle stays equilateral and each Jacobi pass takes its side s to
+/// s − ¾ × (s − 1.5): 1.875 × rest after one pass, 1.5234375 × after the
+/// default three, on the GPU and the CPU twin alike.
 #[test]
 fn strain_limit_shortens_a_stretched_triangle_as_jacobi_says() {
     let rest = 0.02f32;
@@ -492,16 +500,24 @@ fn strain_limit_shortens_a_stretched_triangle_as_jacobi_says() {
     // (At one substep per frame, h²·k/m is 0.1 for a stretch of 1e-3 N/m on
     // this 2 cm triangle.)
     let fabric = soft(1e-7, 0.0);
-    for g in [Some(gpu()), None] {
-        let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
-        let config = Config { substeps: 1, gravity: Vec3::ZERO, max_stretch: 0.5, ..Default::default() };
-        let mut s = Solver::new(g, cloth, fabric.clone(), config, &[], 0);
-        s.set_positions(&stretched);
-        s.step_frame(&[], &[]).unwrap();
-        let p = s.positions();
-        for (i, j) in [(0, 1), (1, 2), (2, 0)] {
-            let side = p[i].distance(p[j]) / rest;
-            assert!((side - 1.875).abs() < 1e-4, "{:?}: side {side} x rest", g.is_some());
+    for (passes, want) in [(1, 1.875f32), (3, 1.5234375)] {
+        for g in [Some(gpu()), None] {
+            let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
+            let config = Config {
+                substeps: 1,
+                gravity: Vec3::ZERO,
+                max_stretch: 0.5,
+                strain_limit_passes: passes,
+                ..Default::default()
+            };
+            let mut s = Solver::new(g, cloth, fabric.clone(), config, &[], 0);
+            s.set_positions(&stretched);
+            s.step_frame(&[], &[]).unwrap();
+            let p = s.positions();
+            for (i, j) in [(0, 1), (1, 2), (2, 0)] {
+                let side = p[i].distance(p[j]) / rest;
+                assert!((side - want).abs() < 1e-4, "{passes} passes, {:?}: side {side} x rest", g.is_some());
+            }
         }
     }
 }

@@ -19,6 +19,7 @@ pub struct Shader {
 pub const SHARED: &[(&str, &str)] = &[
     ("step_params", include_str!("../../../shaders/shared/step_params.wgsl")),
     ("attach", include_str!("../../../shaders/shared/attach.wgsl")),
+    ("strain_limit", include_str!("../../../shaders/shared/strain_limit.wgsl")),
 ];
 
 impl Shader {
@@ -61,13 +62,15 @@ pub const INTEGRATE: Shader = shader!("integrate.wgsl");
 pub const PREDICT: Shader = shader!("predict.wgsl");
 /// Solver substep stage 2: springs and bending hinges by implicit Euler and PCG.
 pub const IMPLICIT: Shader = shader!("implicit.wgsl");
+/// Solver substep stage 3a: the strain limit's extra Jacobi passes.
+pub const LIMIT: Shader = shader!("limit.wgsl");
 /// Solver substep stage 3: soft pins, then body and cloth contact.
 pub const COLLIDE: Shader = shader!("collide.wgsl");
 /// End of a frame: velocities and damping.
 pub const FINALIZE: Shader = shader!("finalize.wgsl");
 
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
-pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, IMPLICIT, COLLIDE, FINALIZE];
+pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, IMPLICIT, LIMIT, COLLIDE, FINALIZE];
 
 #[cfg(test)]
 mod tests {

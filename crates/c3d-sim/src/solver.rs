@@ -162,14 +162,21 @@ pub struct Config {
     pub cg_tolerance: f32,
     /// The strain limit (Provot 1995): at the end of every substep, before
     /// contact, a stretch edge longer than (1 + this) × its rest length is
-    /// shortened to it, its ends moved by their inverse masses (one Jacobi
-    /// pass, each vertex averaging its over-long edges' corrections). 0 turns
+    /// shortened to it, its ends moved by their inverse masses (Jacobi
+    /// passes, each vertex averaging its over-long edges' corrections;
+    /// `strain_limit_passes` of them). 0 turns
     /// it off. The springs alone let a loose silk leg, flung at 3 m/s round a
     /// running knee, stretch one vertex's edges to 4.5 × their rest, which
     /// then cut 13 mm deep across the leg; real CLOTH3D garments' p99.9
     /// strain is 26–34 % (formats.md), so 50 % leaves the cloth's own
     /// stretch alone and bounds only such events.
     pub max_stretch: f32,
+    /// Jacobi passes of the strain limit per substep (the last one in
+    /// collide.wgsl, the others in limit.wgsl; at least 1). With one, a
+    /// silk sleeve's hem that a running arm shoved 8 mm a substep reached
+    /// 5.3 × its rest length for a frame (the t-shirt on `run` in
+    /// `every_garment_type_on_five_motions_at_the_defaults`); with three, 1.9 ×.
+    pub strain_limit_passes: u32,
 }
 
 impl Default for Config {
@@ -184,6 +191,7 @@ impl Default for Config {
             cg_iterations: 8,
             cg_tolerance: 1e-2,
             max_stretch: 0.5,
+            strain_limit_passes: 3,
         }
     }
 }
@@ -303,7 +311,10 @@ struct GpuState {
     edge_normals: wgpu::Buffer,
     params: wgpu::Buffer,
     predict: (wgpu::ComputePipeline, wgpu::BindGroup),
-    collide: (wgpu::ComputePipeline, wgpu::BindGroup),
+    /// limit.wgsl, from `work` into `limited` and back; collide.wgsl,
+    /// reading `work` or (after an odd number of limit passes) `limited`.
+    limit: (wgpu::ComputePipeline, Vec<wgpu::BindGroup>),
+    collide: (wgpu::ComputePipeline, Vec<wgpu::BindGroup>),
     finalize: (wgpu::ComputePipeline, wgpu::BindGroup),
     /// implicit.wgsl's entry points, in order: init, product, update; each
     /// with the bind groups of even and odd iterations (the two direction
@@ -325,6 +336,8 @@ struct CpuState {
     self_candidates: Vec<[u32; 4]>,
     vertex_normals: Vec<Vec4>,
     edge_normals: Vec<Vec4>,
+    /// The strain limit's other buffer (`work` and it alternate).
+    limited: Vec<Vec4>,
     cg: cpu::implicit::CgState,
 }
 
@@ -520,6 +533,7 @@ impl<'g> Solver<'g> {
                 self_candidates: vec![[NONE; 4]; n],
                 vertex_normals: vec![Vec4::ZERO; 2 * body_vertices],
                 edge_normals: vec![Vec4::ZERO; 6 * tris.len()],
+                limited: pos.clone(),
                 cg: cpu::implicit::CgState::new(n, cloth.springs.len(), cloth.hinges.len(), config.cg_iterations),
             })),
             Some(gpu) => Exec::Gpu(
@@ -623,29 +637,47 @@ impl<'g> Solver<'g> {
         );
         let stretch_offsets = init("stretch offsets", bytemuck::cast_slice(&cloth.stretch_offsets));
         let stretch_edges = init("stretch edges", bytemuck::cast_slice(&cloth.stretch_edges));
-        let collide = pipeline(
+        let limited = init("limited", bytemuck::cast_slice(pos));
+        let limit = pipeline_at(
             gpu,
-            shaders::COLLIDE,
+            shaders::LIMIT,
+            "main",
             &[(&params, ps)],
             &[
-                (&work, true),
-                (&pos_b, false),
-                (&prev_b, true),
-                (&body_from, true),
-                (&body_to, true),
-                (&tris_b, true),
-                (&candidates, true),
-                (&body_now, true),
-                (&faces_b, true),
-                (&layer_candidates, true),
-                (&goal, true),
-                (&attach, true),
-                (&self_candidates, true),
-                (&vertex_normals, true),
-                (&edge_normals, true),
-                (&stretch_offsets, true),
-                (&stretch_edges, true),
+                &[(&work, true), (&limited, false), (&stretch_offsets, true), (&stretch_edges, true)],
+                &[(&limited, true), (&work, false), (&stretch_offsets, true), (&stretch_edges, true)],
             ],
+        );
+        // The same bindings reading `work` or `limited`.
+        macro_rules! collide_set {
+            ($input:expr) => {
+                [
+                    ($input, true),
+                    (&pos_b, false),
+                    (&prev_b, true),
+                    (&body_from, true),
+                    (&body_to, true),
+                    (&tris_b, true),
+                    (&candidates, true),
+                    (&body_now, true),
+                    (&faces_b, true),
+                    (&layer_candidates, true),
+                    (&goal, true),
+                    (&attach, true),
+                    (&self_candidates, true),
+                    (&vertex_normals, true),
+                    (&edge_normals, true),
+                    (&stretch_offsets, true),
+                    (&stretch_edges, true),
+                ]
+            };
+        }
+        let collide = pipeline_at(
+            gpu,
+            shaders::COLLIDE,
+            "main",
+            &[(&params, ps)],
+            &[&collide_set!(&work), &collide_set!(&limited)],
         );
         let finalize =
             pipeline(gpu, shaders::FINALIZE, &[(&params, ps)], &[(&pos_b, true), (&prev_b, true), (&vel_b, false)]);
@@ -725,6 +757,7 @@ impl<'g> Solver<'g> {
             edge_normals,
             params,
             predict,
+            limit,
             collide,
             finalize,
             implicit,
@@ -1116,6 +1149,7 @@ impl<'g> Solver<'g> {
         self.prox_seconds += t_prox.elapsed().as_secs_f64();
         let to4 = |v: &[Vec3]| v.iter().map(|p| p.extend(0.0)).collect::<Vec<Vec4>>();
         let substeps = self.config.substeps;
+        let extra_limits = self.config.strain_limit_passes.max(1) as usize - 1;
         let groups = (self.pos.len() as u32).div_ceil(WG);
         let cg_groups = (self.pos.len() as u32).div_ceil(cpu::implicit::WG as u32);
         let cg_params: Vec<CgParams> = (0..self.config.cg_iterations.max(1))
@@ -1173,6 +1207,14 @@ impl<'g> Solver<'g> {
                         self.pos.clone_from(&s.work);
                         continue;
                     }
+                    let stretch = cpu::solver::StretchEdges {
+                        offsets: &self.cloth.stretch_offsets,
+                        edges: &self.cloth.stretch_edges,
+                    };
+                    for _ in 0..extra_limits {
+                        cpu::solver::limit(p, &s.work, &mut s.limited, &stretch);
+                        std::mem::swap(&mut s.work, &mut s.limited);
+                    }
                     cpu::solver::collide(
                         p,
                         &s.work,
@@ -1189,10 +1231,7 @@ impl<'g> Solver<'g> {
                         &self.attach,
                         &s.self_candidates,
                         &cpu::solver::BodyNormals { vertex: &s.vertex_normals, edge: &s.edge_normals },
-                        &cpu::solver::StretchEdges {
-                            offsets: &self.cloth.stretch_offsets,
-                            edges: &self.cloth.stretch_edges,
-                        },
+                        &stretch,
                     );
                 }
                 if let Some(p) = all_params.last().filter(|_| self.stages == Stages::All) {
@@ -1246,8 +1285,13 @@ impl<'g> Solver<'g> {
                         pass.set_bind_group(0, &s.predict.1, &[off]);
                         pass.dispatch_workgroups(predict_groups, 1, 1);
                         Self::encode_solve(&mut pass, s, off, cg_groups, cg_params.len());
+                        for k in 0..extra_limits {
+                            pass.set_pipeline(&s.limit.0);
+                            pass.set_bind_group(0, &s.limit.1[k % 2], &[off]);
+                            pass.dispatch_workgroups(groups, 1, 1);
+                        }
                         pass.set_pipeline(&s.collide.0);
-                        pass.set_bind_group(0, &s.collide.1, &[off]);
+                        pass.set_bind_group(0, &s.collide.1[extra_limits % 2], &[off]);
                         pass.dispatch_workgroups(groups, 1, 1);
                     }
                     if substeps > 0 && stages == Stages::All {

@@ -123,6 +123,15 @@ pub fn collide(
     });
 }
 
+/// limit.wgsl: one Jacobi pass of the strain limit over every vertex, from
+/// `work` into `out`.
+pub fn limit(p: &StepParams, work: &[Vec4], out: &mut [Vec4], stretch: &StretchEdges) {
+    out.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, o)| {
+        let a = work[i];
+        *o = if a.w == 0.0 { a } else { strain_limit(p, i, a.xyz(), a.w, work, stretch).extend(a.w) };
+    });
+}
+
 /// The cloth's stretch edges by vertex, for the strain limit: bindings 16
 /// and 17 of collide.wgsl ([`crate::cloth::Cloth::stretch_offsets`]).
 pub struct StretchEdges<'a> {
@@ -131,7 +140,7 @@ pub struct StretchEdges<'a> {
     pub edges: &'a [[u32; 2]],
 }
 
-/// `strain_limit` in collide.wgsl: vertex i at x (inverse mass w) moved by
+/// `strain_limit` in shaders/shared/strain_limit.wgsl: vertex i at x (inverse mass w) moved by
 /// the mean correction of its stretch edges longer than (1 + max_stretch) ×
 /// rest, against the other ends' `work` positions.
 pub fn strain_limit(p: &StepParams, i: usize, x: Vec3, w: f32, work: &[Vec4], stretch: &StretchEdges) -> Vec3 {
