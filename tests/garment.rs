@@ -622,7 +622,7 @@ fn sampled_rest_garments_are_outside_their_body() {
 /// no garment's max strain reaches 100 %. 20 simulations: about 15 minutes
 /// on 2 cores.
 #[test]
-#[ignore = "fails today (e374ea5): walk, turn and dance pass; on run and jump the skirt, top and dress reach 286-718 % max strain, the jump t-shirt 194 % and 5.4 mm deep, the jump jumpsuit 5.9 mm (issue 11's note); 18 min"]
+#[ignore = "fails today (2fdfa8c): 8 of 30; max strain 106-447 % on run (trousers, skirt, top, dress) and jump (t-shirt, top), 5.1-5.9 mm deep for the jump t-shirt and jumpsuit and the turn t-shirt; walk and dance pass (at 2bd7df2, with one strain-limit pass: 7 of 30, the run t-shirt 429 % and 6.4 mm); 25 min"]
 fn every_garment_type_on_five_motions_at_the_defaults() {
     use c3d::garment::outfit::{sample, Whole};
     use c3d::garment::Kind;
