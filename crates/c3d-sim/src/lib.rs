@@ -7,7 +7,8 @@
 //! its bindings in the WGSL `@binding` order, so the two read side by side.
 //!
 //! The solver (`solver.rs`): predict, the springs by implicit Euler solved
-//! with preconditioned conjugate gradients (springs and bending hinges), contact, finalize.
+//! with preconditioned conjugate gradients (springs and bending hinges),
+//! the strain limit, contact, finalize.
 
 pub mod cloth;
 pub mod cpu;

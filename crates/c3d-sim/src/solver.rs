@@ -4,8 +4,9 @@
 //! and CPU twin): predict (which first finalizes the previous substep's
 //! velocities) → the springs by one linearised implicit Euler step solved
 //! with block-Jacobi preconditioned conjugate gradients (shaders/implicit.wgsl)
-//! (stretch, sewing and bending hinges) → the strain limit, soft pins, and body
-//! and cloth contact; a frame ends with
+//! (stretch, sewing and bending hinges) → the strain limit's first Jacobi
+//! passes (shaders/limit.wgsl) → its last pass, soft pins, and body and
+//! cloth contact (shaders/collide.wgsl); a frame ends with
 //! finalize. The CPU prepares data once per frame only (body positions at the
 //! frame's start and end, and each cloth vertex's candidate triangles);
 //! every substep of a frame is encoded into one GPU submission.
