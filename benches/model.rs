@@ -15,11 +15,8 @@ use c3d::model::{Model, Tensor};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 fn library() -> PathBuf {
-    if let Some(p) = std::env::var_os("ORT_DYLIB_PATH").filter(|p| !p.is_empty()) {
-        return PathBuf::from(p);
-    }
     let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv");
-    c3d::model::venv_library(&venv)
+    c3d::model::env_or_venv_library(&venv)
         .expect("the model bench needs ONNX Runtime: set ORT_DYLIB_PATH or run tools/test.sh")
 }
 

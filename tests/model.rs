@@ -14,10 +14,7 @@ fn data(name: &str) -> PathBuf {
 /// ONNX Runtime's library: `ORT_DYLIB_PATH`, else the onnxruntime wheel in
 /// the test venv that `tools/test.sh` makes.
 fn library() -> PathBuf {
-    if let Some(p) = std::env::var_os(DYLIB_VAR).filter(|p| !p.is_empty()) {
-        return PathBuf::from(p);
-    }
-    let found = c3d::model::venv_library(&Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv"));
+    let found = c3d::model::env_or_venv_library(&Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv"));
     found.unwrap_or_else(|| panic!("no ONNX Runtime: set {DYLIB_VAR} or run tools/test.sh, which installs the wheel"))
 }
 

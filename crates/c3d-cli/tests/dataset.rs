@@ -557,9 +557,6 @@ fn static_samples_hold_the_rest_pose() {
 /// ONNX Runtime's library: `ORT_DYLIB_PATH`, else the onnxruntime wheel in
 /// the venv that `tools/test.sh` makes.
 fn ort_library() -> PathBuf {
-    if let Some(p) = std::env::var_os("ORT_DYLIB_PATH").filter(|p| !p.is_empty()) {
-        return PathBuf::from(p);
-    }
-    c3d::model::venv_library(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv"))
+    c3d::model::env_or_venv_library(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv"))
         .expect("no ONNX Runtime: set ORT_DYLIB_PATH or run tools/test.sh")
 }

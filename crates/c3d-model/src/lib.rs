@@ -97,6 +97,15 @@ pub fn venv_library(venv: &Path) -> Option<PathBuf> {
     })
 }
 
+/// ONNX Runtime's library for the tests and benches: [`DYLIB_VAR`]'s, else
+/// the onnxruntime wheel in the venv at `venv` ([`venv_library`]).
+pub fn env_or_venv_library(venv: &Path) -> Option<PathBuf> {
+    match std::env::var_os(DYLIB_VAR).filter(|p| !p.is_empty()) {
+        Some(p) => Some(PathBuf::from(p)),
+        None => venv_library(venv),
+    }
+}
+
 /// The process's one ONNX Runtime environment. ort loads the library once
 /// per process; a later call reuses it whatever path it is given.
 fn environment(library: &Path) -> Result<Environment, ModelError> {
