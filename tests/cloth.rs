@@ -1068,3 +1068,96 @@ fn cantilever_droops_as_peirce_says() {
         assert!((c_sim - c).abs() <= 0.2 * c, "{name}: bending length {c_sim} m against {c} m");
     }
 }
+
+/// A closed cylinder of radius `r` along x from −`half` to `half`, axis
+/// through `c`: `segments` around, `rings` along, capped by fans.
+fn bar(c: Vec3, r: f32, half: f32, rings: u32, segments: u32) -> TriMesh {
+    let mut m = TriMesh::default();
+    for i in 0..rings {
+        let x = -half + 2.0 * half * i as f32 / (rings - 1) as f32;
+        for j in 0..segments {
+            let a = std::f32::consts::TAU * j as f32 / segments as f32;
+            m.positions.push(c + Vec3::new(x, r * a.cos(), r * a.sin()));
+        }
+    }
+    let (ends, s) = (m.positions.len() as u32, segments);
+    m.positions.extend([c - Vec3::X * half, c + Vec3::X * half]);
+    for i in 0..rings - 1 {
+        for j in 0..s {
+            let (a, b) = (i * s + j, i * s + (j + 1) % s);
+            m.faces.extend([[a, b, b + s], [a, b + s, a + s]]);
+        }
+    }
+    let last = (rings - 1) * s;
+    for j in 0..s {
+        m.faces.push([ends, (j + 1) % s, j]);
+        m.faces.push([ends + 1, last + j, last + (j + 1) % s]);
+    }
+    m
+}
+
+/// A towel over a bar: a strip 4 cm × 1.2 m of a soft test fabric hung
+/// over a horizontal bar (radius 5 cm), both halves free, no friction, at
+/// the defaults (on the CPU twin, as the hanging strip; the kernels' test
+/// ties it to the GPU). At rest the tension at the bar's top is the weight of one
+/// half below it, so the strip's axial strain there is ρ·g·Δz/Y, Δz the
+/// height from the top down to its ends. The lattice has no edge along the
+/// strip: its edges at 30° to it stretch by cos²30° − ν·sin²30° = 2/3 of
+/// the axial strain (ν = 1/3 for an equilateral spring lattice). The
+/// largest edge strain lies within 25 % of that, and no vertex ends inside
+/// the bar. It is 17 % over (2.256 % against 1.925 %): each substep the
+/// implicit solve takes up part of the tension by moving the vertices on
+/// the bar into it, which contact then undoes, so the strip beside the bar
+/// never takes that share. Holding those vertices along the bar's normal
+/// in the solve (Baraff & Witkin's filter) gave 1.964 % against 1.958 %,
+/// but on moving bodies it was worse (ARCHITECTURE.md, "Tried before").
+#[test]
+fn a_towel_over_a_bar_is_stretched_by_the_weight_it_holds() {
+    let (centre, radius) = (Vec3::new(0.0, 0.0, 1.0), 0.05);
+    let rod = bar(centre, radius, 0.1, 9, 48);
+    let (length, width) = (1.2f32, 0.04f32);
+    let mesh = lattice(width, length, 0.01, 0.0);
+    // Laid over the bar 3 mm off it: arclength s from the strip's middle
+    // follows the circle over the top, then hangs straight down (an
+    // isometry of the flat strip, so it starts unstretched).
+    let r = radius + 0.003;
+    let quarter = std::f32::consts::FRAC_PI_2 * r;
+    let laid: Vec<Vec3> = mesh
+        .positions
+        .iter()
+        .map(|p| {
+            let s = -p.z - 0.5 * length;
+            let side = s.signum();
+            let along = if s.abs() <= quarter {
+                let a = s / r;
+                Vec3::new(0.0, r * a.sin(), r * a.cos())
+            } else {
+                Vec3::new(0.0, side * r, -(s.abs() - quarter))
+            };
+            centre + along + Vec3::X * p.x
+        })
+        .collect();
+    let fabric = soft(40.0, 5.0);
+    let cloth = Cloth::new(&mesh, &fabric, &ClothSpec::default()).unwrap();
+    let mut s = Solver::new(None, cloth.clone(), fabric.clone(), Config::default(), &rod.faces, rod.positions.len());
+    s.set_positions(&laid);
+    for _ in 0..60 {
+        s.step_frame(&rod.positions, &rod.positions).unwrap();
+    }
+    let p = s.positions();
+    let top = p.iter().map(|x| x.z).fold(f32::MIN, f32::max);
+    let ends = p.iter().map(|x| x.z).fold(f32::MAX, f32::min);
+    let theory = 2.0 / 3.0 * fabric.density * 9.81 * (top - ends) / fabric.stretch;
+    let strain =
+        cloth.constraints.iter().map(|c| p[c.i as usize].distance(p[c.j as usize]) / c.rest - 1.0).fold(0.0, f32::max);
+    let inside = p.iter().filter(|x| Vec3::new(0.0, x.y, x.z - centre.z).length() < radius && x.x.abs() < 0.1).count();
+    eprintln!(
+        "max edge strain {:.3} % (theory {:.3} %), {inside} vertices inside the bar, KE {:.1e}",
+        strain * 100.0,
+        theory * 100.0,
+        s.quality().kinetic_energy
+    );
+    assert!(top > centre.z + radius && ends < centre.z - 0.4, "the strip hangs over the bar: {top}, {ends}");
+    assert!((strain - theory).abs() <= 0.25 * theory, "max strain {strain} against {theory}");
+    assert_eq!(inside, 0);
+}
