@@ -619,8 +619,9 @@ fn sampled_rest_garments_are_outside_their_body() {
 /// dataset's acceptance, issue 12) on `walk`, `run`, `jump`, `turn` and `dance`, 60
 /// recorded frames after the pose transition. By the independent measure
 /// (winding number of the whole body) no vertex is deeper than 5 mm, and
-/// no garment's max strain reaches 100 %. 20 simulations: about 15 minutes
-/// on 2 cores.
+/// no garment's max strain reaches 100 %. 20 simulations: about 25 minutes
+/// on 2 cores. `tools/quality/five_motions.sh OUT` runs the same 20 through
+/// the CLI, each a sample to look at and replay.
 #[test]
 #[ignore = "fails today (2fdfa8c): 8 of 30; max strain 106-447 % on run (trousers, skirt, top, dress) and jump (t-shirt, top), 5.1-5.9 mm deep for the jump t-shirt and jumpsuit and the turn t-shirt; walk and dance pass (at 2bd7df2, with one strain-limit pass: 7 of 30, the run t-shirt 429 % and 6.4 mm); 25 min"]
 fn every_garment_type_on_five_motions_at_the_defaults() {
