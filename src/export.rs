@@ -27,6 +27,10 @@ pub struct SampleInfo {
     pub poses: Vec<Theta>,
     pub trans: Vec<Vec3>,
     pub outfit: Vec<(String, MatValue)>,
+    /// The kit's camera location, where info.mat has one.
+    pub cam_loc: Option<Vec3>,
+    /// info.mat's `lights` struct, where it has one.
+    pub lights: Option<MatValue>,
 }
 
 /// Reads `<sample>/info.mat`; a missing or misshapen value is an error
@@ -61,6 +65,11 @@ pub fn read_info(sample: &Path) -> Result<SampleInfo, DatasetError> {
             .collect(),
         trans: trans.chunks_exact(3).map(|r| Vec3::new(r[0] as f32, r[1] as f32, r[2] as f32)).collect(),
         outfit: outfit.clone(),
+        cam_loc: get("camLoc")
+            .and_then(MatValue::numbers)
+            .filter(|(_, c)| c.len() == 3 && c.iter().all(|x| x.is_finite()))
+            .map(|(_, c)| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32)),
+        lights: get("lights").cloned(),
         path: mat_path,
     })
 }
@@ -79,37 +88,67 @@ pub fn read_cache(sample: &Path, name: &str, points: usize, frames: usize) -> Re
     Ok(cache)
 }
 
+/// The body on every frame of `info`, in world coordinates: posed with
+/// `model`, its rest root joint subtracted, the frame's root added, then
+/// turned by zrot (formats.md).
+pub fn body_frames(info: &SampleInfo, model: &BodyModel) -> Result<Vec<Vec<Vec3>>, DatasetError> {
+    let rz = Mat3::from_rotation_z(info.zrot);
+    let mut body = Vec::with_capacity(info.poses.len());
+    for (f, theta) in info.poses.iter().enumerate() {
+        let posed = model.pose(&info.shape, theta, Vec3::ZERO).map_err(|e| bad(&info.path, e.to_string()))?;
+        let r0 = posed.joints[0];
+        body.push(posed.vertices.iter().map(|p| rz * (*p - r0 + info.trans[f])).collect::<Vec<Vec3>>());
+    }
+    Ok(body)
+}
+
+/// One garment of a sample: its rest OBJ, its struct in info.mat, and its
+/// PC16's frames in world coordinates.
+pub struct GarmentFrames {
+    pub name: String,
+    pub mesh: c3d_core::TriMesh,
+    pub info: MatValue,
+    pub world: Vec<Vec<Vec3>>,
+}
+
+/// Every garment of `info`'s outfit, read from `sample`, in world
+/// coordinates: Rz(zrot) · (pc16[f] + trans[:, f]).
+pub fn garment_frames(sample: &Path, info: &SampleInfo) -> Result<Vec<GarmentFrames>, DatasetError> {
+    let rz = Mat3::from_rotation_z(info.zrot);
+    let mut garments = Vec::new();
+    for (name, g) in &info.outfit {
+        let mesh = c3d_io::read_obj(sample.join(format!("{name}.obj")))?;
+        let cache = read_cache(sample, name, mesh.positions.len(), info.poses.len())?;
+        let world =
+            cache.frames().enumerate().map(|(f, p)| p.iter().map(|q| rz * (*q + info.trans[f])).collect()).collect();
+        garments.push(GarmentFrames { name: name.clone(), mesh, info: g.clone(), world });
+    }
+    Ok(garments)
+}
+
+/// A garment's plain colour in info.mat (`texture.data`), if it has one.
+pub fn texture_colour(g: &MatValue) -> Option<[f32; 3]> {
+    match g.field("texture").and_then(|t| t.field("data")) {
+        Some(MatValue::Double { data, .. }) if data.len() == 3 => {
+            Some([data[0] as f32, data[1] as f32, data[2] as f32])
+        }
+        _ => None,
+    }
+}
+
 /// Writes `sample`'s body and garments, animated, to `out`. `model`
 /// replaces the open body of the sample's gender (for SMPL data).
 pub fn gltf(sample: &Path, out: &Path, model: Option<&BodyModel>) -> Result<(usize, usize), DatasetError> {
     let info = read_info(sample)?;
-    let (mat_path, frames, gender) = (&info.path, info.poses.len(), info.gender);
-    let rz = Mat3::from_rotation_z(info.zrot);
-    let root = |f: usize| info.trans[f];
-    let model = model.unwrap_or_else(|| c3d_io::default_model(gender));
-    let mut body = Vec::with_capacity(frames);
-    for (f, theta) in info.poses.iter().enumerate() {
-        let posed = model.pose(&info.shape, theta, Vec3::ZERO).map_err(|e| bad(mat_path, e.to_string()))?;
-        let r0 = posed.joints[0];
-        body.push(posed.vertices.iter().map(|p| rz * (*p - r0 + root(f))).collect::<Vec<Vec3>>());
-    }
-    let mut garments = Vec::new();
-    for (name, g) in &info.outfit {
-        let mesh = c3d_io::read_obj(sample.join(format!("{name}.obj")))?;
-        let cache = read_cache(sample, name, mesh.positions.len(), frames)?;
-        let world: Vec<Vec<Vec3>> =
-            cache.frames().enumerate().map(|(f, p)| p.iter().map(|q| rz * (*q + root(f))).collect()).collect();
-        let colour = match g.field("texture").and_then(|t| t.field("data")) {
-            Some(MatValue::Double { data, .. }) if data.len() == 3 => [data[0] as f32, data[1] as f32, data[2] as f32],
-            _ => crate::outfit::PALETTE[0],
-        };
-        garments.push((name.clone(), mesh.faces, world, colour));
-    }
+    let model = model.unwrap_or_else(|| c3d_io::default_model(info.gender));
+    let body = body_frames(&info, model)?;
+    let garments = garment_frames(sample, &info)?;
     let mut meshes =
         vec![c3d_io::glb::Animated { name: "Body", faces: &model.faces, frames: &body, colour: [0.6, 0.6, 0.6] }];
-    for (name, faces, world, colour) in &garments {
-        meshes.push(c3d_io::glb::Animated { name, faces, frames: world, colour: *colour });
+    for g in &garments {
+        let colour = texture_colour(&g.info).unwrap_or(crate::outfit::PALETTE[0]);
+        meshes.push(c3d_io::glb::Animated { name: &g.name, faces: &g.mesh.faces, frames: &g.world, colour });
     }
     c3d_io::glb::write_glb(out, &meshes, FPS)?;
-    Ok((meshes.len(), frames))
+    Ok((meshes.len(), info.poses.len()))
 }

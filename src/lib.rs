@@ -14,7 +14,8 @@
 //! [`outfit`] (garments on a body), [`simulate`] (one simulation),
 //! [`dataset`] (many, in CLOTH3D's layout), [`generate`] (a garment from
 //! the trained SVAE decoder, no simulation), [`evaluate`] (Tab. 3 on a
-//! dataset's held-out split).
+//! dataset's held-out split), [`render`] (a sample's videos and maps from
+//! its camera, on wgpu).
 
 pub use c3d_core::*;
 
@@ -30,5 +31,6 @@ pub mod export;
 pub mod generate;
 pub mod human;
 pub mod outfit;
+pub mod render;
 pub mod simulate;
 pub mod standin;

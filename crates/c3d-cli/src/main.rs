@@ -10,6 +10,7 @@ mod human;
 mod model;
 mod outfit;
 mod pc16;
+mod render;
 mod simulate;
 
 use std::io::{self, Write};
@@ -81,6 +82,8 @@ enum Command {
     /// Export a sample for other tools.
     #[command(subcommand)]
     Export(dataset::ExportCmd),
+    /// Render a sample from its camera: RGB and segmentation videos, depth, normal and velocity maps.
+    Render(render::RenderArgs),
     /// List, show and export motions.
     #[command(subcommand)]
     Motion(human::MotionCmd),
@@ -120,6 +123,7 @@ fn run(cli: Cli, out: &mut dyn Write) -> anyhow::Result<Outcome> {
         Command::Outfit(cmd) => outfit::run(cmd, out),
         Command::Dataset(cmd) => dataset::run(cmd, out),
         Command::Export(cmd) => dataset::export(cmd, out),
+        Command::Render(args) => render::run(args, out),
         Command::Device { json } => {
             let gpu = c3d::sim::Gpu::new()?;
             let a = &gpu.adapter;

@@ -121,6 +121,65 @@ pub fn write_png(path: impl AsRef<Path>, image: &Image) -> Result<()> {
     })
 }
 
+/// Pixel layouts [`write_png_pixels`] writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pixels<'a> {
+    Gray8(&'a [u8]),
+    Rgb8(&'a [u8]),
+    Gray16(&'a [u16]),
+    Rgba16(&'a [u16]),
+}
+
+/// Writes a `width` × `height` PNG of `pixels` (row by row from the top),
+/// atomically; 16-bit samples are stored big-endian, as PNG says.
+pub fn write_png_pixels(path: impl AsRef<Path>, width: u32, height: u32, pixels: Pixels) -> Result<()> {
+    let path = path.as_ref();
+    let (colour, depth, channels, data): (_, _, usize, std::borrow::Cow<[u8]>) = match pixels {
+        Pixels::Gray8(d) => (png::ColorType::Grayscale, png::BitDepth::Eight, 1, d.into()),
+        Pixels::Rgb8(d) => (png::ColorType::Rgb, png::BitDepth::Eight, 3, d.into()),
+        Pixels::Gray16(d) => (png::ColorType::Grayscale, png::BitDepth::Sixteen, 1, be(d).into()),
+        Pixels::Rgba16(d) => (png::ColorType::Rgba, png::BitDepth::Sixteen, 4, be(d).into()),
+    };
+    let bytes = if depth == png::BitDepth::Sixteen { 2 } else { 1 };
+    if data.len() != width as usize * height as usize * channels * bytes {
+        let what = format!("{} bytes for a {width} × {height} image of {channels} channels", data.len());
+        return Err(crate::Error::new(path, ErrorKind::Format(what)));
+    }
+    atomic::write(path, |w| {
+        let mut enc = png::Encoder::new(w, width, height);
+        enc.set_color(colour);
+        enc.set_depth(depth);
+        enc.set_compression(png::Compression::Fast);
+        let mut out = enc.write_header().map_err(|e| ErrorKind::Format(format!("PNG: {e}")))?;
+        out.write_image_data(&data).map_err(|e| ErrorKind::Format(format!("PNG: {e}")))?;
+        out.finish().map_err(|e| ErrorKind::Format(format!("PNG: {e}")))
+    })
+}
+
+fn be(d: &[u16]) -> Vec<u8> {
+    d.iter().flat_map(|v| v.to_be_bytes()).collect()
+}
+
+/// A PNG's size, channels, bit depth and samples (16-bit ones widened from
+/// big-endian; 8-bit ones as they are), for reading back what
+/// [`write_png_pixels`] wrote.
+pub fn read_png_pixels(path: impl AsRef<Path>) -> Result<(u32, u32, usize, Vec<u16>)> {
+    let path = path.as_ref();
+    let file = std::fs::File::open(path).map_err(|e| crate::Error::new(path, e))?;
+    let bad = |e: String| crate::Error::new(path, ErrorKind::Format(format!("PNG: {e}")));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().map_err(|e| bad(e.to_string()))?;
+    let mut buf = vec![0u8; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).map_err(|e| bad(e.to_string()))?;
+    buf.truncate(info.buffer_size());
+    let channels = info.color_type.samples();
+    let samples = match info.bit_depth {
+        png::BitDepth::Eight => buf.iter().map(|&b| u16::from(b)).collect(),
+        png::BitDepth::Sixteen => buf.chunks_exact(2).map(|c| u16::from_be_bytes([c[0], c[1]])).collect(),
+        other => return Err(bad(format!("bit depth {other:?}"))),
+    };
+    Ok((info.width, info.height, channels, samples))
+}
+
 /// Reads an 8-bit RGB or RGBA PNG (as `write_png` and pattern images are).
 pub fn read_png(path: impl AsRef<Path>) -> Result<Image> {
     let path = path.as_ref();

@@ -1,0 +1,444 @@
+//! The offscreen render passes on wgpu: one pipeline per [`Mode`], each
+//! `shaders/render/<mode>.wgsl` behind the shared vertex stage
+//! `shaders/render/view.wgsl`. A [`Renderer`] holds one scene's surfaces
+//! (their triangles, UVs, looks and labels); each [`Renderer::frame`]
+//! uploads that frame's positions, normals and velocities and reads one
+//! mode's image back.
+
+use c3d_core::camera::{focal_px, HEIGHT, WIDTH};
+use c3d_core::glam::{Vec2, Vec3};
+use c3d_sim::Gpu;
+use wgpu::util::DeviceExt;
+
+use super::{Frame, Mode, RenderError};
+
+/// The shared vertex stage, prepended to every pass.
+pub const VIEW: &str = include_str!("../../shaders/render/view.wgsl");
+
+/// Each mode's fragment stage, in [`Mode::ALL`]'s order.
+pub const PASSES: [(&str, &str); 5] = [
+    ("rgb.wgsl", include_str!("../../shaders/render/rgb.wgsl")),
+    ("segm.wgsl", include_str!("../../shaders/render/segm.wgsl")),
+    ("depth.wgsl", include_str!("../../shaders/render/depth.wgsl")),
+    ("normals.wgsl", include_str!("../../shaders/render/normals.wgsl")),
+    ("velocity.wgsl", include_str!("../../shaders/render/velocity.wgsl")),
+];
+
+/// The WGSL of one pass: the view stage, then the pass.
+pub fn source(mode: Mode) -> String {
+    format!("{VIEW}\n{}", PASSES[mode as usize].1)
+}
+
+/// Near and far planes, metres: CLOTH3D's camera stands 4.3–5.8 m away.
+const NEAR: f32 = 0.05;
+const FAR: f32 = 100.0;
+
+/// `View` in shaders/render/view.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ViewUniform {
+    pub cam: [f32; 4],
+    pub size: [f32; 4],
+    pub light: [f32; 4],
+    pub albedo: [f32; 4],
+    pub label: [u32; 4],
+}
+
+/// How a surface is coloured in the RGB pass.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Look {
+    /// A plain colour, linear RGB in 0..1.
+    Colour([f32; 3]),
+    /// An 8-bit RGB image mapped by the surface's UVs (`<Garment>.png`).
+    Pattern { width: u32, height: u32, rgb: Vec<u8> },
+}
+
+/// One surface of a scene, fixed over its frames.
+#[derive(Clone, Debug)]
+pub struct Surface {
+    pub faces: Vec<[u32; 3]>,
+    /// Per-corner UVs (`uv_faces` indexes `uvs`); empty for none.
+    pub uvs: Vec<Vec2>,
+    pub uv_faces: Vec<[u32; 3]>,
+    pub label: u8,
+    pub look: Look,
+}
+
+/// The scene's light: a unit vector toward it and its power (info.mat's `pwr`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Light {
+    pub toward: Vec3,
+    pub power: f32,
+}
+
+struct SurfaceGpu {
+    corners: u32,
+    vertices: wgpu::Buffer,
+    bind: wgpu::BindGroup,
+}
+
+/// Floats per corner: position, normal, velocity, uv.
+const STRIDE: usize = 11;
+
+/// Renders one scene, frame by frame, on the GPU.
+pub struct Renderer<'g> {
+    gpu: &'g Gpu,
+    surfaces: Vec<Surface>,
+    pipelines: Vec<wgpu::RenderPipeline>,
+    uploaded: Vec<SurfaceGpu>,
+    depth: wgpu::TextureView,
+}
+
+fn format(mode: Mode) -> wgpu::TextureFormat {
+    match mode {
+        Mode::Rgb | Mode::Normals => wgpu::TextureFormat::Rgba8Unorm,
+        Mode::Segm => wgpu::TextureFormat::R8Uint,
+        Mode::Depth => wgpu::TextureFormat::R32Float,
+        Mode::Velocity => wgpu::TextureFormat::Rgba32Float,
+    }
+}
+
+fn bytes_per_pixel(mode: Mode) -> u32 {
+    match mode {
+        Mode::Rgb | Mode::Normals => 4,
+        Mode::Segm => 1,
+        Mode::Depth => 4,
+        Mode::Velocity => 16,
+    }
+}
+
+impl<'g> Renderer<'g> {
+    /// Compiles the passes and uploads each surface's look, seen from
+    /// `camera` (CLOTH3D's camLoc) under `light`.
+    pub fn new(gpu: &'g Gpu, surfaces: Vec<Surface>, camera: Vec3, light: Light) -> Result<Self, RenderError> {
+        let device = &gpu.device;
+        for s in &surfaces {
+            if !s.uv_faces.is_empty() && s.uv_faces.len() != s.faces.len() {
+                return Err(RenderError::Scene(format!(
+                    "surface {} has {} UV faces for {} faces",
+                    s.label,
+                    s.uv_faces.len(),
+                    s.faces.len()
+                )));
+            }
+        }
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        // One layout for every pass, so each surface's bind group serves all.
+        let visible = wgpu::ShaderStages::VERTEX | wgpu::ShaderStages::FRAGMENT;
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("c3d view"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: visible,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: visible,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: visible,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("c3d render"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipelines: Vec<wgpu::RenderPipeline> = Mode::ALL
+            .iter()
+            .map(|&mode| {
+                let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(PASSES[mode as usize].0),
+                    source: wgpu::ShaderSource::Wgsl(source(mode).into()),
+                });
+                let attributes =
+                    wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x2];
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(PASSES[mode as usize].0),
+                    layout: Some(&pipeline_layout),
+                    vertex: wgpu::VertexState {
+                        module: &module,
+                        entry_point: Some("vs"),
+                        compilation_options: Default::default(),
+                        buffers: &[Some(wgpu::VertexBufferLayout {
+                            array_stride: (STRIDE * 4) as u64,
+                            step_mode: wgpu::VertexStepMode::Vertex,
+                            attributes: &attributes,
+                        })],
+                    },
+                    primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
+                    depth_stencil: Some(wgpu::DepthStencilState {
+                        format: wgpu::TextureFormat::Depth32Float,
+                        depth_write_enabled: Some(true),
+                        depth_compare: Some(wgpu::CompareFunction::Less),
+                        stencil: Default::default(),
+                        bias: Default::default(),
+                    }),
+                    multisample: Default::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &module,
+                        entry_point: Some("fs"),
+                        compilation_options: Default::default(),
+                        targets: &[Some(wgpu::ColorTargetState {
+                            format: format(mode),
+                            blend: None,
+                            write_mask: wgpu::ColorWrites::ALL,
+                        })],
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            })
+            .collect();
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("c3d pattern"),
+            address_mode_u: wgpu::AddressMode::Repeat,
+            address_mode_v: wgpu::AddressMode::Repeat,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let focal = focal_px();
+        let mut uploaded = Vec::with_capacity(surfaces.len());
+        for s in &surfaces {
+            let (albedo, (w, h, rgb)) = match &s.look {
+                Look::Colour(c) => ([c[0], c[1], c[2], 0.0], (1, 1, vec![255u8; 3])),
+                Look::Pattern { width, height, rgb } => ([1.0, 1.0, 1.0, 1.0], (*width, *height, rgb.clone())),
+            };
+            if rgb.len() != 3 * (w * h) as usize {
+                return Err(RenderError::Scene(format!("surface {}'s pattern is not {w} × {h} RGB", s.label)));
+            }
+            let rgba: Vec<u8> = rgb.chunks_exact(3).flat_map(|c| [c[0], c[1], c[2], 255]).collect();
+            let texture = device.create_texture_with_data(
+                &gpu.queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("c3d pattern"),
+                    size: wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::Rgba8UnormSrgb,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                &rgba,
+            );
+            let uniform = ViewUniform {
+                cam: [camera.x, camera.y, camera.z, focal],
+                size: [WIDTH as f32, HEIGHT as f32, NEAR, FAR],
+                light: [light.toward.x, light.toward.y, light.toward.z, light.power],
+                albedo,
+                label: [u32::from(s.label), 0, 0, 0],
+            };
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("c3d view"),
+                contents: bytemuck::bytes_of(&uniform),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+            let view = texture.create_view(&Default::default());
+            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("c3d surface"),
+                layout: &layout,
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: buffer.as_entire_binding() },
+                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(&view) },
+                    wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
+                ],
+            });
+            let corners = 3 * s.faces.len() as u32;
+            let vertices = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("c3d corners"),
+                size: (corners as usize * STRIDE * 4).max(16) as u64,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            uploaded.push(SurfaceGpu { corners, vertices, bind });
+        }
+        let depth = device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("c3d depth"),
+                size: wgpu::Extent3d { width: WIDTH, height: HEIGHT, depth_or_array_layers: 1 },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: wgpu::TextureFormat::Depth32Float,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(e.to_string()));
+        }
+        Ok(Renderer { gpu, surfaces, pipelines, uploaded, depth })
+    }
+
+    /// Renders one frame in `mode`: `positions[s]` and `velocities[s]` are
+    /// surface s's vertices (world, metres and m/s).
+    pub fn frame(&self, positions: &[&[Vec3]], velocities: &[&[Vec3]], mode: Mode) -> Result<Frame, RenderError> {
+        if positions.len() != self.surfaces.len() || velocities.len() != self.surfaces.len() {
+            return Err(RenderError::Scene(format!(
+                "{} position and {} velocity arrays for {} surfaces",
+                positions.len(),
+                velocities.len(),
+                self.surfaces.len()
+            )));
+        }
+        let (gpu, device) = (self.gpu, &self.gpu.device);
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        for ((s, up), (p, v)) in self.surfaces.iter().zip(&self.uploaded).zip(positions.iter().zip(velocities)) {
+            if p.len() != v.len() || s.faces.iter().flatten().any(|&i| i as usize >= p.len()) {
+                return Err(RenderError::Scene(format!(
+                    "surface {}: {} positions and {} velocities do not cover its faces",
+                    s.label,
+                    p.len(),
+                    v.len()
+                )));
+            }
+            gpu.queue.write_buffer(&up.vertices, 0, bytemuck::cast_slice(&corners(s, p, v)));
+        }
+        let target = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("c3d target"),
+            size: wgpu::Extent3d { width: WIDTH, height: HEIGHT, depth_or_array_layers: 1 },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: format(mode),
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = target.create_view(&Default::default());
+        // Rows are padded to wgpu's copy alignment (256 bytes).
+        let row = WIDTH * bytes_per_pixel(mode);
+        let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("c3d readback"),
+            size: u64::from(padded * HEIGHT),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some(PASSES[mode as usize].0),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(background(mode)), store: wgpu::StoreOp::Store },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.depth,
+                    depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                    stencil_ops: None,
+                }),
+                ..Default::default()
+            });
+            pass.set_pipeline(&self.pipelines[mode as usize]);
+            for up in self.uploaded.iter().filter(|u| u.corners > 0) {
+                pass.set_bind_group(0, &up.bind, &[]);
+                pass.set_vertex_buffer(0, up.vertices.slice(..));
+                pass.draw(0..up.corners, 0..1);
+            }
+        }
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &target,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &readback,
+                layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: None },
+            },
+            wgpu::Extent3d { width: WIDTH, height: HEIGHT, depth_or_array_layers: 1 },
+        );
+        gpu.queue.submit([encoder.finish()]);
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(RenderError::Gpu(e.to_string()));
+        }
+        let slice = readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        gpu.wait();
+        let lost = |e: &dyn std::fmt::Display| RenderError::Gpu(format!("readback failed: {e}"));
+        rx.recv().map_err(|e| lost(&e))?.map_err(|e| lost(&e))?;
+        let mapped = slice.get_mapped_range().map_err(|e| lost(&e))?;
+        let mut bytes = Vec::with_capacity((row * HEIGHT) as usize);
+        for r in 0..HEIGHT as usize {
+            bytes.extend_from_slice(&mapped[r * padded as usize..r * padded as usize + row as usize]);
+        }
+        drop(mapped);
+        readback.unmap();
+        Ok(match mode {
+            Mode::Rgb => Frame::Rgb(bytes.chunks_exact(4).flat_map(|c| [c[0], c[1], c[2]]).collect()),
+            Mode::Normals => Frame::Normals(bytes.chunks_exact(4).flat_map(|c| [c[0], c[1], c[2]]).collect()),
+            Mode::Segm => Frame::Segm(bytes),
+            Mode::Depth => Frame::Depth(bytemuck::pod_collect_to_vec(&bytes)),
+            Mode::Velocity => Frame::Velocity(
+                bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&bytes)
+                    .into_iter()
+                    .map(|v| (v[3] > 0.5).then(|| Vec3::new(v[0], v[1], v[2])))
+                    .collect(),
+            ),
+        })
+    }
+}
+
+/// What each mode's target is cleared to: the RGB background is a mid
+/// grey, every other map is 0 where nothing is hit.
+fn background(mode: Mode) -> wgpu::Color {
+    match mode {
+        Mode::Rgb => wgpu::Color { r: 0.5, g: 0.5, b: 0.5, a: 1.0 },
+        _ => wgpu::Color::TRANSPARENT,
+    }
+}
+
+/// Area-weighted vertex normals of `faces` over `p`.
+pub fn vertex_normals(faces: &[[u32; 3]], p: &[Vec3]) -> Vec<Vec3> {
+    let mut n = vec![Vec3::ZERO; p.len()];
+    for f in faces {
+        let [a, b, c] = f.map(|i| p[i as usize]);
+        let face = (b - a).cross(c - a);
+        for &i in f {
+            n[i as usize] += face;
+        }
+    }
+    n.iter().map(|v| v.normalize_or_zero()).collect()
+}
+
+/// The surface's triangles as corners (position, normal, velocity, uv).
+fn corners(s: &Surface, p: &[Vec3], v: &[Vec3]) -> Vec<f32> {
+    let normals = vertex_normals(&s.faces, p);
+    let mut out = Vec::with_capacity(s.faces.len() * 3 * STRIDE);
+    for (k, f) in s.faces.iter().enumerate() {
+        for c in 0..3 {
+            let i = f[c] as usize;
+            let uv = s.uv_faces.get(k).and_then(|t| s.uvs.get(t[c] as usize)).copied().unwrap_or(Vec2::ZERO);
+            // OBJ's v runs up the image; texture rows run down.
+            out.extend_from_slice(&[p[i].x, p[i].y, p[i].z, normals[i].x, normals[i].y, normals[i].z]);
+            out.extend_from_slice(&[v[i].x, v[i].y, v[i].z, uv.x, 1.0 - uv.y]);
+        }
+    }
+    out
+}
