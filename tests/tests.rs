@@ -6,3 +6,4 @@ mod codec;
 mod garment;
 mod gpu;
 mod model;
+mod render;
