@@ -12,6 +12,15 @@ if [ ! -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] || ! ldconfig -p | grep 
     $sudo apt-get update -qq
     $sudo apt-get install -y -qq --no-install-recommends mesa-vulkan-drivers libvulkan1 </dev/null
 fi
+# ffmpeg: `c3d render` pipes frames to it for the videos, and the tests
+# extract frames with it as CLOTH3D's kit does.
+if ! command -v ffmpeg >/dev/null 2>&1; then
+    sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo="sudo"
+    export DEBIAN_FRONTEND=noninteractive
+    $sudo apt-get update -qq
+    $sudo apt-get install -y -qq --no-install-recommends ffmpeg </dev/null
+fi
 # Silences a harmless Vulkan loader warning.
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
 

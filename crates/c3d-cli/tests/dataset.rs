@@ -78,6 +78,7 @@ fn generate_verify_shard_merge_and_resume() {
             .and(predicate::str::contains("largest shift from the drawn mix")),
     );
     exports_as_gltf(&whole, tmp.path());
+    renders_as_the_kit_reads(&whole, tmp.path());
     exports_training_data(&whole, tmp.path());
     verify_finds_each_break_of_cloth3d_conventions(&whole, tmp.path());
     draws_again_what_each_sample_was_made_from(&whole);
@@ -290,6 +291,150 @@ fn exports_as_gltf(dataset: &Path, tmp: &Path) {
             .fold(0.0f32, f32::max);
         assert!(worst < 1e-5, "{name}: frame 0 is {worst} m off");
     }
+}
+
+/// A CPU z-buffer projection of triangles with the kit's camera: the label
+/// of the nearest surface at each pixel's centre (0 for none).
+fn project_labels(cam: c3d::glam::Vec3, surfaces: &[(&[[u32; 3]], &[c3d::glam::Vec3], u8)]) -> Vec<u8> {
+    use c3d::camera::{project, HEIGHT, WIDTH};
+    let (w, h) = (WIDTH as usize, HEIGHT as usize);
+    let (mut depth, mut label) = (vec![f32::MAX; w * h], vec![0u8; w * h]);
+    for (faces, points, l) in surfaces {
+        let px: Vec<Option<(c3d::glam::Vec2, f32)>> = points.iter().map(|p| project(cam, *p)).collect();
+        for f in faces.iter() {
+            let [Some(a), Some(b), Some(c)] = f.map(|i| px[i as usize]) else { continue };
+            let edge = |p: c3d::glam::Vec2, q: c3d::glam::Vec2, r: c3d::glam::Vec2| {
+                (q.x - p.x) * (r.y - p.y) - (q.y - p.y) * (r.x - p.x)
+            };
+            let area = edge(a.0, b.0, c.0);
+            if area.abs() < 1e-12 {
+                continue;
+            }
+            let lo = a.0.min(b.0).min(c.0).max(c3d::glam::Vec2::ZERO);
+            let hi = a.0.max(b.0).max(c.0).min(c3d::glam::Vec2::new(w as f32 - 1.0, h as f32 - 1.0));
+            for y in lo.y.floor() as usize..=hi.y.ceil().min(h as f32 - 1.0) as usize {
+                for x in lo.x.floor() as usize..=hi.x.ceil().min(w as f32 - 1.0) as usize {
+                    let p = c3d::glam::Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                    let (u, v, t) = (edge(b.0, c.0, p) / area, edge(c.0, a.0, p) / area, edge(a.0, b.0, p) / area);
+                    if u < 0.0 || v < 0.0 || t < 0.0 {
+                        continue;
+                    }
+                    // Depth is linear in screen space as its reciprocal.
+                    let z = 1.0 / (u / a.1 + v / b.1 + t / c.1);
+                    if z < depth[y * w + x] {
+                        depth[y * w + x] = z;
+                        label[y * w + x] = *l;
+                    }
+                }
+            }
+        }
+    }
+    label
+}
+
+/// `c3d render` on a two-garment sample, read back as CLOTH3D's kit reads
+/// it: ffmpeg extracts each video's frames to PNGs (`ffmpeg -r 30 -i
+/// <sample>.mkv -r 30 <dir>/%4d.png`). The segmentation video holds exactly
+/// the labels (background, body, each garment) and equals the PNG path's
+/// frames; where its labels differ from a CPU projection of the body and
+/// garments, the pixel is on a silhouette's edge, and each label's count is
+/// within its edge pixels of the projection's; the RGB video equals the PNG
+/// path's frames up to H.264's loss.
+fn renders_as_the_kit_reads(dataset: &Path, tmp: &Path) {
+    use c3d::camera::{HEIGHT, WIDTH};
+    let sample = ["train", "test"]
+        .iter()
+        .filter_map(|s| std::fs::read_dir(dataset.join(s)).ok())
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| {
+            std::fs::read_dir(p)
+                .unwrap()
+                .flatten()
+                .filter(|e| e.path().extension().is_some_and(|x| x == "pc16"))
+                .count()
+                == 2
+        })
+        .expect("a two-garment sample");
+    let name = sample.file_name().unwrap().to_string_lossy().into_owned();
+    let (video, pngs) = (tmp.join("render_video"), tmp.join("render_png"));
+    c3d().arg("render").arg(&sample).arg("--out").arg(&video).assert().success().stdout(
+        predicate::str::contains(format!("{name}.mkv")).and(predicate::str::contains("labels: 0 background, 1 Body")),
+    );
+    c3d().arg("render").arg(&sample).args(["--no-video", "--modes", "segm,rgb", "--out"]).arg(&pngs).assert().success();
+    for (file, dir) in [(format!("{name}.mkv"), "kit_rgb"), (format!("{name}_segm.mkv"), "kit_segm")] {
+        std::fs::create_dir_all(tmp.join(dir)).unwrap();
+        let out = std::process::Command::new("ffmpeg")
+            .args(["-loglevel", "error", "-r", "30", "-i"])
+            .arg(video.join(file))
+            .args(["-r", "30"])
+            .arg(tmp.join(dir).join("%4d.png"))
+            .output()
+            .expect("ffmpeg runs (tools/test.sh installs it)");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let info = c3d::export::read_info(&sample).unwrap();
+    let model = c3d::io::default_model(info.gender);
+    let body = c3d::export::body_frames(&info, model).unwrap();
+    let garments = c3d::export::garment_frames(&sample, &info).unwrap();
+    let cam = info.cam_loc.unwrap();
+    let read = |p: PathBuf| c3d::io::preview::read_png_pixels(p).unwrap();
+    let (w, h) = (WIDTH as usize, HEIGHT as usize);
+    for f in 0..info.poses.len() {
+        let png = format!("{:04}.png", f + 1);
+        let (_, _, ch, kit) = read(tmp.join("kit_segm").join(&png));
+        let (_, _, _, ours) = read(pngs.join("segm").join(&png));
+        assert_eq!(ch, 1, "a grey label per pixel");
+        assert_eq!(kit, ours, "frame {f}: the video's labels are the PNG path's");
+        let mut seen: Vec<u16> = kit.clone();
+        seen.sort();
+        seen.dedup();
+        assert_eq!(seen, [0, 1, 2, 3], "frame {f}: background, body and both garments");
+        let mut surfaces = vec![(&model.faces[..], &body[f][..], 1u8)];
+        for (k, g) in garments.iter().enumerate() {
+            surfaces.push((&g.mesh.faces[..], &g.world[f][..], k as u8 + 2));
+        }
+        let cpu = project_labels(cam, &surfaces);
+        let edge = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            (y.saturating_sub(1)..(y + 2).min(h))
+                .any(|b| (x.saturating_sub(1)..(x + 2).min(w)).any(|a| cpu[b * w + a] != cpu[i]))
+        };
+        let off_edge = (0..w * h).filter(|&i| u16::from(cpu[i]) != kit[i] && !edge(i)).count();
+        let covered = cpu.iter().filter(|l| **l > 0).count();
+        assert!(off_edge * 1000 <= covered, "frame {f}: {off_edge} of {covered} pixels differ off the edges");
+        for label in 0..4u8 {
+            let count = |v: &dyn Fn(usize) -> bool| (0..w * h).filter(|&i| v(i)).count();
+            let (gpu_n, cpu_n) = (count(&|i| kit[i] == u16::from(label)), count(&|i| cpu[i] == label));
+            let edges = count(&|i| edge(i) && (cpu[i] == label || kit[i] == u16::from(label)));
+            assert!(
+                gpu_n.abs_diff(cpu_n) <= edges,
+                "frame {f}, label {label}: {gpu_n} pixels, CPU {cpu_n}, edges {edges}"
+            );
+        }
+        let (_, _, ch, kit_rgb) = read(tmp.join("kit_rgb").join(&png));
+        let (_, _, _, our_rgb) = read(pngs.join("rgb").join(&png));
+        assert_eq!((ch, kit_rgb.len()), (3, our_rgb.len()));
+        let mean = kit_rgb.iter().zip(&our_rgb).map(|(a, b)| a.abs_diff(*b) as f64).sum::<f64>() / our_rgb.len() as f64;
+        assert!(mean < 1.5, "frame {f}: the RGB video is {mean:.2} levels off the PNGs on average");
+    }
+    // Without ffmpeg, a clear error and no video, half-written or whole.
+    let empty = tmp.join("no_tools");
+    std::fs::create_dir_all(&empty).unwrap();
+    let bare = tmp.join("render_bare");
+    c3d()
+        .env("PATH", &empty)
+        .arg("render")
+        .arg(&sample)
+        .arg("--out")
+        .arg(&bare)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("ffmpeg was not found").and(predicate::str::contains("--no-video")));
+    let left: Vec<_> =
+        std::fs::read_dir(&bare).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default();
+    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 /// `c3d model export-data`: one static row per garment of each sample and
