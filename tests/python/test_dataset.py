@@ -159,6 +159,52 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
             extent = rest.max(axis=0) - rest.min(axis=0)
             assert extent[0] > extent[1], extent
 
+        # The renders from camLoc: projected with P = K [R | -R camLoc] in
+        # numpy, the root joint and every garment vertex land inside the
+        # frame on pixels the segmentation marks as the person (a vertex at
+        # the back is hidden by the body, not off it; one on a silhouette
+        # may round a pixel out, so its 3 x 3 neighbourhood is read).
+        rendered = tmp_path / "render" / e["sample"]
+        r = subprocess.run(
+            [C3D, "render", str(d), "--no-video", "--modes", "segm,depth", "--out", str(rendered)],
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == 0, r.stderr
+        from PIL import Image
+
+        names = list(info["outfit"]._fieldnames)
+        for f in range(n):
+            segm = np.asarray(Image.open(rendered / "segm" / f"{f + 1:04}.png"))
+            assert segm.shape == (480, 640) and set(np.unique(segm)) == set(range(len(names) + 2)), np.unique(segm)
+            depth = np.asarray(Image.open(rendered / "depth" / f"{f + 1:04}.png")).astype(np.float64)
+            assert ((depth > 0) == (segm > 0)).all(), "depth where the person is, 0 elsewhere"
+            root = camera_pixels(cam, (rz @ trans[:, f])[None, :])[0]
+            assert segm[int(root[1]), int(root[0])] > 0, ("the root joint's pixel", root)
+            for k, name in enumerate(names):
+                world = (rz @ (read_pc16(d / f"{name}.pc16")[f] + trans[:, f]).T).T
+                px = np.floor(camera_pixels(cam, world)).astype(int)
+                near = np.zeros(len(px), dtype=bool)
+                for du in (-1, 0, 1):
+                    for dv in (-1, 0, 1):
+                        u, v = np.clip(px[:, 0] + du, 0, 639), np.clip(px[:, 1] + dv, 0, 479)
+                        near |= segm[v, u] > 0
+                assert near.all(), (name, f, (~near).sum())
+                # The garment's own label covers some of its vertices' pixels.
+                assert (segm[px[:, 1], px[:, 0]] == k + 2).mean() > 0.2, (name, f)
+                # Depth in mm along the view axis: the surface at a vertex's
+                # pixel is never behind it, and lies at it for the vertices
+                # in view (a quarter to a half: the front, less what covers it).
+                along = (cam[0] - world[:, 0]) * 1000.0
+                at = depth[px[:, 1], px[:, 0]]
+                nearest = np.full(len(px), np.inf)
+                for du in (-1, 0, 1):
+                    for dv in (-1, 0, 1):
+                        u, v = np.clip(px[:, 0] + du, 0, 639), np.clip(px[:, 1] + dv, 0, 479)
+                        nearest = np.minimum(nearest, np.where(depth[v, u] > 0, depth[v, u], np.inf))
+                assert (nearest <= along + 15).mean() > 0.999, (name, f, (nearest > along + 15).sum())
+                assert (np.abs(at - along) < 10).mean() > 0.2, (name, f)
+
     # The GCVAE's training arrays, read with numpy: each static row's
     # offsets, added to its body, land on that garment's rest OBJ, and the
     # OBJ's vertices lie near the points rebuilt from them.
