@@ -31,6 +31,7 @@ fn dataset(c: &mut Criterion) {
         substeps: Config::default().substeps,
         body_models: None,
         still: false,
+        renders: Vec::new(),
     };
     let run = |out: &std::path::Path| {
         let opts = Options {
@@ -40,6 +41,7 @@ fn dataset(c: &mut Criterion) {
             jobs: 1,
             resume: false,
             thresholds: Thresholds::default(),
+            render_gpu: None,
         };
         generate(&opts, gpu.as_ref(), &|_| {}).unwrap()
     };

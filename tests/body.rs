@@ -307,6 +307,7 @@ fn the_body_stage_keeps_the_drawn_motion_mix() {
         substeps: c3d::sim::solver::Config::default().substeps,
         body_models: None,
         still: false,
+        renders: Vec::new(),
     };
     let mut by_motion: std::collections::BTreeMap<String, (usize, usize)> = Default::default();
     let mut reasons = Vec::new();

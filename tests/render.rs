@@ -133,9 +133,8 @@ fn a_still_frame_has_zero_velocity_and_a_moving_one_its_speed() {
     assert!(hit.len() > 5_000, "{} pixels", hit.len());
     assert!(hit.iter().all(|p| *p == Vec3::ZERO), "a still sphere moves");
     // 1 m/s along +Y, the camera's right (30 fps frames).
-    let moving: Vec<Vec<Vec3>> = (0..3)
-        .map(|f| ball.positions.iter().map(|p| *p + Vec3::Y * (f as f32 / c3d::motion::FPS)).collect())
-        .collect();
+    let moving: Vec<Vec<Vec3>> =
+        (0..3).map(|f| ball.positions.iter().map(|p| *p + Vec3::Y * (f as f32 / c3d::motion::FPS)).collect()).collect();
     let speed = c3d::render::sample::velocity(&moving, 1);
     let Frame::Velocity(v) = render(vec![surface(&ball, 2)], &[&moving[1]], &[&speed], Mode::Velocity) else {
         panic!("not a velocity frame")

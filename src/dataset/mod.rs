@@ -93,6 +93,10 @@ pub struct Plan {
     /// still ([`procedural::REST`]) instead of a drawn motion.
     #[serde(default, rename = "static", skip_serializing_if = "std::ops::Not::not")]
     pub still: bool,
+    /// `--renders`: each sample is rendered in these modes as it is
+    /// written, inside its atomic folder ([`crate::render`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub renders: Vec<crate::render::Mode>,
 }
 
 /// A pair of SMPL-layout body models, one per gender: the whole dataset
@@ -156,6 +160,9 @@ pub struct Options<'a> {
     pub jobs: usize,
     pub resume: bool,
     pub thresholds: Thresholds,
+    /// The device that renders `plan.renders` (any adapter: the solver may
+    /// run on the CPU twin while a software GPU renders).
+    pub render_gpu: Option<&'a Gpu>,
 }
 
 /// Progress, for the CLI's bars.
@@ -240,6 +247,9 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
     }
     if opts.plan.still && opts.plan.motions.is_some() {
         return Err(DatasetError::Input("--static holds the rest pose; it takes no --motions".into()));
+    }
+    if !opts.plan.renders.is_empty() && opts.render_gpu.is_none() {
+        return Err(DatasetError::Input("renders need a GPU adapter to render on".into()));
     }
     if let Some(m) = &opts.plan.body_models {
         // Read both up front: a bad file is one error, not eight rejections per slot.
@@ -346,7 +356,7 @@ pub fn generate(opts: &Options, gpu: Option<&Gpu>, on: &(dyn Fn(Event) + Sync)) 
             let reason = match result {
                 Ok(s) => {
                     let t1 = Instant::now();
-                    write_sample(out, &d, &s, &opts.plan, &opts.thresholds)?;
+                    write_sample(out, &d, &s, &opts.plan, &opts.thresholds, opts.render_gpu)?;
                     let write = t1.elapsed().as_secs_f64();
                     record(Entry {
                         slot: Some(slot),

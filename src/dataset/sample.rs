@@ -162,6 +162,7 @@ pub(super) fn write_sample(
     s: &Simulated,
     plan: &Plan,
     t: &Thresholds,
+    render_gpu: Option<&Gpu>,
 ) -> Result<PathBuf, DatasetError> {
     let split = split_of(&d.sequence);
     let dest = out.join(split).join(&d.sample);
@@ -169,7 +170,8 @@ pub(super) fn write_sample(
     // look; a whole sample from a run killed before its manifest line is
     // replaced.
     c3d_io::atomic::write_dir(&dest, Some(out), c3d_io::atomic::Existing::Replace, |dir| {
-        fill_sample(dir, d, s, plan, t)
+        fill_sample(dir, d, s, plan, t)?;
+        render(dir, d, plan, render_gpu)
     })?;
     Ok(dest)
 }
@@ -242,6 +244,23 @@ fn fill_sample(dir: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds)
             .map_err(|e| DatasetError::Input(e.to_string()))?;
     std::fs::write(dir.join("quality.json"), quality).map_err(io_err(dir))?;
     c3d_io::preview::write_png(dir.join("preview.png"), &crate::simulate::preview(s))?;
+    Ok(())
+}
+
+/// `--renders`: the written sample rendered into its own (temporary) folder.
+fn render(dir: &Path, d: &Draw, plan: &Plan, gpu: Option<&Gpu>) -> Result<(), DatasetError> {
+    if plan.renders.is_empty() {
+        return Ok(());
+    }
+    let gpu = gpu.ok_or_else(|| DatasetError::Input("renders need a GPU adapter to render on".into()))?;
+    let model = plan.body_models.as_ref().map(|m| c3d_io::read_body_model(m.path(d.gender))).transpose()?;
+    let opts = crate::render::RenderOptions {
+        modes: plan.renders.clone(),
+        frames: None,
+        video: true,
+        name: Some(d.sample.clone()),
+    };
+    crate::render::render_sample(gpu, dir, dir, &opts, model.as_ref())?;
     Ok(())
 }
 

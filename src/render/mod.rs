@@ -17,7 +17,7 @@ pub use gpu::{Light, Look, Renderer, Surface};
 pub use sample::{render_sample, RenderOptions, RenderSummary};
 
 /// One kind of image.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     Rgb = 0,

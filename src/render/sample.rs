@@ -34,6 +34,8 @@ pub struct RenderOptions {
     pub frames: Option<Range<usize>>,
     /// Encode RGB and segmentation as videos with `ffmpeg`; PNG sequences otherwise.
     pub video: bool,
+    /// The sample's name for `<sample>.mkv` (default: its folder's name).
+    pub name: Option<String>,
 }
 
 /// What [`render_sample`] wrote.
@@ -243,7 +245,9 @@ pub fn render_sample(
     }
     let renderer = Renderer::new(gpu, surfaces, cam, light).map_err(render_err(&info.path))?;
     std::fs::create_dir_all(out).map_err(|e| DatasetError::File(c3d_io::Error::new(out, e)))?;
-    let name = sample.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "sample".into());
+    let name = opts.name.clone().unwrap_or_else(|| {
+        sample.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "sample".into())
+    });
     let mut sinks: Vec<(Mode, Sink)> = Vec::new();
     let mut pngs: Option<Sink> = None;
     for &mode in &opts.modes {

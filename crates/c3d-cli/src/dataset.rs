@@ -68,6 +68,11 @@ pub struct GenerateArgs {
     /// still for the pose transition's second, then recorded)
     #[arg(long = "static", conflicts_with = "motions")]
     still: bool,
+    /// Render each sample as it is written, inside its folder: comma-separated rgb, segm
+    /// (<sample>.mkv and <sample>_segm.mkv, through ffmpeg), depth, normals, velocity (PNG
+    /// sequences); see `c3d render`
+    #[arg(long, value_name = "MODES")]
+    renders: Option<String>,
     /// A folder of AMASS .npz / CMU .bvh motions (default: built-in motions).
     #[arg(long, value_name = "DIR")]
     motions: Option<PathBuf>,
@@ -201,11 +206,13 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                 _ => None,
             },
             still: a.still,
+            renders: a.renders.as_deref().map(c3d::render::Mode::parse_list).transpose()?.unwrap_or_default(),
         },
         shard: a.shard,
         jobs: a.jobs as usize,
         resume: a.resume,
         thresholds: Thresholds::default(),
+        render_gpu: None,
     };
     if let Some(m) = &opts.plan.body_models {
         // Before the device: a bad model file is reported at once.
@@ -213,6 +220,16 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         c3d::io::read_body_model(&m.male)?;
     }
     let gpu = crate::simulate::device(a.backend, w)?;
+    // Renders run on a GPU adapter even where the solver runs on the CPU
+    // twin (lavapipe renders faster than the CPU preview rasteriser).
+    let render_device = match (&gpu, opts.plan.renders.is_empty()) {
+        (None, false) => Some(c3d::sim::Gpu::new()?),
+        _ => None,
+    };
+    let opts = Options {
+        render_gpu: if opts.plan.renders.is_empty() { None } else { gpu.as_ref().or(render_device.as_ref()) },
+        ..opts
+    };
     let bars = MultiProgress::with_draw_target(if a.quiet {
         ProgressDrawTarget::hidden()
     } else {

@@ -46,7 +46,7 @@ pub fn run(args: RenderArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
     let model = args.body_model.as_deref().map(c3d::io::read_body_model).transpose()?;
     let gpu = c3d::sim::Gpu::new()?;
     let out = args.out.clone().unwrap_or_else(|| args.sample.clone());
-    let opts = RenderOptions { modes, frames: args.frames, video: !args.no_video };
+    let opts = RenderOptions { modes, frames: args.frames, video: !args.no_video, name: None };
     let s = c3d::render::render_sample(&gpu, &args.sample, &out, &opts, model.as_ref())?;
     writeln!(
         w,

@@ -591,6 +591,48 @@ fn unreadable_motions_are_skipped_and_named() {
 /// rest pose after the shape transition, the body held still; it draws
 /// the same bodies and outfits as the dynamic run of its seed, and
 /// verify and export-data take it as any dataset.
+/// `dataset generate --renders`: each sample is rendered inside its atomic
+/// folder (the videos under the sample's own name, not the temporary
+/// folder's), and the dataset still verifies.
+#[test]
+fn renders_each_sample_inside_its_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("d");
+    c3d()
+        .args(["dataset", "generate", "--static", "--sequences", "1", "--seed", "5", "--quiet"])
+        .args(["--renders", "segm,rgb,depth", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let sample = first_sample(&out);
+    let name = sample.file_name().unwrap().to_string_lossy().into_owned();
+    let mut files: Vec<String> =
+        std::fs::read_dir(&sample).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    files.sort();
+    for want in
+        [format!("{name}.mkv"), format!("{name}_segm.mkv"), "depth".into(), "depth_view".into(), "render.json".into()]
+    {
+        assert!(files.contains(&want), "{want} missing from {files:?}");
+    }
+    assert!(files.iter().all(|f| !f.starts_with('.')), "temporary files left: {files:?}");
+    assert!(sample.join("depth/0001.png").is_file());
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(sample.join("render.json")).unwrap()).unwrap();
+    assert_eq!(json["modes"], serde_json::json!(["rgb", "segm", "depth"]));
+    assert_eq!(json["labels"][0], serde_json::json!(["Body", 1]));
+    c3d().args(["dataset", "verify"]).arg(&out).assert().success();
+    let record: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
+    assert_eq!(record["plan"]["renders"], serde_json::json!(["rgb", "segm", "depth"]));
+    // An unknown mode is refused before anything is made.
+    let bad = tmp.path().join("bad");
+    c3d()
+        .args(["dataset", "generate", "--sequences", "1", "--renders", "rgb,albedo", "--out"])
+        .arg(&bad)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("unknown render mode \"albedo\""));
+    assert!(!bad.exists());
+}
+
 #[test]
 fn static_samples_hold_the_rest_pose() {
     let tmp = tempfile::tempdir().unwrap();
@@ -619,6 +661,7 @@ fn static_samples_hold_the_rest_pose() {
         substeps: c3d::sim::solver::Config::default().substeps,
         body_models: None,
         still: false,
+        renders: Vec::new(),
     };
     let dynamic = c3d::dataset::draw_builtin(&plan, 0, 0);
     let drawn: Vec<f64> = dynamic.shape.iter().map(|&b| f64::from(b)).collect();
