@@ -295,7 +295,10 @@ fn exports_as_gltf(dataset: &Path, tmp: &Path) {
 
 /// A CPU z-buffer projection of triangles with the kit's camera: the label
 /// of the nearest surface at each pixel's centre (0 for none).
-fn project_labels(cam: c3d::glam::Vec3, surfaces: &[(&[[u32; 3]], &[c3d::glam::Vec3], u8)]) -> Vec<u8> {
+/// A surface for [`project_labels`]: triangles, points, label.
+type Labelled<'a> = (&'a [[u32; 3]], &'a [c3d::glam::Vec3], u8);
+
+fn project_labels(cam: c3d::glam::Vec3, surfaces: &[Labelled]) -> Vec<u8> {
     use c3d::camera::{project, HEIGHT, WIDTH};
     let (w, h) = (WIDTH as usize, HEIGHT as usize);
     let (mut depth, mut label) = (vec![f32::MAX; w * h], vec![0u8; w * h]);
@@ -381,7 +384,7 @@ fn renders_as_the_kit_reads(dataset: &Path, tmp: &Path) {
     let cam = info.cam_loc.unwrap();
     let read = |p: PathBuf| c3d::io::preview::read_png_pixels(p).unwrap();
     let (w, h) = (WIDTH as usize, HEIGHT as usize);
-    for f in 0..info.poses.len() {
+    for (f, body) in body.iter().enumerate() {
         let png = format!("{:04}.png", f + 1);
         let (_, _, ch, kit) = read(tmp.join("kit_segm").join(&png));
         let (_, _, _, ours) = read(pngs.join("segm").join(&png));
@@ -391,7 +394,7 @@ fn renders_as_the_kit_reads(dataset: &Path, tmp: &Path) {
         seen.sort();
         seen.dedup();
         assert_eq!(seen, [0, 1, 2, 3], "frame {f}: background, body and both garments");
-        let mut surfaces = vec![(&model.faces[..], &body[f][..], 1u8)];
+        let mut surfaces = vec![(&model.faces[..], &body[..], 1u8)];
         for (k, g) in garments.iter().enumerate() {
             surfaces.push((&g.mesh.faces[..], &g.world[f][..], k as u8 + 2));
         }
