@@ -225,6 +225,9 @@ impl<'g> Renderer<'g> {
             if rgb.len() != 3 * (w * h) as usize {
                 return Err(RenderError::Scene(format!("surface {}'s pattern is not {w} × {h} RGB", s.label)));
             }
+            // Colours are display values, as the PNG and info.mat's `data`
+            // hold them, and the target stores what the pass writes: no
+            // sRGB conversion on either side.
             let rgba: Vec<u8> = rgb.chunks_exact(3).flat_map(|c| [c[0], c[1], c[2], 255]).collect();
             let texture = device.create_texture_with_data(
                 &gpu.queue,
@@ -234,7 +237,7 @@ impl<'g> Renderer<'g> {
                     mip_level_count: 1,
                     sample_count: 1,
                     dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba8UnormSrgb,
+                    format: wgpu::TextureFormat::Rgba8Unorm,
                     usage: wgpu::TextureUsages::TEXTURE_BINDING,
                     view_formats: &[],
                 },
@@ -291,8 +294,20 @@ impl<'g> Renderer<'g> {
     }
 
     /// Renders one frame in `mode`: `positions[s]` and `velocities[s]` are
-    /// surface s's vertices (world, metres and m/s).
+    /// surface s's vertices (world, metres and m/s). [`Renderer::upload`]
+    /// then [`Renderer::render`].
     pub fn frame(&self, positions: &[&[Vec3]], velocities: &[&[Vec3]], mode: Mode) -> Result<Frame, RenderError> {
+        self.upload(positions, velocities)?;
+        self.render(mode)
+    }
+
+    /// The scene's surfaces, as given to [`Renderer::new`].
+    pub fn surfaces(&self) -> &[Surface] {
+        &self.surfaces
+    }
+
+    /// Sets the frame every following [`Renderer::render`] draws.
+    pub fn upload(&self, positions: &[&[Vec3]], velocities: &[&[Vec3]]) -> Result<(), RenderError> {
         if positions.len() != self.surfaces.len() || velocities.len() != self.surfaces.len() {
             return Err(RenderError::Scene(format!(
                 "{} position and {} velocity arrays for {} surfaces",
@@ -301,8 +316,6 @@ impl<'g> Renderer<'g> {
                 self.surfaces.len()
             )));
         }
-        let (gpu, device) = (self.gpu, &self.gpu.device);
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         for ((s, up), (p, v)) in self.surfaces.iter().zip(&self.uploaded).zip(positions.iter().zip(velocities)) {
             if p.len() != v.len() || s.faces.iter().flatten().any(|&i| i as usize >= p.len()) {
                 return Err(RenderError::Scene(format!(
@@ -312,8 +325,15 @@ impl<'g> Renderer<'g> {
                     v.len()
                 )));
             }
-            gpu.queue.write_buffer(&up.vertices, 0, bytemuck::cast_slice(&corners(s, p, v)));
+            self.gpu.queue.write_buffer(&up.vertices, 0, bytemuck::cast_slice(&corners(s, p, v)));
         }
+        Ok(())
+    }
+
+    /// Draws the uploaded frame in `mode` and reads the image back.
+    pub fn render(&self, mode: Mode) -> Result<Frame, RenderError> {
+        let (gpu, device) = (self.gpu, &self.gpu.device);
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let target = device.create_texture(&wgpu::TextureDescriptor {
             label: Some("c3d target"),
             size: wgpu::Extent3d { width: WIDTH, height: HEIGHT, depth_or_array_layers: 1 },

@@ -265,9 +265,12 @@ pub fn render_sample(
         let positions: Vec<&[Vec3]> = animated.iter().map(|a| a[f].as_slice()).collect();
         let speeds: Vec<Vec<Vec3>> = animated.iter().map(|a| velocity(a, f)).collect();
         let speeds: Vec<&[Vec3]> = speeds.iter().map(Vec::as_slice).collect();
+        let t = std::time::Instant::now();
+        renderer.upload(&positions, &speeds).map_err(render_err(&info.path))?;
+        render_seconds += t.elapsed().as_secs_f64();
         for &mode in &opts.modes {
             let t = std::time::Instant::now();
-            let frame = renderer.frame(&positions, &speeds, mode).map_err(render_err(&info.path))?;
+            let frame = renderer.render(mode).map_err(render_err(&info.path))?;
             render_seconds += t.elapsed().as_secs_f64();
             let video = sinks.iter_mut().find(|(m, _)| *m == mode).map(|(_, s)| s);
             let sink = match video {
