@@ -318,4 +318,5 @@ as in labels). depth: 16-bit PNG, millimetres along the view axis, 0 where nothi
 normalised per frame (nearest 255, farthest 1). normals: the camera-facing unit normal in the view frame (x right, \
 y up, z toward the camera) mapped from [-1, 1] to 0..255. velocity: 16-bit RGBA PNG, the 3D velocity in the same \
 view frame, each component mapped from [-8, 8] m/s to 0..65535 (32768 is still), alpha 65535 where a surface is hit; \
-per vertex from the neighbouring frames, interpolated over each triangle.";
+per vertex from the neighbouring frames, interpolated over each triangle. The 16-bit PNGs read with \
+cv2.imread(path, cv2.IMREAD_UNCHANGED) (channels as BGRA) or imageio; PIL narrows them to 8 bits.";

@@ -623,6 +623,12 @@ fn renders_each_sample_inside_its_folder() {
     assert_eq!(json["modes"], serde_json::json!(["rgb", "segm", "depth"]));
     assert_eq!(json["labels"][0], serde_json::json!(["Body", 1]));
     c3d().args(["dataset", "verify"]).arg(&out).assert().success();
+    // verify checks what render.json lists.
+    std::fs::remove_file(sample.join("depth/0001.png")).unwrap();
+    std::fs::write(sample.join(format!("{name}_segm.mkv")), b"").unwrap();
+    c3d().args(["dataset", "verify"]).arg(&out).assert().code(1).stdout(
+        predicate::str::contains("0 PNGs for 1 rendered frames").and(predicate::str::contains("missing or empty")),
+    );
     let record: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("dataset.json")).unwrap()).unwrap();
     assert_eq!(record["plan"]["renders"], serde_json::json!(["rgb", "segm", "depth"]));
     // An unknown mode is refused before anything is made.
