@@ -315,6 +315,35 @@ pub fn verify(dir: &Path) -> Result<Verified, DatasetError> {
     Ok(v)
 }
 
+/// A rendered sample (`render.json`, from `c3d render` or `--renders`):
+/// every file it lists is there and not empty, and each PNG sequence holds
+/// one image per rendered frame.
+fn verify_renders(dir: &Path, frames: usize, problem: &mut impl FnMut(&Path, String)) {
+    let path = dir.join("render.json");
+    let Ok(text) = std::fs::read_to_string(&path) else { return };
+    let json: serde_json::Value = match serde_json::from_str(&text) {
+        Ok(j) => j,
+        Err(e) => return problem(&path, format!("does not parse: {e}")),
+    };
+    let range = json["frames"].as_array().and_then(|r| Some((r.first()?.as_u64()?, r.get(1)?.as_u64()?)));
+    let Some((a, b)) = range.filter(|(a, b)| a < b && *b as usize <= frames) else {
+        return problem(&path, format!("frames is not a range within the sample's 0..{frames}"));
+    };
+    for name in json["files"].as_array().into_iter().flatten().filter_map(|f| f.as_str()) {
+        let file = dir.join(name);
+        if file.is_dir() {
+            let pngs = std::fs::read_dir(&file)
+                .map(|d| d.flatten().filter(|e| e.path().extension().is_some_and(|x| x == "png")).count())
+                .unwrap_or(0);
+            if pngs as u64 != b - a {
+                problem(&file, format!("{pngs} PNGs for {} rendered frames", b - a));
+            }
+        } else if std::fs::metadata(&file).map(|m| m.len() == 0).unwrap_or(true) {
+            problem(&file, "listed in render.json but missing or empty".into());
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -356,34 +385,5 @@ mod tests {
         let (rest, first) = stride(1.2);
         let (band, _) = frame_turn(&rest, &first);
         assert!((band - 1.2).abs() < 1e-3, "turned 1.2 rad, read {band}");
-    }
-}
-
-/// A rendered sample (`render.json`, from `c3d render` or `--renders`):
-/// every file it lists is there and not empty, and each PNG sequence holds
-/// one image per rendered frame.
-fn verify_renders(dir: &Path, frames: usize, problem: &mut impl FnMut(&Path, String)) {
-    let path = dir.join("render.json");
-    let Ok(text) = std::fs::read_to_string(&path) else { return };
-    let json: serde_json::Value = match serde_json::from_str(&text) {
-        Ok(j) => j,
-        Err(e) => return problem(&path, format!("does not parse: {e}")),
-    };
-    let range = json["frames"].as_array().and_then(|r| Some((r.first()?.as_u64()?, r.get(1)?.as_u64()?)));
-    let Some((a, b)) = range.filter(|(a, b)| a < b && *b as usize <= frames) else {
-        return problem(&path, format!("frames is not a range within the sample's 0..{frames}"));
-    };
-    for name in json["files"].as_array().into_iter().flatten().filter_map(|f| f.as_str()) {
-        let file = dir.join(name);
-        if file.is_dir() {
-            let pngs = std::fs::read_dir(&file)
-                .map(|d| d.flatten().filter(|e| e.path().extension().is_some_and(|x| x == "png")).count())
-                .unwrap_or(0);
-            if pngs as u64 != b - a {
-                problem(&file, format!("{pngs} PNGs for {} rendered frames", b - a));
-            }
-        } else if std::fs::metadata(&file).map(|m| m.len() == 0).unwrap_or(true) {
-            problem(&file, "listed in render.json but missing or empty".into());
-        }
     }
 }
