@@ -166,3 +166,65 @@ fn labels_follow_depth_order() {
     assert_eq!(at(Vec3::new(-0.5, -0.3, 1.0)), 1, "the far sphere beside it");
     assert_eq!(at(Vec3::new(0.0, 2.0, 2.5)), 0, "the background");
 }
+
+/// The RGB pass: a grey sphere under a sun straight above is lit by
+/// Lambert's law over the ambient term (0.35 + 0.25·power·cos), and a
+/// patterned plane shows its image through its UVs.
+#[test]
+fn rgb_follows_the_light_and_the_pattern() {
+    let ball = sphere(Vec3::new(0.0, 0.0, 1.0), 0.5, 48, 96);
+    let still = vec![Vec3::ZERO; ball.positions.len()];
+    let Frame::Rgb(rgb) = render(vec![surface(&ball, 2)], &[&ball.positions], &[&still], Mode::Rgb) else {
+        panic!("not an RGB frame")
+    };
+    let at = |p: Vec3| {
+        let (px, _) = c3d::camera::project(CAM, p).unwrap();
+        let i = 3 * (px.y as usize * WIDTH as usize + px.x as usize);
+        [rgb[i], rgb[i + 1], rgb[i + 2]]
+    };
+    let level = |lit: f32| (0.5 * lit * 255.0).round() as i32;
+    // Facing the camera the normal is horizontal: ambient only.
+    let front = at(Vec3::new(0.5, 0.0, 1.0));
+    assert!((i32::from(front[0]) - level(0.35)).abs() <= 2, "{front:?}");
+    // 45° up: cos 45°.
+    let s = std::f32::consts::FRAC_1_SQRT_2 * 0.5;
+    let up = at(Vec3::new(s, 0.0, 1.0 + s));
+    let want = level(0.35 + 0.75 * std::f32::consts::FRAC_1_SQRT_2);
+    assert!((i32::from(up[0]) - want).abs() <= 3, "{up:?} against {want}");
+    assert_eq!(at(Vec3::new(0.0, 2.0, 2.5)), [128, 128, 128], "the background");
+    // A plane facing the camera, its left half red and right half blue in
+    // the pattern (u < 0.5 red).
+    let mut plane = TriMesh::default();
+    for (y, z) in [(-0.5f32, 0.5f32), (0.5, 0.5), (0.5, 1.5), (-0.5, 1.5)] {
+        plane.positions.push(Vec3::new(0.0, y, z));
+    }
+    plane.faces = vec![[0, 1, 2], [0, 2, 3]];
+    let uvs = vec![
+        c3d::glam::Vec2::new(0.0, 0.0),
+        c3d::glam::Vec2::new(1.0, 0.0),
+        c3d::glam::Vec2::new(1.0, 1.0),
+        c3d::glam::Vec2::new(0.0, 1.0),
+    ];
+    let image: Vec<u8> = (0..16 * 16).flat_map(|i| if i % 16 < 8 { [255, 0, 0] } else { [0, 0, 255] }).collect();
+    let surface = Surface {
+        faces: plane.faces.clone(),
+        uvs,
+        uv_faces: plane.faces.clone(),
+        label: 2,
+        look: Look::Pattern { width: 16, height: 16, rgb: image },
+    };
+    let still = vec![Vec3::ZERO; 4];
+    let Frame::Rgb(rgb) = render(vec![surface], &[&plane.positions], &[&still], Mode::Rgb) else {
+        panic!("not an RGB frame")
+    };
+    let at = |p: Vec3| {
+        let (px, _) = c3d::camera::project(CAM, p).unwrap();
+        let i = 3 * (px.y as usize * WIDTH as usize + px.x as usize);
+        [rgb[i], rgb[i + 1], rgb[i + 2]]
+    };
+    // The camera's left is world −Y: u = 0 there.
+    let (left, right) = (at(Vec3::new(0.0, -0.25, 1.0)), at(Vec3::new(0.0, 0.25, 1.0)));
+    let lit = level(0.35) as u8 * 2;
+    assert_eq!((left[1], left[2], right[0], right[1]), (0, 0, 0, 0), "{left:?} {right:?}");
+    assert!(left[0].abs_diff(lit) <= 2 && right[2].abs_diff(lit) <= 2, "{left:?} {right:?} against {lit}");
+}

@@ -80,13 +80,44 @@ struct SurfaceGpu {
 /// Floats per corner: position, normal, velocity, uv.
 const STRIDE: usize = 11;
 
+/// Samples per pixel of the RGB pass (multisampled, then resolved, as
+/// Blender's renders are antialiased); every map has one sample, so a
+/// label, depth or normal is never a blend of two surfaces.
+pub const RGB_SAMPLES: u32 = 4;
+
+fn samples(mode: Mode) -> u32 {
+    if mode == Mode::Rgb {
+        RGB_SAMPLES
+    } else {
+        1
+    }
+}
+
 /// Renders one scene, frame by frame, on the GPU.
 pub struct Renderer<'g> {
     gpu: &'g Gpu,
     surfaces: Vec<Surface>,
     pipelines: Vec<wgpu::RenderPipeline>,
     uploaded: Vec<SurfaceGpu>,
-    depth: wgpu::TextureView,
+    /// Depth buffers: one sample, and [`RGB_SAMPLES`].
+    depth: [wgpu::TextureView; 2],
+}
+
+fn attachment(device: &wgpu::Device, format: wgpu::TextureFormat, samples: u32, copy: bool) -> wgpu::Texture {
+    let mut usage = wgpu::TextureUsages::RENDER_ATTACHMENT;
+    if copy {
+        usage |= wgpu::TextureUsages::COPY_SRC;
+    }
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("c3d attachment"),
+        size: wgpu::Extent3d { width: WIDTH, height: HEIGHT, depth_or_array_layers: 1 },
+        mip_level_count: 1,
+        sample_count: samples,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
 }
 
 fn format(mode: Mode) -> wgpu::TextureFormat {
@@ -191,7 +222,7 @@ impl<'g> Renderer<'g> {
                         stencil: Default::default(),
                         bias: Default::default(),
                     }),
-                    multisample: Default::default(),
+                    multisample: wgpu::MultisampleState { count: samples(mode), ..Default::default() },
                     fragment: Some(wgpu::FragmentState {
                         module: &module,
                         entry_point: Some("fs"),
@@ -275,18 +306,8 @@ impl<'g> Renderer<'g> {
             });
             uploaded.push(SurfaceGpu { corners, vertices, bind });
         }
-        let depth = device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("c3d depth"),
-                size: wgpu::Extent3d { width: WIDTH, height: HEIGHT, depth_or_array_layers: 1 },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Depth32Float,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                view_formats: &[],
-            })
-            .create_view(&Default::default());
+        let depth = [1, RGB_SAMPLES]
+            .map(|n| attachment(device, wgpu::TextureFormat::Depth32Float, n, false).create_view(&Default::default()));
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(RenderError::Gpu(e.to_string()));
         }
@@ -334,17 +355,10 @@ impl<'g> Renderer<'g> {
     pub fn render(&self, mode: Mode) -> Result<Frame, RenderError> {
         let (gpu, device) = (self.gpu, &self.gpu.device);
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let target = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("c3d target"),
-            size: wgpu::Extent3d { width: WIDTH, height: HEIGHT, depth_or_array_layers: 1 },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: format(mode),
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let target = attachment(device, format(mode), 1, true);
         let view = target.create_view(&Default::default());
+        let multi = (samples(mode) > 1)
+            .then(|| attachment(device, format(mode), samples(mode), false).create_view(&Default::default()));
         // Rows are padded to wgpu's copy alignment (256 bytes).
         let row = WIDTH * bytes_per_pixel(mode);
         let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -359,13 +373,13 @@ impl<'g> Renderer<'g> {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some(PASSES[mode as usize].0),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &view,
+                    view: multi.as_ref().unwrap_or(&view),
                     depth_slice: None,
-                    resolve_target: None,
+                    resolve_target: multi.as_ref().map(|_| &view),
                     ops: wgpu::Operations { load: wgpu::LoadOp::Clear(background(mode)), store: wgpu::StoreOp::Store },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &self.depth,
+                    view: &self.depth[usize::from(samples(mode) > 1)],
                     depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
                     stencil_ops: None,
                 }),
