@@ -110,15 +110,7 @@ pub fn render(layers: &[Layer], views: &[View], size: u32) -> Image {
 
 /// Writes `image` as a PNG, atomically.
 pub fn write_png(path: impl AsRef<Path>, image: &Image) -> Result<()> {
-    let path = path.as_ref();
-    atomic::write(path, |w| {
-        let mut enc = png::Encoder::new(w, image.width, image.height);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut out = enc.write_header().map_err(|e| ErrorKind::Format(format!("PNG: {e}")))?;
-        out.write_image_data(&image.rgb).map_err(|e| ErrorKind::Format(format!("PNG: {e}")))?;
-        out.finish().map_err(|e| ErrorKind::Format(format!("PNG: {e}")))
-    })
+    write_png_pixels(path, image.width, image.height, Pixels::Rgb8(&image.rgb))
 }
 
 /// Pixel layouts [`write_png_pixels`] writes.
@@ -165,35 +157,41 @@ fn be(d: &[u16]) -> Vec<u8> {
 /// [`write_png_pixels`] wrote.
 pub fn read_png_pixels(path: impl AsRef<Path>) -> Result<(u32, u32, usize, Vec<u16>)> {
     let path = path.as_ref();
-    let file = std::fs::File::open(path).map_err(|e| crate::Error::new(path, e))?;
-    let bad = |e: String| crate::Error::new(path, ErrorKind::Format(format!("PNG: {e}")));
-    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().map_err(|e| bad(e.to_string()))?;
-    let mut buf = vec![0u8; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).map_err(|e| bad(e.to_string()))?;
-    buf.truncate(info.buffer_size());
+    let (info, buf) = decode(path)?;
     let channels = info.color_type.samples();
     let samples = match info.bit_depth {
         png::BitDepth::Eight => buf.iter().map(|&b| u16::from(b)).collect(),
         png::BitDepth::Sixteen => buf.chunks_exact(2).map(|c| u16::from_be_bytes([c[0], c[1]])).collect(),
-        other => return Err(bad(format!("bit depth {other:?}"))),
+        other => return Err(png_error(path, format!("bit depth {other:?}"))),
     };
     Ok((info.width, info.height, channels, samples))
+}
+
+fn png_error(path: &Path, e: String) -> crate::Error {
+    crate::Error::new(path, ErrorKind::Format(format!("PNG: {e}")))
+}
+
+/// The first frame of the PNG at `path`, as its decoder gives it.
+fn decode(path: &Path) -> Result<(png::OutputInfo, Vec<u8>)> {
+    let file = std::fs::File::open(path).map_err(|e| crate::Error::new(path, e))?;
+    let mut reader =
+        png::Decoder::new(std::io::BufReader::new(file)).read_info().map_err(|e| png_error(path, e.to_string()))?;
+    let mut buf = vec![0u8; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).map_err(|e| png_error(path, e.to_string()))?;
+    buf.truncate(info.buffer_size());
+    Ok((info, buf))
 }
 
 /// Reads an 8-bit RGB or RGBA PNG (as `write_png` and pattern images are).
 pub fn read_png(path: impl AsRef<Path>) -> Result<Image> {
     let path = path.as_ref();
-    let file = std::fs::File::open(path).map_err(|e| crate::Error::new(path, e))?;
-    let bad = |e: String| crate::Error::new(path, ErrorKind::Format(format!("PNG: {e}")));
-    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().map_err(|e| bad(e.to_string()))?;
-    let mut buf = vec![0u8; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).map_err(|e| bad(e.to_string()))?;
+    let (info, buf) = decode(path)?;
+    let bad = |e: String| png_error(path, e);
     let channels = match (info.color_type, info.bit_depth) {
         (png::ColorType::Rgb, png::BitDepth::Eight) => 3,
         (png::ColorType::Rgba, png::BitDepth::Eight) => 4,
         other => return Err(bad(format!("{other:?}, not 8-bit RGB or RGBA"))),
     };
-    buf.truncate(info.buffer_size());
     let rgb = buf.chunks_exact(channels).flat_map(|c| [c[0], c[1], c[2]]).collect();
     Ok(Image { width: info.width, height: info.height, rgb })
 }
