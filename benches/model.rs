@@ -2,7 +2,8 @@
 //! garment's SVAE decoder run ((z, cvar) → offsets and mask on the 4,728
 //! graph vertices), the encoder's run, and the whole `c3d model generate`
 //! path for one static garment (open the model, decode, mask, Eq. 6
-//! smoothing, write the OBJ), with the committed `assets/models`.
+//! smoothing, write the OBJ), with the committed `assets/models`, and
+//! that path from one session opened once.
 //!
 //!     cargo bench --bench model
 //!
@@ -42,26 +43,35 @@ fn model(c: &mut Criterion) {
     });
     // `generate` writes into a new folder: each run gets its own.
     let out_dir = tempfile::tempdir().unwrap();
-    let mut runs = 0u64;
+    let runs = std::cell::Cell::new(0u64);
+    let next = || {
+        runs.set(runs.get() + 1);
+        out_dir.path().join(runs.get().to_string())
+    };
     group.bench_function("generate_static", |b| {
-        b.iter(|| {
-            runs += 1;
-            let out = out_dir.path().join(runs.to_string());
-            let req = c3d::generate::Request {
-                model: &decoder,
-                library: Some(&lib),
-                gender: c3d::Gender::Female,
-                shape: &[0.5, -0.3],
-                tightness: [-0.5, 0.2],
-                code: c3d::generate::Code::Seed(3),
-                motion: None,
-                name: "Garment",
-                out: &out,
-            };
-            c3d::generate::generate(&req).unwrap()
-        })
+        b.iter(|| c3d::generate::generate(&request(&decoder, &lib, &next())).unwrap())
+    });
+    // The same from one session opened once (`c3d model generate --count`).
+    let mut generator = c3d::generate::Generator::open(&decoder, Some(&lib)).unwrap();
+    group.bench_function("generate_static_one_session", |b| {
+        b.iter(|| generator.generate(&request(&decoder, &lib, &next())).unwrap())
     });
     group.finish();
+}
+
+/// One static garment of seed 3 on a fixed body, into `out`.
+fn request<'a>(decoder: &'a Path, lib: &'a Path, out: &'a Path) -> c3d::generate::Request<'a> {
+    c3d::generate::Request {
+        model: decoder,
+        library: Some(lib),
+        gender: c3d::Gender::Female,
+        shape: &[0.5, -0.3],
+        tightness: [-0.5, 0.2],
+        code: c3d::generate::Code::Seed(3),
+        motion: None,
+        name: "Garment",
+        out,
+    }
 }
 
 criterion_group!(benches, model);

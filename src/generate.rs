@@ -74,7 +74,7 @@ pub struct Generated {
     pub kept: usize,
     pub graph_vertices: usize,
     pub frames: usize,
-    /// Opening the model and running the decoder.
+    /// Running the decoder ([`generate`]: opening it too).
     pub decode_seconds: f64,
     pub files: Vec<PathBuf>,
 }
@@ -121,8 +121,36 @@ fn rest_skin(model: &BodyModel, shaped: &Shaped, base: &[Vec3]) -> Result<Vec<Ma
     Ok((0..base.len()).map(|v| Mat3::from_cols(cols[0][v], cols[1][v], cols[2][v])).collect())
 }
 
-/// Runs `req` (see the module).
+/// Runs `req` (see the module), opening its decoder for this one garment.
 pub fn generate(req: &Request) -> Result<Generated, GenerateError> {
+    let t0 = std::time::Instant::now();
+    let mut generator = Generator::open(req.model, req.library)?;
+    let opened = t0.elapsed().as_secs_f64();
+    let mut g = generator.generate(req)?;
+    g.decode_seconds += opened;
+    Ok(g)
+}
+
+/// An opened decoder: one ONNX Runtime session that makes garment after
+/// garment (`c3d model generate --count`), where [`generate`] opens one
+/// per garment.
+pub struct Generator {
+    decoder: Model,
+}
+
+impl Generator {
+    pub fn open(model: &Path, library: Option<&Path>) -> Result<Generator, GenerateError> {
+        Ok(Generator { decoder: Model::open(model, library)? })
+    }
+
+    /// Runs `req` on this decoder; `req.model` names it in messages and
+    /// `generated.json` (`decode_seconds` is the decoder's run alone).
+    pub fn generate(&mut self, req: &Request) -> Result<Generated, GenerateError> {
+        generate_with(&mut self.decoder, req)
+    }
+}
+
+fn generate_with(decoder: &mut Model, req: &Request) -> Result<Generated, GenerateError> {
     if req.name.is_empty() || !req.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
         return Err(GenerateError::Input(format!("--name {:?}: use letters, digits, _ and -", req.name)));
     }
@@ -140,7 +168,6 @@ pub fn generate(req: &Request) -> Result<Generated, GenerateError> {
     cvar.extend(req.tightness);
     let graph = BodyGraph::new(model);
     let t0 = std::time::Instant::now();
-    let mut decoder = Model::open(req.model, req.library)?;
     let out = decoder
         .run(&[("z", &Tensor::new(vec![1, LATENT], z.clone())), ("cvar", &Tensor::new(vec![1, 13], cvar.clone()))])?;
     let decode_seconds = t0.elapsed().as_secs_f64();

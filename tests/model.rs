@@ -187,6 +187,17 @@ fn trained_svae_decoder_matches_python_onnxruntime() {
 }
 
 fn generate_to(out: &Path, code: c3d::generate::Code, motion: Option<(&str, usize)>) -> c3d::generate::Generated {
+    generate_with(None, out, code, motion)
+}
+
+/// One garment from the test body and tightness, on `generator` (opened
+/// for it alone when `None`).
+fn generate_with(
+    generator: Option<&mut c3d::generate::Generator>,
+    out: &Path,
+    code: c3d::generate::Code,
+    motion: Option<(&str, usize)>,
+) -> c3d::generate::Generated {
     let lib = library();
     let model = asset("svae_decoder.onnx");
     let req = c3d::generate::Request {
@@ -200,7 +211,10 @@ fn generate_to(out: &Path, code: c3d::generate::Code, motion: Option<(&str, usiz
         name: "Garment",
         out,
     };
-    c3d::generate::generate(&req).unwrap()
+    match generator {
+        Some(g) => g.generate(&req).unwrap(),
+        None => c3d::generate::generate(&req).unwrap(),
+    }
 }
 
 /// `c3d model generate`'s four steps: the OBJ's vertices are the decoder's
@@ -298,5 +312,21 @@ fn generate_refuses_a_bad_code_and_a_missing_model_in_one_line() {
         let e = c3d::generate::generate(&req).unwrap_err().to_string();
         assert_eq!(e, want);
         assert!(!out.exists());
+    }
+}
+
+/// One opened decoder makes garment after garment with the same bytes as
+/// a decoder opened for each (`c3d model generate --count`).
+#[test]
+fn a_reused_session_makes_the_same_garments() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut generator = c3d::generate::Generator::open(&asset("svae_decoder.onnx"), Some(&library())).unwrap();
+    for seed in [3u64, 4] {
+        let (once, reused) = (tmp.path().join(format!("once{seed}")), tmp.path().join(format!("reused{seed}")));
+        generate_to(&once, c3d::generate::Code::Seed(seed), None);
+        generate_with(Some(&mut generator), &reused, c3d::generate::Code::Seed(seed), None);
+        for file in ["Garment.obj", "generated.json", "preview.png"] {
+            assert_eq!(std::fs::read(once.join(file)).unwrap(), std::fs::read(reused.join(file)).unwrap(), "{file}");
+        }
     }
 }

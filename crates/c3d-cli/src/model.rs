@@ -94,6 +94,10 @@ pub enum ModelCmd {
         /// The garment's file name stem.
         #[arg(long, default_value = "Garment")]
         name: String,
+        /// Garments to make, with seeds --seed, --seed + 1, ... from one opened model, each in
+        /// its own folder OUT/0000, OUT/0001, ...
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100_000), conflicts_with = "garment_code")]
+        count: u64,
         #[arg(long)]
         out: PathBuf,
     },
@@ -162,36 +166,69 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             )?;
             Ok(Outcome::Success)
         }
-        ModelCmd::Generate { model, gender, shape, tightness, garment_code, seed, motion, frames, name, out } => {
+        ModelCmd::Generate {
+            model,
+            gender,
+            shape,
+            tightness,
+            garment_code,
+            seed,
+            motion,
+            frames,
+            name,
+            count,
+            out,
+        } => {
             let [t0, t1] = tightness[..] else {
                 anyhow::bail!("--tightness: {tightness:?} is not two numbers");
             };
-            let motion = motion.as_deref().map(|m| (c3d::human::MotionRequest::new(m), frames));
-            let req = c3d::generate::Request {
-                model: &model,
-                library: None,
-                gender,
-                shape: &shape,
-                tightness: [t0, t1],
-                code: garment_code.map_or(c3d::generate::Code::Seed(seed), c3d::generate::Code::Given),
-                motion,
-                name: &name,
-                out: &out,
-            };
-            let g = c3d::generate::generate(&req)?;
+            let mut code = Some(garment_code.map_or(c3d::generate::Code::Seed(seed), c3d::generate::Code::Given));
+            let start = std::time::Instant::now();
+            let mut generator = c3d::generate::Generator::open(&model, None)?;
+            let opened = start.elapsed().as_secs_f64();
+            let mut decoding = 0.0;
+            for k in 0..count {
+                let dir = if count == 1 { out.clone() } else { out.join(format!("{k:04}")) };
+                let motion = motion.as_deref().map(|m| (c3d::human::MotionRequest::new(m), frames));
+                let req = c3d::generate::Request {
+                    model: &model,
+                    library: None,
+                    gender,
+                    shape: &shape,
+                    tightness: [t0, t1],
+                    code: code.take().unwrap_or(c3d::generate::Code::Seed(seed + k)),
+                    motion,
+                    name: &name,
+                    out: &dir,
+                };
+                let g = generator.generate(&req)?;
+                decoding += g.decode_seconds;
+                let names: Vec<String> = g
+                    .files
+                    .iter()
+                    .map(|f| f.file_name().map_or(String::new(), |n| n.to_string_lossy().into()))
+                    .collect();
+                writeln!(
+                    w,
+                    "decoded in {:.1} ms: {} of {} graph vertices kept; {} vertices, {} faces, {} frames; wrote {}/{{{}}}",
+                    g.decode_seconds * 1e3,
+                    g.kept,
+                    g.graph_vertices,
+                    g.vertices,
+                    g.faces,
+                    g.frames,
+                    dir.display(),
+                    names.join(", ")
+                )?;
+            }
             writeln!(
                 w,
-                "model opened and decoded in {:.1} ms: {} of {} graph vertices kept; {} vertices, {} faces, {} frames",
-                g.decode_seconds * 1e3,
-                g.kept,
-                g.graph_vertices,
-                g.vertices,
-                g.faces,
-                g.frames
+                "{count} garment{} from one session: model opened in {:.1} ms, {:.1} ms a decode, {:.1} ms a garment in all",
+                if count == 1 { "" } else { "s" },
+                opened * 1e3,
+                decoding * 1e3 / count as f64,
+                start.elapsed().as_secs_f64() * 1e3 / count as f64
             )?;
-            let names: Vec<String> =
-                g.files.iter().map(|f| f.file_name().map_or(String::new(), |n| n.to_string_lossy().into())).collect();
-            writeln!(w, "wrote {}/{{{}}}", out.display(), names.join(", "))?;
             Ok(Outcome::Success)
         }
     }
