@@ -112,9 +112,14 @@ impl Sink {
         let temp = c3d_io::atomic::temp_beside(&dest)?;
         // RGB as H.264 (what CLOTH3D's videos are); labels losslessly as
         // FFV1 grey, so every label survives the extractor's PNGs.
+        // Fixed thread counts: x264's output depends on its threads, so
+        // the same sample gives the same bytes on any machine.
         let (pix, codec): (&str, &[&str]) = match mode {
-            Mode::Rgb => ("rgb24", &["-c:v", "libx264", "-preset", "medium", "-crf", "17", "-pix_fmt", "yuv420p"]),
-            _ => ("gray", &["-c:v", "ffv1", "-pix_fmt", "gray"]),
+            Mode::Rgb => (
+                "rgb24",
+                &["-c:v", "libx264", "-preset", "medium", "-crf", "17", "-pix_fmt", "yuv420p", "-threads", "2"],
+            ),
+            _ => ("gray", &["-c:v", "ffv1", "-pix_fmt", "gray", "-threads", "1"]),
         };
         let size = format!("{WIDTH}x{HEIGHT}");
         let fps = FPS.to_string();
@@ -122,7 +127,8 @@ impl Sink {
             .args(["-hide_banner", "-loglevel", "error", "-nostdin", "-y", "-f", "rawvideo", "-pix_fmt", pix])
             .args(["-s", &size, "-r", &fps, "-i", "-"])
             .args(codec)
-            .args(["-f", "matroska"])
+            // Bit-exact muxing: no random segment UID or date in the file.
+            .args(["-fflags", "+bitexact", "-flags:v", "+bitexact", "-f", "matroska"])
             .arg(temp.path())
             .stdin(Stdio::piped())
             .stdout(Stdio::null())

@@ -340,6 +340,13 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         a.out.display()
     )?;
     writeln!(w, "check with: c3d dataset verify {}", a.out.display())?;
+    if opts.plan.renders.is_empty() {
+        writeln!(
+            w,
+            "no videos: CLOTH3D's frame extractor wants <sample>.mkv and <sample>_segm.mkv (c3d render SAMPLE, or \
+             --renders rgb,segm)"
+        )?;
+    }
     if failed > 0 {
         return Ok(Outcome::Failed {
             path: a.out.join("manifest.jsonl"),

@@ -366,6 +366,12 @@ fn renders_as_the_kit_reads(dataset: &Path, tmp: &Path) {
         predicate::str::contains(format!("{name}.mkv")).and(predicate::str::contains("labels: 0 background, 1 Body")),
     );
     c3d().arg("render").arg(&sample).args(["--no-video", "--modes", "segm,rgb", "--out"]).arg(&pngs).assert().success();
+    // The same sample renders to the same bytes (bit-exact muxing, fixed encoder threads).
+    let again = tmp.join("render_again");
+    c3d().arg("render").arg(&sample).arg("--out").arg(&again).assert().success();
+    for file in [format!("{name}.mkv"), format!("{name}_segm.mkv")] {
+        assert!(std::fs::read(video.join(&file)).unwrap() == std::fs::read(again.join(&file)).unwrap(), "{file}");
+    }
     for (file, dir) in [(format!("{name}.mkv"), "kit_rgb"), (format!("{name}_segm.mkv"), "kit_segm")] {
         std::fs::create_dir_all(tmp.join(dir)).unwrap();
         let out = std::process::Command::new("ffmpeg")
