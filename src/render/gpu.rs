@@ -72,13 +72,46 @@ pub struct Light {
 }
 
 struct SurfaceGpu {
-    corners: u32,
+    /// Indices drawn (three per face).
+    indices: u32,
+    /// Per frame: position, normal, velocity of each drawn vertex.
     vertices: wgpu::Buffer,
+    /// Fixed: each drawn vertex's UV, and the faces over the drawn vertices.
+    uvs: wgpu::Buffer,
+    faces: wgpu::Buffer,
+    /// The surface vertex of each drawn vertex.
+    source: Vec<u32>,
     bind: wgpu::BindGroup,
 }
 
-/// Floats per corner: position, normal, velocity, uv.
-const STRIDE: usize = 11;
+/// A surface's drawn vertices: one per distinct (vertex, UV) pair of its
+/// corners, so a UV seam splits a vertex and nothing else does. Returns
+/// each drawn vertex's source vertex and UV (flipped to texture rows, which
+/// run down where OBJ's v runs up), and the faces over them.
+fn split(s: &Surface) -> (Vec<u32>, Vec<[f32; 2]>, Vec<[u32; 3]>) {
+    let mut index = std::collections::HashMap::new();
+    let (mut source, mut uvs) = (Vec::new(), Vec::new());
+    let faces = s
+        .faces
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            std::array::from_fn(|c| {
+                let t = s.uv_faces.get(k).map_or(u32::MAX, |t| t[c]);
+                *index.entry((f[c], t)).or_insert_with(|| {
+                    let uv = s.uvs.get(t as usize).copied().unwrap_or(Vec2::ZERO);
+                    source.push(f[c]);
+                    uvs.push([uv.x, 1.0 - uv.y]);
+                    source.len() as u32 - 1
+                })
+            })
+        })
+        .collect();
+    (source, uvs, faces)
+}
+
+/// Floats per drawn vertex and frame: position, normal, velocity.
+const STRIDE: usize = 9;
 
 /// Samples per pixel of the RGB pass (multisampled, then resolved, as
 /// Blender's renders are antialiased); every map has one sample, so a
@@ -199,8 +232,8 @@ impl<'g> Renderer<'g> {
                     label: Some(PASSES[mode as usize].0),
                     source: wgpu::ShaderSource::Wgsl(source(mode).into()),
                 });
-                let attributes =
-                    wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x2];
+                let moving = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
+                let fixed = wgpu::vertex_attr_array![3 => Float32x2];
                 device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                     label: Some(PASSES[mode as usize].0),
                     layout: Some(&pipeline_layout),
@@ -208,11 +241,18 @@ impl<'g> Renderer<'g> {
                         module: &module,
                         entry_point: Some("vs"),
                         compilation_options: Default::default(),
-                        buffers: &[Some(wgpu::VertexBufferLayout {
-                            array_stride: (STRIDE * 4) as u64,
-                            step_mode: wgpu::VertexStepMode::Vertex,
-                            attributes: &attributes,
-                        })],
+                        buffers: &[
+                            Some(wgpu::VertexBufferLayout {
+                                array_stride: (STRIDE * 4) as u64,
+                                step_mode: wgpu::VertexStepMode::Vertex,
+                                attributes: &moving,
+                            }),
+                            Some(wgpu::VertexBufferLayout {
+                                array_stride: 8,
+                                step_mode: wgpu::VertexStepMode::Vertex,
+                                attributes: &fixed,
+                            }),
+                        ],
                     },
                     primitive: wgpu::PrimitiveState { cull_mode: None, ..Default::default() },
                     depth_stencil: Some(wgpu::DepthStencilState {
@@ -297,14 +337,26 @@ impl<'g> Renderer<'g> {
                     wgpu::BindGroupEntry { binding: 2, resource: wgpu::BindingResource::Sampler(&sampler) },
                 ],
             });
-            let corners = 3 * s.faces.len() as u32;
+            let (source, uvs, faces) = split(s);
             let vertices = device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("c3d corners"),
-                size: (corners as usize * STRIDE * 4).max(16) as u64,
+                label: Some("c3d vertices"),
+                size: (source.len() * STRIDE * 4).max(16) as u64,
                 usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
             });
-            uploaded.push(SurfaceGpu { corners, vertices, bind });
+            let fixed = |label, contents: &[u8], usage| {
+                let mut padded = contents.to_vec();
+                padded.resize(contents.len().max(16), 0);
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: &padded,
+                    usage,
+                })
+            };
+            let uvs = fixed("c3d uvs", bytemuck::cast_slice(&uvs), wgpu::BufferUsages::VERTEX);
+            let indices = 3 * faces.len() as u32;
+            let faces = fixed("c3d faces", bytemuck::cast_slice(&faces), wgpu::BufferUsages::INDEX);
+            uploaded.push(SurfaceGpu { indices, vertices, uvs, faces, source, bind });
         }
         let depth = [1, RGB_SAMPLES]
             .map(|n| attachment(device, wgpu::TextureFormat::Depth32Float, n, false).create_view(&Default::default()));
@@ -346,7 +398,7 @@ impl<'g> Renderer<'g> {
                     v.len()
                 )));
             }
-            self.gpu.queue.write_buffer(&up.vertices, 0, bytemuck::cast_slice(&corners(s, p, v)));
+            self.gpu.queue.write_buffer(&up.vertices, 0, bytemuck::cast_slice(&moving(s, &up.source, p, v)));
         }
         Ok(())
     }
@@ -386,10 +438,12 @@ impl<'g> Renderer<'g> {
                 ..Default::default()
             });
             pass.set_pipeline(&self.pipelines[mode as usize]);
-            for up in self.uploaded.iter().filter(|u| u.corners > 0) {
+            for up in self.uploaded.iter().filter(|u| u.indices > 0) {
                 pass.set_bind_group(0, &up.bind, &[]);
                 pass.set_vertex_buffer(0, up.vertices.slice(..));
-                pass.draw(0..up.corners, 0..1);
+                pass.set_vertex_buffer(1, up.uvs.slice(..));
+                pass.set_index_buffer(up.faces.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..up.indices, 0, 0..1);
             }
         }
         encoder.copy_texture_to_buffer(
@@ -461,18 +515,23 @@ pub fn vertex_normals(faces: &[[u32; 3]], p: &[Vec3]) -> Vec<Vec3> {
     n.iter().map(|v| v.normalize_or_zero()).collect()
 }
 
-/// The surface's triangles as corners (position, normal, velocity, uv).
-fn corners(s: &Surface, p: &[Vec3], v: &[Vec3]) -> Vec<f32> {
+/// This frame's position, normal and velocity of each drawn vertex.
+fn moving(s: &Surface, source: &[u32], p: &[Vec3], v: &[Vec3]) -> Vec<f32> {
     let normals = vertex_normals(&s.faces, p);
-    let mut out = Vec::with_capacity(s.faces.len() * 3 * STRIDE);
-    for (k, f) in s.faces.iter().enumerate() {
-        for c in 0..3 {
-            let i = f[c] as usize;
-            let uv = s.uv_faces.get(k).and_then(|t| s.uvs.get(t[c] as usize)).copied().unwrap_or(Vec2::ZERO);
-            // OBJ's v runs up the image; texture rows run down.
-            out.extend_from_slice(&[p[i].x, p[i].y, p[i].z, normals[i].x, normals[i].y, normals[i].z]);
-            out.extend_from_slice(&[v[i].x, v[i].y, v[i].z, uv.x, 1.0 - uv.y]);
-        }
+    let mut out = Vec::with_capacity(source.len() * STRIDE);
+    for &i in source {
+        let i = i as usize;
+        out.extend_from_slice(&[
+            p[i].x,
+            p[i].y,
+            p[i].z,
+            normals[i].x,
+            normals[i].y,
+            normals[i].z,
+            v[i].x,
+            v[i].y,
+            v[i].z,
+        ]);
     }
     out
 }
