@@ -60,16 +60,12 @@ fn render(c: &mut Criterion) {
     group.bench_function("preview_cpu", |b| b.iter(|| c3d::outfit::preview(&model.faces, &body.vertices, &layers)));
     group.bench_function("one_rgb_frame_from_nothing", |b| {
         b.iter(|| {
-            let surfaces = renderer_surfaces(&renderer);
+            let surfaces = renderer.surfaces().to_vec();
             let r = Renderer::new(&gpu, surfaces, cam, Light { toward: Vec3::Z, power: 3.0 }).unwrap();
             r.frame(&p, &v, Mode::Rgb).unwrap()
         })
     });
     group.finish();
-}
-
-fn renderer_surfaces(r: &Renderer) -> Vec<Surface> {
-    r.surfaces().to_vec()
 }
 
 criterion_group!(benches, render);

@@ -502,22 +502,9 @@ fn background(mode: Mode) -> wgpu::Color {
     }
 }
 
-/// Area-weighted vertex normals of `faces` over `p`.
-pub fn vertex_normals(faces: &[[u32; 3]], p: &[Vec3]) -> Vec<Vec3> {
-    let mut n = vec![Vec3::ZERO; p.len()];
-    for f in faces {
-        let [a, b, c] = f.map(|i| p[i as usize]);
-        let face = (b - a).cross(c - a);
-        for &i in f {
-            n[i as usize] += face;
-        }
-    }
-    n.iter().map(|v| v.normalize_or_zero()).collect()
-}
-
 /// This frame's position, normal and velocity of each drawn vertex.
 fn moving(s: &Surface, source: &[u32], p: &[Vec3], v: &[Vec3]) -> Vec<f32> {
-    let normals = vertex_normals(&s.faces, p);
+    let normals = c3d_core::body::vertex_normals(p, &s.faces);
     let mut out = Vec::with_capacity(source.len() * STRIDE);
     for &i in source {
         let i = i as usize;
