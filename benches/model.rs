@@ -3,7 +3,9 @@
 //! graph vertices), the encoder's run, and the whole `c3d model generate`
 //! path for one static garment (open the model, decode, mask, Eq. 6
 //! smoothing, write the OBJ), with the committed `assets/models`, and
-//! that path from one session opened once.
+//! that path from one session opened once; DVAE's decoder run (one frame
+//! of a moving garment) and a 30-frame walk made by it (`generate
+//! --dynamic`: per frame pose the body, decode, Eq. 6; then write).
 //!
 //!     cargo bench --bench model
 //!
@@ -56,6 +58,28 @@ fn model(c: &mut Criterion) {
     group.bench_function("generate_static_one_session", |b| {
         b.iter(|| generator.generate(&request(&decoder, &lib, &next())).unwrap())
     });
+    let dvae = models.join("dvae_decoder.onnx");
+    let mut dyn_dec = Model::open(&dvae, Some(&lib)).unwrap();
+    let dyn_cvar = Tensor::new(
+        vec![1, c3d::generate::DVAE_CVAR],
+        cvar.data
+            .iter()
+            .copied()
+            .chain((0..c3d::generate::DVAE_CVAR - 13).map(|k| 0.1 * ((k as f32) * 0.11).sin()))
+            .collect(),
+    );
+    group.bench_function("dvae_decoder", |b| b.iter(|| dyn_dec.run(&[("z", &z), ("cvar", &dyn_cvar)]).unwrap()));
+    group.bench_function("generate_dynamic_walk_30_frames", |b| {
+        b.iter(|| {
+            let out = next();
+            let req = c3d::generate::Request {
+                dynamic: Some(&dvae),
+                motion: Some((c3d::human::MotionRequest::new("walk"), 30)),
+                ..request(&decoder, &lib, &out)
+            };
+            generator.generate(&req).unwrap()
+        })
+    });
     group.finish();
 }
 
@@ -63,6 +87,7 @@ fn model(c: &mut Criterion) {
 fn request<'a>(decoder: &'a Path, lib: &'a Path, out: &'a Path) -> c3d::generate::Request<'a> {
     c3d::generate::Request {
         model: decoder,
+        dynamic: None,
         library: Some(lib),
         gender: c3d::Gender::Female,
         shape: &[0.5, -0.3],

@@ -1,5 +1,6 @@
 //! `c3d model eval` (issue 13): the paper's Tab. 3 for a trained SVAE on a
-//! dataset's held-out split.
+//! dataset's held-out split, and Tab. 4 for a trained DVAE
+//! ([`evaluate_dynamic`]: its frames, with no mask of its own).
 //!
 //! The dataset is registered onto the body graph as `export-data` does
 //! (a `--static` dataset's draped frames, else each garment's rest OBJ: the
@@ -33,12 +34,16 @@ pub struct Measures {
 /// Tab. 3: per garment type (and "all"), rows and mean measures.
 #[derive(Clone, Debug, Default)]
 pub struct Evaluation {
-    /// "frames" (a static dataset's draped frames) or "static" (rest OBJs).
+    /// "frames" (a static dataset's draped frames), "static" (rest OBJs) or
+    /// "dynamic" (DVAE's frames).
     pub rows: &'static str,
     /// "test", or "train" when the dataset has no test rows.
     pub split: &'static str,
     pub by_garment: BTreeMap<String, (usize, Measures)>,
     pub all: (usize, Measures),
+    /// DVAE only: per garment type (and "all") the surface error (mm) of
+    /// the body alone (zero offsets), the baseline a dynamic model must beat.
+    pub body_alone_mm: BTreeMap<String, f64>,
 }
 
 fn mean(rows: &[Measures]) -> Measures {
@@ -90,6 +95,126 @@ pub fn measure(
     Measures { surface_mm: surface, normals_rad: angle, mask_iou: both as f64 / either.max(1) as f64, kl }
 }
 
+fn output(out: &[(String, Tensor)], name: &str, path: &Path) -> Result<Vec<f32>, GenerateError> {
+    out.iter()
+        .find(|(k, _)| k == name)
+        .map(|(_, t)| t.data.clone())
+        .ok_or_else(|| GenerateError::Input(format!("{}: the model has no output named {name}", path.display())))
+}
+
+/// β, gender code and γ of static row `s`: SVAE's condition.
+fn static_cvar(reg: &crate::dataset::Registered, s: usize) -> Vec<f32> {
+    let mut c: Vec<f32> = reg.shape[s * 10..s * 10 + 10].to_vec();
+    c.push(reg.gender[s] as f32);
+    c.extend_from_slice(&reg.tightness[s * 2..s * 2 + 2]);
+    c
+}
+
+/// (μ, log σ²) of one row's offsets and body (n × 3 each) through the
+/// encoder `enc` (opened from `path`).
+fn encode(
+    enc: &mut Model,
+    path: &Path,
+    (off, body): (&[f32], &[f32]),
+    cvar: &Tensor,
+) -> Result<(Vec<f32>, Vec<f32>), GenerateError> {
+    let n = off.len() / 3;
+    let coded = enc.run(&[
+        ("offsets", &Tensor::new(vec![1, n, 3], off.to_vec())),
+        ("body", &Tensor::new(vec![1, n, 3], body.to_vec())),
+        ("cvar", cvar),
+    ])?;
+    let (mu, logvar) = (output(&coded, "mu", path)?, output(&coded, "logvar", path)?);
+    if mu.len() != LATENT {
+        return Err(GenerateError::Input(format!("{}: mu has {} values, not {LATENT}", path.display(), mu.len())));
+    }
+    Ok((mu, logvar))
+}
+
+/// Per evaluated row: its garment type and measures.
+type Scored = Vec<(usize, Measures)>;
+
+fn tabulate(per: &[(usize, Measures)]) -> (BTreeMap<String, (usize, Measures)>, (usize, Measures)) {
+    let mut by_garment = BTreeMap::new();
+    for (g, name) in GARMENT_TYPES.iter().enumerate() {
+        let rows: Vec<Measures> = per.iter().filter(|p| p.0 == g).map(|p| p.1).collect();
+        if !rows.is_empty() {
+            by_garment.insert(name.to_string(), (rows.len(), mean(&rows)));
+        }
+    }
+    let all: Vec<Measures> = per.iter().map(|p| p.1).collect();
+    (by_garment, (all.len(), mean(&all)))
+}
+
+/// Evaluates a DVAE (`decoder`, `encoder`) on the test split's frames of
+/// `dataset`, every `every`-th, as Tab. 4: each frame's static garment is
+/// coded by SVAE's encoder `svae_encoder` (z_s, its mean), the frame by
+/// DVAE's encoder (z_d, its mean), then decoded on the frame's posed body
+/// and measured over the frame's own mask (`mask_iou` is NaN: DVAE has no
+/// mask branch; KL is z_d's).
+pub fn evaluate_dynamic(
+    decoder: &Path,
+    encoder: &Path,
+    svae_encoder: &Path,
+    library: Option<&Path>,
+    dataset: &Path,
+    every: usize,
+) -> Result<Evaluation, GenerateError> {
+    let mut dec = Model::open(decoder, library)?;
+    let mut enc = Model::open(encoder, library)?;
+    let mut senc = Model::open(svae_encoder, library)?;
+    let reg =
+        crate::dataset::register_dataset(dataset, every.max(1)).map_err(|e| GenerateError::Input(e.to_string()))?;
+    let (n, faces) = (reg.graph.len(), &reg.graph.faces);
+    let clip = crate::dataset::CLIP.len() * 72;
+    let test: Vec<usize> = (0..reg.frames.count).filter(|&r| reg.split[reg.frame_static[r] as usize] == 1).collect();
+    let (chosen, split_name) =
+        if test.is_empty() { ((0..reg.frames.count).collect(), "train") } else { (test, "test") };
+    if chosen.is_empty() {
+        return Err(GenerateError::Input(format!("{}: no frames to evaluate DVAE on", dataset.display())));
+    }
+    let v3 = |d: &[f32]| d.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>();
+    let mut codes: BTreeMap<usize, Vec<f32>> = BTreeMap::new();
+    let (mut per, mut alone): (Scored, Scored) = (Vec::new(), Vec::new());
+    for r in chosen {
+        let s = reg.frame_static[r] as usize;
+        if let std::collections::btree_map::Entry::Vacant(e) = codes.entry(s) {
+            let rows = (&reg.rows.offsets[s * n * 3..(s + 1) * n * 3], &reg.rows.body[s * n * 3..(s + 1) * n * 3]);
+            let cvar = Tensor::new(vec![1, crate::generate::CVAR], static_cvar(&reg, s));
+            e.insert(encode(&mut senc, svae_encoder, rows, &cvar)?.0);
+        }
+        let mut cvar = static_cvar(&reg, s);
+        cvar.extend_from_slice(&reg.frame_clip_pose[r * clip..(r + 1) * clip]);
+        cvar.extend_from_slice(&codes[&s]);
+        let cvar = Tensor::new(vec![1, crate::generate::DVAE_CVAR], cvar);
+        let off = &reg.frames.offsets[r * n * 3..(r + 1) * n * 3];
+        let b = &reg.frames.body[r * n * 3..(r + 1) * n * 3];
+        let (mu, logvar) = encode(&mut enc, encoder, (off, b), &cvar)?;
+        let decoded = dec.run(&[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)])?;
+        let p_off = output(&decoded, "offsets", decoder)?;
+        if p_off.len() != n * 3 {
+            return Err(GenerateError::Input(format!(
+                "{}: decodes {} values, but the dataset's body graph wants {}",
+                decoder.display(),
+                p_off.len(),
+                n * 3
+            )));
+        }
+        let t_mask: Vec<bool> = reg.frames.mask[r * n..(r + 1) * n].iter().map(|&m| m != 0).collect();
+        let own: Vec<f32> = t_mask.iter().map(|&m| f32::from(u8::from(m))).collect();
+        let m = measure(faces, &v3(b), (&v3(off), &t_mask), (&v3(&p_off), &own), &mu, &logvar);
+        per.push((reg.garment[s] as usize, Measures { mask_iou: f64::NAN, ..m }));
+        let inside = t_mask.iter().filter(|&&m| m).count().max(1) as f64;
+        let zero = v3(off).iter().zip(&t_mask).filter(|p| *p.1).map(|p| f64::from(p.0.length())).sum::<f64>();
+        alone.push((reg.garment[s] as usize, Measures { surface_mm: zero * 1e3 / inside, ..Measures::default() }));
+    }
+    let (by_garment, all) = tabulate(&per);
+    let (alone_by, alone_all) = tabulate(&alone);
+    let mut body_alone_mm: BTreeMap<String, f64> = alone_by.into_iter().map(|(k, v)| (k, v.1.surface_mm)).collect();
+    body_alone_mm.insert("all".into(), alone_all.1.surface_mm);
+    Ok(Evaluation { rows: "dynamic", split: split_name, by_garment, all, body_alone_mm })
+}
+
 /// Evaluates the decoder `decoder` and encoder `encoder` on `dataset`.
 pub fn evaluate(
     decoder: &Path,
@@ -108,8 +233,7 @@ pub fn evaluate(
         (&reg.rows, (0..reg.rows.count).collect())
     };
     let (offsets, mask, body) = (&rows.offsets, &rows.mask, &rows.body);
-    let (shape, gender, tightness, split, garment) =
-        (&reg.shape, &reg.gender, &reg.tightness, &reg.split, &reg.garment);
+    let (split, garment) = (&reg.split, &reg.garment);
     let faces = &reg.graph.faces;
     let n = reg.graph.len();
     let test: Vec<usize> = (0..row_of.len()).filter(|&r| split[row_of[r]] == 1).collect();
@@ -118,32 +242,12 @@ pub fn evaluate(
     let mut per: Vec<(usize, Measures)> = Vec::new();
     for r in chosen {
         let s = row_of[r];
-        let mut cvar: Vec<f32> = shape[s * 10..s * 10 + 10].to_vec();
-        cvar.push(gender[s] as f32);
-        cvar.extend_from_slice(&tightness[s * 2..s * 2 + 2]);
-        let cvar = Tensor::new(vec![1, 13], cvar);
+        let cvar = Tensor::new(vec![1, crate::generate::CVAR], static_cvar(&reg, s));
         let off = &offsets[r * n * 3..(r + 1) * n * 3];
         let b = &body[r * n * 3..(r + 1) * n * 3];
-        let coded = enc.run(&[
-            ("offsets", &Tensor::new(vec![1, n, 3], off.to_vec())),
-            ("body", &Tensor::new(vec![1, n, 3], b.to_vec())),
-            ("cvar", &cvar),
-        ])?;
-        let get = |out: &[(String, Tensor)], name: &str, path: &Path| {
-            out.iter().find(|(k, _)| k == name).map(|(_, t)| t.data.clone()).ok_or_else(|| {
-                GenerateError::Input(format!("{}: the model has no output named {name}", path.display()))
-            })
-        };
-        let (mu, logvar) = (get(&coded, "mu", encoder)?, get(&coded, "logvar", encoder)?);
-        if mu.len() != LATENT {
-            return Err(GenerateError::Input(format!(
-                "{}: mu has {} values, not {LATENT}",
-                encoder.display(),
-                mu.len()
-            )));
-        }
+        let (mu, logvar) = encode(&mut enc, encoder, (off, b), &cvar)?;
         let decoded = dec.run(&[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)])?;
-        let (p_off, p_mask) = (get(&decoded, "offsets", decoder)?, get(&decoded, "mask", decoder)?);
+        let (p_off, p_mask) = (output(&decoded, "offsets", decoder)?, output(&decoded, "mask", decoder)?);
         if p_off.len() != n * 3 || p_mask.len() != n {
             return Err(GenerateError::Input(format!(
                 "{}: decodes {} vertices, but the dataset's body graph has {n}",
@@ -155,18 +259,12 @@ pub fn evaluate(
         let m = measure(faces, &v3(b), (&v3(off), &t_mask), (&v3(&p_off), &p_mask), &mu, &logvar);
         per.push((garment[s] as usize, m));
     }
-    let mut by_garment = BTreeMap::new();
-    for (g, name) in GARMENT_TYPES.iter().enumerate() {
-        let rows: Vec<Measures> = per.iter().filter(|p| p.0 == g).map(|p| p.1).collect();
-        if !rows.is_empty() {
-            by_garment.insert(name.to_string(), (rows.len(), mean(&rows)));
-        }
-    }
-    let all: Vec<Measures> = per.iter().map(|p| p.1).collect();
+    let (by_garment, all) = tabulate(&per);
     Ok(Evaluation {
         rows: if still { "frames" } else { "static" },
         split: split_name,
         by_garment,
-        all: (all.len(), mean(&all)),
+        all,
+        body_alone_mm: BTreeMap::new(),
     })
 }

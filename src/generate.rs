@@ -11,11 +11,19 @@
 //! It writes `<name>.obj`, `generated.json` (the z and cvar used) and
 //! `preview.png` (the garment on its rest body). With
 //! a motion it also writes `<name>.pc16` and `info.mat` in a dataset
-//! sample's layout, so `c3d export gltf` and CLOTH3D's readers take it:
-//! each garment vertex is skinned with the weights of the body vertex it
-//! was decoded on (its rest position, offset included, carried back to the
-//! body's zero pose through that vertex's own rest-pose transform, then
-//! posed), so it follows the body as SMPL+D offsets do.
+//! sample's layout, so `c3d export gltf` and CLOTH3D's readers take it.
+//! Each frame comes from one of two places:
+//! - with a DVAE decoder (`Request::dynamic`), the paper's dynamic model:
+//!   per frame it decodes offsets from the body posed by that frame,
+//!   conditioned on β, gender, γ, θ over the 12-frame clip that ends there
+//!   ([`crate::dataset::CLIP`]) and the garment code z (z_s), with the
+//!   wrinkle code z_d = 0, its prior's mean; the SVAE's mask keeps the
+//!   same faces, and Eq. 6 smooths each frame's boundary;
+//! - without one, each garment vertex is skinned with the weights of the
+//!   body vertex it was decoded on (its rest position, offset included,
+//!   carried back to the body's zero pose through that vertex's own
+//!   rest-pose transform, then posed), so it follows the body as SMPL+D
+//!   offsets do, with no wrinkles of its own.
 
 use std::path::{Path, PathBuf};
 
@@ -30,6 +38,10 @@ use crate::human::{self, MotionRequest};
 
 /// The decoder's latent size (tools/gcvae/gcvae.py's LATENT).
 pub const LATENT: usize = 128;
+/// SVAE's condition: β (10), gender, γ (2).
+pub const CVAR: usize = 13;
+/// DVAE's condition: SVAE's, θ over the clip (4 × 72), then z_s.
+pub const DVAE_CVAR: usize = CVAR + crate::dataset::CLIP.len() * 72 + LATENT;
 
 #[derive(Debug, thiserror::Error)]
 pub enum GenerateError {
@@ -53,6 +65,8 @@ pub enum Code {
 pub struct Request<'a> {
     /// The decoder (`svae_decoder.onnx`).
     pub model: &'a Path,
+    /// DVAE's decoder (`dvae_decoder.onnx`), for a motion's frames.
+    pub dynamic: Option<&'a Path>,
     /// ONNX Runtime's library (default: `ORT_DYLIB_PATH`).
     pub library: Option<&'a Path>,
     pub gender: Gender,
@@ -121,7 +135,7 @@ fn rest_skin(model: &BodyModel, shaped: &Shaped, base: &[Vec3]) -> Result<Vec<Ma
     Ok((0..base.len()).map(|v| Mat3::from_cols(cols[0][v], cols[1][v], cols[2][v])).collect())
 }
 
-/// Runs `req` (see the module), opening its decoder for this one garment.
+/// Runs `req` (see the module), opening its decoders for this one garment.
 pub fn generate(req: &Request) -> Result<Generated, GenerateError> {
     let t0 = std::time::Instant::now();
     let mut generator = Generator::open(req.model, req.library)?;
@@ -133,24 +147,43 @@ pub fn generate(req: &Request) -> Result<Generated, GenerateError> {
 
 /// An opened decoder: one ONNX Runtime session that makes garment after
 /// garment (`c3d model generate --count`), where [`generate`] opens one
-/// per garment.
+/// per garment. A DVAE decoder is opened at the first request that names
+/// it, and kept while requests name the same file.
 pub struct Generator {
     decoder: Model,
+    library: Option<PathBuf>,
+    dynamic: Option<(PathBuf, Model)>,
 }
 
 impl Generator {
     pub fn open(model: &Path, library: Option<&Path>) -> Result<Generator, GenerateError> {
-        Ok(Generator { decoder: Model::open(model, library)? })
+        Ok(Generator { decoder: Model::open(model, library)?, library: library.map(Path::to_path_buf), dynamic: None })
     }
 
     /// Runs `req` on this decoder; `req.model` names it in messages and
-    /// `generated.json` (`decode_seconds` is the decoder's run alone).
+    /// `generated.json` (`decode_seconds` is the decoders' runs alone).
     pub fn generate(&mut self, req: &Request) -> Result<Generated, GenerateError> {
-        generate_with(&mut self.decoder, req)
+        let dynamic = match req.dynamic {
+            None => None,
+            Some(path) => {
+                if req.motion.is_none() {
+                    return Err(GenerateError::Input(format!(
+                        "{}: a DVAE decoder makes a motion's frames: give a motion too",
+                        path.display()
+                    )));
+                }
+                if self.dynamic.as_ref().is_none_or(|(p, _)| p != path) {
+                    let library = req.library.or(self.library.as_deref());
+                    self.dynamic = Some((path.to_path_buf(), Model::open(path, library)?));
+                }
+                self.dynamic.as_mut().map(|(_, m)| m)
+            }
+        };
+        generate_with(&mut self.decoder, dynamic, req)
     }
 }
 
-fn generate_with(decoder: &mut Model, req: &Request) -> Result<Generated, GenerateError> {
+fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request) -> Result<Generated, GenerateError> {
     if req.name.is_empty() || !req.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
         return Err(GenerateError::Input(format!("--name {:?}: use letters, digits, _ and -", req.name)));
     }
@@ -169,7 +202,7 @@ fn generate_with(decoder: &mut Model, req: &Request) -> Result<Generated, Genera
     let graph = BodyGraph::new(model);
     let t0 = std::time::Instant::now();
     let out = decoder
-        .run(&[("z", &Tensor::new(vec![1, LATENT], z.clone())), ("cvar", &Tensor::new(vec![1, 13], cvar.clone()))])?;
+        .run(&[("z", &Tensor::new(vec![1, LATENT], z.clone())), ("cvar", &Tensor::new(vec![1, CVAR], cvar.clone()))])?;
     let decode_seconds = t0.elapsed().as_secs_f64();
     let get = |name: &str| out.iter().find(|(n, _)| n == name).map(|(_, t)| t);
     let bad = |why: String| GenerateError::Input(format!("{}: {why}", req.model.display()));
@@ -218,7 +251,48 @@ fn generate_with(decoder: &mut Model, req: &Request) -> Result<Generated, Genera
     // Posed frames: each used graph vertex's rest point carried to the
     // zero pose by its body vertex's rest transform, then skinned.
     let mut frames: Vec<(Vec<Vec3>, Vec3, Theta)> = Vec::new();
-    if let Some((motion, count)) = &req.motion {
+    let mut decode_seconds = decode_seconds;
+    if let (Some((motion, count)), Some(dvae)) = (&req.motion, dynamic) {
+        let motion = human::load_motion(motion)?;
+        let path = req.dynamic.expect("a DVAE decoder was opened for it");
+        for f in 0..(*count).min(motion.poses.len()) {
+            let posed = model
+                .pose_shaped(&shaped, &motion.poses[f], motion.trans[f])
+                .map_err(|e| GenerateError::Input(format!("the motion, frame {f}: {e}")))?;
+            let root = posed.joints[0];
+            let body: Vec<Vec3> = posed.vertices.iter().map(|p| *p - root).collect();
+            let mut cond = cvar.clone();
+            for back in crate::dataset::CLIP {
+                cond.extend(motion.poses[f.saturating_sub(back)].iter().flat_map(|t| t.to_array()));
+            }
+            cond.extend(&z);
+            let t0 = std::time::Instant::now();
+            let out = dvae.run(&[
+                ("z", &Tensor::new(vec![1, LATENT], vec![0.0; LATENT])),
+                ("cvar", &Tensor::new(vec![1, DVAE_CVAR], cond)),
+            ])?;
+            decode_seconds += t0.elapsed().as_secs_f64();
+            let Some((_, offsets)) = out.iter().find(|(name, _)| name == "offsets") else {
+                return Err(GenerateError::Input(format!("{}: the model has no output named offsets", path.display())));
+            };
+            if offsets.shape != [1, n, 3] {
+                return Err(GenerateError::Input(format!(
+                    "{}: offsets {:?}, but the body graph has {n} vertices ([1, {n}, 3])",
+                    path.display(),
+                    offsets.shape
+                )));
+            }
+            let placed: Vec<Vec3> = graph
+                .positions(&body)
+                .iter()
+                .zip(offsets.data.chunks_exact(3))
+                .map(|(p, o)| *p + Vec3::new(o[0], o[1], o[2]))
+                .collect();
+            let smoothed =
+                c3d_model::smooth::smooth_boundary(&placed, &graph.faces, &keep, c3d_model::smooth::ITERATIONS);
+            frames.push((used.iter().map(|&g| smoothed[g]).collect(), root, motion.poses[f]));
+        }
+    } else if let Some((motion, count)) = &req.motion {
         let motion = human::load_motion(motion)?;
         let skin = rest_skin(model, &shaped, &posed_rest.vertices)?;
         let mut zero = shaped.clone();
@@ -238,6 +312,12 @@ fn generate_with(decoder: &mut Model, req: &Request) -> Result<Generated, Genera
     }
     let record = serde_json::json!({
         "model": req.model.display().to_string(),
+        "dynamic": req.dynamic.map(|p| p.display().to_string()),
+        "frames_from": match (req.dynamic, frames.is_empty()) {
+            (_, true) => serde_json::Value::Null,
+            (Some(_), false) => "DVAE: offsets decoded per frame on the posed body, z_d = 0".into(),
+            (None, false) => "skinning: each vertex follows its body vertex".into(),
+        },
         "gender": req.gender.name(),
         "shape": req.shape,
         "tightness": req.tightness,

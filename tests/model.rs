@@ -186,6 +186,130 @@ fn trained_svae_decoder_matches_python_onnxruntime() {
     );
 }
 
+/// The committed DVAE decoder through ort equals Python onnxruntime's
+/// outputs stored beside it: (z, cvar) → offsets, cvar being β, gender, γ,
+/// the 4 × 72 pose clip and z_s.
+#[test]
+fn trained_dvae_decoder_matches_python_onnxruntime() {
+    let reference: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(asset("dvae_decoder.json")).unwrap()).unwrap();
+    let mut model = Model::open(&asset("dvae_decoder.onnx"), Some(&library())).unwrap();
+    assert_eq!(model.input_names(), ["z", "cvar"]);
+    assert_eq!(model.output_names(), ["offsets"]);
+    let cvar = tensor(&reference["cvar"]);
+    assert_eq!(cvar.shape, [1, c3d::generate::DVAE_CVAR]);
+    let out = model.run(&[("z", &tensor(&reference["z"])), ("cvar", &cvar)]).unwrap();
+    let want = tensor(&reference["offsets"]);
+    assert_eq!(out[0].1.shape, want.shape);
+    let worst = out[0].1.data.iter().zip(&want.data).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(worst <= 1e-5, "offsets differ from onnxruntime's by {worst}");
+}
+
+/// With DVAE (`--dynamic`), each frame of the motion is DVAE's offsets
+/// decoded on the body posed by that frame, conditioned on the clip of
+/// poses ending there and the garment code; the SVAE's mask keeps the
+/// same faces on every frame. Decoded again here, the PC16's interior
+/// vertices are those offsets on the posed body (within the cache's f16).
+#[test]
+fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (lib, svae, dvae) = (library(), asset("svae_decoder.onnx"), asset("dvae_decoder.onnx"));
+    let (shape, frames) = ([0.5f32, -0.3], 14);
+    let out = tmp.path().join("d");
+    fn req<'a>(
+        (svae, lib, shape): (&'a Path, &'a Path, &'a [f32]),
+        out: &'a Path,
+        dynamic: Option<&'a Path>,
+        motion: Option<(c3d::human::MotionRequest<'a>, usize)>,
+    ) -> c3d::generate::Request<'a> {
+        c3d::generate::Request {
+            model: svae,
+            dynamic,
+            library: Some(lib),
+            gender: c3d::Gender::Female,
+            shape,
+            tightness: [-0.5, 0.2],
+            code: c3d::generate::Code::Seed(3),
+            motion,
+            name: "Garment",
+            out,
+        }
+    }
+    let fixed = (svae.as_path(), lib.as_path(), &shape[..]);
+    let walk = || Some((c3d::human::MotionRequest::new("walk"), frames));
+    let g = c3d::generate::generate(&req(fixed, &out, Some(&dvae), walk())).unwrap();
+    assert_eq!(g.frames, frames);
+    let obj = c3d::io::read_obj(out.join("Garment.obj")).unwrap();
+    let cache = c3d::io::PointCache::read(out.join("Garment.pc16")).unwrap();
+    assert_eq!(cache.points(), obj.positions.len());
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("generated.json")).unwrap()).unwrap();
+    assert!(record["frames_from"].as_str().unwrap().starts_with("DVAE"), "{record}");
+    let floats = |k: &str| record[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<_>>();
+    let (z, cvar) = (floats("z"), floats("cvar"));
+    // The mask and the used graph vertices, in the OBJ's order.
+    let body = c3d::io::default_model(c3d::Gender::Female);
+    let graph = c3d::model::register::BodyGraph::new(body);
+    let mut svae_model = Model::open(&svae, Some(&lib)).unwrap();
+    let decoded = svae_model
+        .run(&[("z", &Tensor::new(vec![1, 128], z.clone())), ("cvar", &Tensor::new(vec![1, 13], cvar.clone()))])
+        .unwrap();
+    let keep: Vec<bool> = decoded[1].1.data.iter().map(|&m| m > 0.5).collect();
+    let rim = c3d::model::smooth::boundary_neighbours(&graph.faces, &keep);
+    let mut used: Vec<usize> = Vec::new();
+    for f in graph.faces.iter().filter(|f| f.iter().all(|&v| keep[v as usize])) {
+        for &v in f {
+            if !used.contains(&(v as usize)) {
+                used.push(v as usize);
+            }
+        }
+    }
+    assert_eq!(used.len(), obj.positions.len());
+    let motion = c3d::human::load_motion(&c3d::human::MotionRequest::new("walk")).unwrap();
+    let mut model = Model::open(&dvae, Some(&lib)).unwrap();
+    let (mut worst, mut moved) = (0.0f32, 0.0f32);
+    let mut first: Option<Vec<c3d::glam::Vec3>> = None;
+    for (f, frame) in cache.frames().enumerate() {
+        let posed = body.pose(&shape, &motion.poses[f], motion.trans[f]).unwrap();
+        let at_root: Vec<c3d::glam::Vec3> = posed.vertices.iter().map(|p| *p - posed.joints[0]).collect();
+        let mut cond = cvar.clone();
+        for back in c3d::dataset::CLIP {
+            cond.extend(motion.poses[f.saturating_sub(back)].iter().flat_map(|t| t.to_array()));
+        }
+        cond.extend(&z);
+        let out = model
+            .run(&[
+                ("z", &Tensor::new(vec![1, 128], vec![0.0; 128])),
+                ("cvar", &Tensor::new(vec![1, cond.len()], cond)),
+            ])
+            .unwrap();
+        let placed: Vec<c3d::glam::Vec3> = graph
+            .positions(&at_root)
+            .iter()
+            .zip(out[0].1.data.chunks_exact(3))
+            .map(|(p, o)| *p + c3d::glam::Vec3::new(o[0], o[1], o[2]))
+            .collect();
+        for (k, &v) in used.iter().enumerate() {
+            if rim[v].is_empty() {
+                worst = worst.max(frame[k].distance(placed[v]));
+            }
+        }
+        let now: Vec<c3d::glam::Vec3> = frame.to_vec();
+        if let Some(first) = &first {
+            moved = moved.max(now.iter().zip(first).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max));
+        } else {
+            first = Some(now);
+        }
+    }
+    assert!(worst < 2e-3, "a PC16 vertex is {worst} m off DVAE's offsets on the posed body");
+    assert!(moved > 0.05, "the garment moved only {moved} m over the walk");
+    // DVAE wants a motion: refused in one line, nothing written.
+    let none = tmp.path().join("none");
+    let e = c3d::generate::generate(&req(fixed, &none, Some(&dvae), None)).unwrap_err().to_string();
+    assert!(e.ends_with("a DVAE decoder makes a motion's frames: give a motion too") && !e.contains('\n'), "{e}");
+    assert!(!none.exists());
+}
+
 fn generate_to(out: &Path, code: c3d::generate::Code, motion: Option<(&str, usize)>) -> c3d::generate::Generated {
     generate_with(None, out, code, motion)
 }
@@ -202,6 +326,7 @@ fn generate_with(
     let model = asset("svae_decoder.onnx");
     let req = c3d::generate::Request {
         model: &model,
+        dynamic: None,
         library: Some(&lib),
         gender: c3d::Gender::Female,
         shape: &[0.5, -0.3],
@@ -300,6 +425,7 @@ fn generate_refuses_a_bad_code_and_a_missing_model_in_one_line() {
         let out = tmp.path().join("out");
         let req = c3d::generate::Request {
             model: &model,
+            dynamic: None,
             library: Some(&lib),
             gender: c3d::Gender::Male,
             shape: &[],

@@ -45,7 +45,7 @@ pub use manifest::{manifest, sort_entries, Entry, Status};
 pub use merge::merge;
 pub use report::{acceptance, reason_kind, redraw, Acceptance, Tally};
 pub use thresholds::{frame_problem, Thresholds};
-pub use training::{export_training, register_dataset, Exported, Registered, Rows, GARMENT_TYPES};
+pub use training::{export_training, register_dataset, Exported, Registered, Rows, CLIP, GARMENT_TYPES};
 pub use verify::{verify, Problem, Verified};
 
 use draw::*;

@@ -47,6 +47,11 @@ fn tally(
     mean
 }
 
+/// The frames of a dynamic row's pose clip, counted back from the row's
+/// own (clamped at the motion's first): four frames 3 apart, a 12-frame
+/// clip, as the paper's DVAE is conditioned (Tab. 4).
+pub const CLIP: [usize; 4] = [9, 6, 3, 0];
+
 /// Registered rows: per row the graph's offsets (x, y, z per vertex), mask
 /// and body positions, flat.
 #[derive(Clone, Debug, Default)]
@@ -73,10 +78,12 @@ pub struct Registered {
     pub split: Vec<i32>,
     pub sample: Vec<i32>,
     pub error_mm: Vec<f32>,
-    /// The dynamic rows, and per row θ (72), its static row, its frame and
+    /// The dynamic rows, and per row θ (72), θ of the frames [`CLIP`]
+    /// before it (4 × 72, DVAE's condition), its static row, its frame and
     /// its registration error (mm).
     pub frames: Rows,
     pub frame_pose: Vec<f32>,
+    pub frame_clip_pose: Vec<f32>,
     pub frame_static: Vec<i32>,
     pub frame_index: Vec<i32>,
     pub frame_error_mm: Vec<f32>,
@@ -114,6 +121,7 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let (mut frame_pose, mut frame_static, mut frame_index, mut frame_error_mm) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut frame_clip_pose = Vec::new();
     let mut done = Exported::default();
     let samples = samples_of(dir)?;
     if samples.is_empty() {
@@ -173,6 +181,9 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
                 frame_error_mm.push(1e3 * tally(&mut done.frame_errors, name, reg.error(body, g, &mesh)));
                 dynamic.push(&reg, &g.positions(body));
                 frame_pose.extend(info.poses[*f].iter().flat_map(|t| t.to_array()));
+                for back in CLIP {
+                    frame_clip_pose.extend(info.poses[f.saturating_sub(back)].iter().flat_map(|t| t.to_array()));
+                }
                 frame_static.push(row);
                 frame_index.push(*f as i32);
             }
@@ -197,6 +208,7 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
         error_mm,
         frames: dynamic,
         frame_pose,
+        frame_clip_pose,
         frame_static,
         frame_index,
         frame_error_mm,
@@ -260,6 +272,7 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
         ("frame_mask", vec![d, n], U8(&dynamic.mask)),
         ("frame_body", vec![d, n, 3], F32(&dynamic.body)),
         ("frame_pose", vec![d, 72], F32(&r.frame_pose)),
+        ("frame_clip_pose", vec![d, CLIP.len(), 72], F32(&r.frame_clip_pose)),
         ("frame_static", vec![d], I32(&r.frame_static)),
         ("frame_index", vec![d], I32(&r.frame_index)),
         ("frame_registration_error_mm", vec![d], F32(&r.frame_error_mm)),

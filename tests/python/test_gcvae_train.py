@@ -123,3 +123,70 @@ def test_training_loss_falls(tmp_path):
                        "--base", "8", "--gamma-steps", "10"])
     assert long["last_epoch"]["offsets"] < 0.7 * short["last_epoch"]["offsets"], (short["last_epoch"], long["last_epoch"])
     assert long["last_epoch"]["mask"] < short["last_epoch"]["mask"]
+
+
+def dynamic_fixture(tmp_path, frames=4):
+    """The static fixture plus dynamic rows: each static garment over
+    `frames` frames, lifted further by an amount the clip's last pose sets,
+    so DVAE can only fit it through its condition."""
+    path = fixture(tmp_path)
+    data = dict(np.load(path))
+    rows = len(data["offsets"])
+    rng = np.random.default_rng(5)
+    static = np.repeat(np.arange(rows), frames)
+    clip = rng.normal(scale=0.5, size=(len(static), 4, 72)).astype(np.float32)
+    lift = 0.01 * np.tanh(clip[:, 3, 3])[:, None]
+    offsets = data["offsets"][static].copy()
+    offsets[..., 2] += data["mask"][static] * lift
+    data.update(frame_offsets=offsets, frame_mask=data["mask"][static], frame_body=data["body"][static],
+                frame_pose=clip[:, 3], frame_clip_pose=clip, frame_static=static,
+                frame_index=np.tile(np.arange(frames), rows))
+    np.savez(path, **data)
+    return path
+
+
+def test_dvae_trains_on_the_frames_with_svae_codes_and_exports_onnx(tmp_path):
+    data = dynamic_fixture(tmp_path)
+    svae = tmp_path / "svae"
+    train.main([str(data), str(svae), "--epochs", "3", "--batch", "3", "--threads", "1", "--base", "8",
+                "--gamma-steps", "10"])
+    out = tmp_path / "dvae"
+    short = train.main([str(data), str(tmp_path / "dvae1"), "--svae", str(svae), "--epochs", "1", "--batch", "4",
+                        "--threads", "1", "--base", "8", "--gamma-steps", "50"])
+    metrics = train.main([str(data), str(out), "--svae", str(svae), "--epochs", "15", "--batch", "4",
+                          "--threads", "1", "--base", "8", "--gamma-steps", "50"])
+    assert metrics["model"] == "DVAE" and metrics["train_rows"] == 36 and metrics["test_rows"] == 12
+    for name in ("dvae_decoder.onnx", "dvae_encoder.onnx", "dvae_decoder.json", "dvae_metrics.json",
+                 "dvae_model_card.md"):
+        assert (out / name).exists(), name
+    assert not (out / "metrics.json").exists()
+    for name in ("dvae_decoder.onnx", "dvae_encoder.onnx"):
+        ops = {n.op_type for n in onnx.load(str(out / name)).graph.node}
+        assert ops <= train.ALLOWED_OPS, ops
+    # (z, cvar) → offsets alone; cvar is β, gender, γ, the 4 × 72 clip and z_s.
+    ref = json.loads((out / "dvae_decoder.json").read_text())
+    assert ref["cvar"]["shape"] == [1, 13 + 4 * 72 + 128] and "mask" not in ref
+    session = ort.InferenceSession(str(out / "dvae_decoder.onnx"), providers=["CPUExecutionProvider"])
+    assert [o.name for o in session.get_outputs()] == ["offsets"]
+    z = np.array(ref["z"]["data"], np.float32).reshape(ref["z"]["shape"])
+    cvar = np.array(ref["cvar"]["data"], np.float32).reshape(ref["cvar"]["shape"])
+    (offsets,) = session.run(["offsets"], {"z": z, "cvar": cvar})
+    assert np.abs(offsets.ravel() - np.array(ref["offsets"]["data"])).max() < 1e-7
+    # z_s is SVAE's encoder mean of the frame's static garment: the same for
+    # every frame of it, and not all garments alike.
+    codes = train.garment_codes(dict(np.load(data)), svae / "svae_encoder.onnx")
+    assert codes.shape == (12, 128) and np.abs(codes[0] - codes[1]).max() > 1e-4
+    assert np.allclose(ref["cvar"]["data"][-128:], codes[0], atol=1e-6)
+    assert metrics["last_epoch"]["offsets"] < 0.7 * short["last_epoch"]["offsets"]
+    assert metrics["test"]["all"]["rows"] == 12 and metrics["test"]["all"]["surface_mm"] >= 0
+    assert "mask_iou" not in metrics["test"]["all"]
+    # The baselines, by hand: the fixture's frames lift the static garment
+    # by |0.01 tanh(θ)| over its mask, so carrying the static offsets onto
+    # the frame errs by exactly that, and the body alone by the whole offset.
+    d = dict(np.load(data))
+    held = [r for r in range(len(d["frame_static"])) if d["split"][d["frame_static"][r]] == 1]
+    lift = [abs(0.01 * np.tanh(d["frame_clip_pose"][r, 3, 3])) * 1000 for r in held]
+    base = metrics["baselines"]["all"]
+    assert abs(base["static_offsets_mm"] - np.mean(lift)) < 1e-3, (base, np.mean(lift))
+    assert base["zero_offsets_mm"] > base["static_offsets_mm"]
+    assert "body alone" in (out / "dvae_model_card.md").read_text()

@@ -1,4 +1,6 @@
-"""c3d's GCVAE (paper §4.3 and supplementary §9): the static network, SVAE.
+"""c3d's GCVAE (paper §4.3 and supplementary §9): the static network,
+SVAE, and the dynamic one, DVAE (the same network with doubled features, a
+larger condition and no mask branch: `SVAE(..., dynamic=True)`).
 
 Everything the network needs about the body graph comes from the arrays
 `c3d model export-data` writes (see its --help): the graph's faces, and per
@@ -17,16 +19,18 @@ ReduceMax); unpooling gathers (copies). No sparse tensors, no scatter.
   Laplacian L = I − D^-1/2 A D^-1/2), so T1(L̂)·x = −D^-1/2 A D^-1/2 x:
   each neighbour j of i weighs −1/sqrt(d_i d_j).
 - Blocks are residual (a skip connection around every convolution).
-- Conditioning Γ: an MLP autoencoder of cvar = (β, gender, γ) with one
-  skip connection; its middle layer is cvar^z. It is trained first, then
-  frozen.
+- Conditioning Γ: an MLP autoencoder of cvar with one skip connection;
+  its middle layer is cvar^z. It is trained first, then frozen. SVAE's
+  cvar is (β, gender, γ); DVAE's adds θ over a 12-frame clip (4 × 72) and
+  the garment code z_s from SVAE's encoder.
 - Encoder Ψ(X̄, T̄): offsets and body vertices in, convolutions and max
   pooling down to one node per segment, a fully connected layer, then
   μ and log σ² of z ∈ R^128 and a branch regressing cvar^z.
 - Decoder Φ(z, cvar^z): a fully connected layer to the coarsest level,
   unpooling by copying and convolutions up to the graph, then two
   branches: offsets (in metres, de-normalised inside the network) and
-  the mask (a probability).
+  the mask (a probability; SVAE only: a dynamic garment takes its static
+  garment's mask).
 """
 import numpy as np
 import torch
@@ -35,6 +39,9 @@ from torch import nn
 LATENT = 128
 CVAR = 13  # β (10), gender (1), γ (2)
 CVAR_Z = 32
+CLIP = 4  # DVAE: θ of 4 frames, 3 apart
+DVAE_CVAR = CVAR + CLIP * 72 + LATENT
+DVAE_CVAR_Z = 64
 
 
 def levels(data):
@@ -135,10 +142,10 @@ def unpool(graph, level, x):
 class Conditioning(nn.Module):
     """Γ: cvar → (cvar reconstructed, cvar^z), one skip connection."""
 
-    def __init__(self):
+    def __init__(self, size=CVAR, code=CVAR_Z, hidden=64):
         super().__init__()
-        self.a, self.b = nn.Linear(CVAR, 64), nn.Linear(64, CVAR_Z)
-        self.c, self.d = nn.Linear(CVAR_Z, 64), nn.Linear(64, CVAR)
+        self.a, self.b = nn.Linear(size, hidden), nn.Linear(hidden, code)
+        self.c, self.d = nn.Linear(code, hidden), nn.Linear(hidden, size)
 
     def code(self, cvar):
         return self.b(torch.nn.functional.elu(self.a(cvar)))
@@ -155,13 +162,20 @@ def widths(depth, base=16, top=128):
 
 
 class SVAE(nn.Module):
-    def __init__(self, data, stats, base=16):
+    """SVAE, or with `dynamic` DVAE: as the paper's, DVAE doubles the graph
+    convolutions' features (here below the cap of 128 per node, which
+    keeps both models within the issue's 20 MB), takes DVAE_CVAR
+    conditioning numbers and has no mask branch."""
+
+    def __init__(self, data, stats, base=16, dynamic=False):
         super().__init__()
         self.graph = Graph(data)
+        self.dynamic = dynamic
         d = self.graph.depth
-        w = widths(d, base)
+        w = widths(d, 2 * base if dynamic else base)
         self.w = w
-        self.gamma = Conditioning()
+        self.cvar_z = DVAE_CVAR_Z if dynamic else CVAR_Z
+        self.gamma = Conditioning(DVAE_CVAR, DVAE_CVAR_Z, 256) if dynamic else Conditioning()
         # Normalisation (from the training rows): offsets by one scale,
         # body vertices by mean and scale, cvar by mean and std.
         for name, value in stats.items():
@@ -171,12 +185,12 @@ class SVAE(nn.Module):
         coarse = self.graph.sizes[-1] * w[-1]
         self.enc_fc = nn.Linear(coarse, 256)
         self.mu, self.logvar = nn.Linear(256, LATENT), nn.Linear(256, LATENT)
-        self.cvar_branch = nn.Sequential(nn.Linear(256, 64), nn.ELU(), nn.Linear(64, CVAR_Z))
-        self.dec_fc = nn.Linear(LATENT + CVAR_Z, coarse)
+        self.cvar_branch = nn.Sequential(nn.Linear(256, 64), nn.ELU(), nn.Linear(64, self.cvar_z))
+        self.dec_fc = nn.Linear(LATENT + self.cvar_z, coarse)
         self.dec = nn.ModuleList([Block(self.graph, level, w[level + 1], w[level]) for level in reversed(range(d - 1))])
         self.dec_out = Block(self.graph, 0, w[0], w[0])
         self.offsets_head = ChebConv(self.graph, 0, w[0], 3)
-        self.mask_head = ChebConv(self.graph, 0, w[0], 1)
+        self.mask_head = None if dynamic else ChebConv(self.graph, 0, w[0], 1)
 
     def normalise_cvar(self, cvar):
         return (cvar - self.cvar_mean) / self.cvar_std
@@ -191,7 +205,8 @@ class SVAE(nn.Module):
         return self.mu(h), self.logvar(h), self.cvar_branch(h)
 
     def decode(self, z, cvar):
-        """(offsets in metres, mask probability) from z and raw cvar."""
+        """(offsets in metres, mask probability) from z and raw cvar; DVAE's
+        mask is None."""
         cz = self.gamma.code(self.normalise_cvar(cvar))
         h = self.dec_fc(torch.cat([z, cz], dim=1))
         h = torch.nn.functional.elu(h).reshape(z.shape[0], self.graph.sizes[-1], self.w[-1])
@@ -200,19 +215,23 @@ class SVAE(nn.Module):
             h = block(unpool(self.graph, level, h))
         h = self.dec_out(h)
         offsets = self.offsets_head(h) * self.offset_scale
+        if self.mask_head is None:
+            return offsets, None
         mask = torch.sigmoid(self.mask_head(h)[..., 0])
         return offsets, mask
 
 
 class Decoder(nn.Module):
-    """What is exported: (z, cvar) → (offsets, mask)."""
+    """What is exported: (z, cvar) → (offsets, mask), or DVAE's
+    (z, cvar) → offsets."""
 
     def __init__(self, svae):
         super().__init__()
         self.svae = svae
 
     def forward(self, z, cvar):
-        return self.svae.decode(z, cvar)
+        offsets, mask = self.svae.decode(z, cvar)
+        return offsets if mask is None else (offsets, mask)
 
 
 class Encoder(nn.Module):

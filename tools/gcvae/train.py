@@ -1,9 +1,13 @@
 """Trains c3d's SVAE (tools/gcvae/gcvae.py) on `c3d model export-data`
 arrays, evaluates it on the held-out split, and exports its decoder and
-encoder to ONNX with onnxruntime's reference outputs beside them.
+encoder to ONNX with onnxruntime's reference outputs beside them. With
+--svae DIR it trains DVAE instead, on the dynamic rows, conditioned on
+(β, gender, γ), θ over a 12-frame clip and the garment code z_s that
+DIR/svae_encoder.onnx gives each row's static garment.
 
     python3 tools/gcvae/train.py DATA.npz OUT [--epochs N] [--batch B] [--seed S]
                                  [--threads T] [--base F] [--rows static|frames|auto]
+                                 [--svae DIR]
 
 Rows: `frames` are the draped frames (`frame_*` arrays; a `dataset generate
 --static` dataset's are the outfits draped in the rest pose, which is what
@@ -15,7 +19,9 @@ Writes OUT/svae_decoder.onnx ((z, cvar) → (offsets, mask)),
 OUT/svae_encoder.onnx ((offsets, body, cvar) → (mu, logvar, cvar_z)),
 OUT/svae_decoder.json (a z and cvar with onnxruntime's outputs, for the
 Rust parity test), OUT/metrics.json (Tab. 3's measures on the test split)
-and OUT/model_card.md. PyTorch runs on the CPU unless a GPU is present.
+and OUT/model_card.md; DVAE's are OUT/dvae_* ((z, cvar) → offsets),
+OUT/dvae_metrics.json (Tab. 4's measures) and OUT/dvae_model_card.md.
+PyTorch runs on the CPU unless a GPU is present.
 """
 import argparse
 import json
@@ -37,13 +43,20 @@ ALLOWED_OPS = {"Gather", "Mul", "ReduceSum", "ReduceMax", "MatMul", "Gemm", "Add
 LAMBDA = {"normals": 1.0, "mask": 1.0, "collision": 1.0, "kl": 1e-3}
 
 
-def rows(data, which):
-    """(offsets, mask, body, cvar, split, garment) as arrays of the chosen rows."""
+def rows(data, which, z_static=None):
+    """(offsets, mask, body, cvar, split, garment) as arrays of the chosen
+    rows; `dynamic` rows (DVAE's) need each static row's garment code."""
     if which == "auto":
         poses = data["frame_pose"] if "frame_pose" in data else np.zeros((0, 72))
         which = "frames" if len(poses) and np.allclose(poses, poses[:1]) else "static"
     cvar_all = np.concatenate([data["shape"], data["gender"][:, None], data["tightness"]], axis=1)
-    if which == "frames":
+    if which == "dynamic":
+        s = data["frame_static"].astype(np.int64)
+        clip = data["frame_clip_pose"].reshape(len(s), -1)
+        cvar = np.concatenate([cvar_all[s], clip, z_static[s]], axis=1)
+        out = (data["frame_offsets"], data["frame_mask"], data["frame_body"], cvar,
+               data["split"][s], data["garment"][s])
+    elif which == "frames":
         s = data["frame_static"].astype(np.int64)
         out = (data["frame_offsets"], data["frame_mask"], data["frame_body"], cvar_all[s],
                data["split"][s], data["garment"][s])
@@ -70,6 +83,8 @@ def losses(model, faces, off, mask, body, cvar, gen=None):
     eps = torch.randn(mu.shape, generator=gen)
     z = mu + eps * torch.exp(0.5 * logvar)
     pred, pmask = model.decode(z, cvar)
+    if pmask is None:  # DVAE: its static garment's mask
+        pmask = mask
     with torch.no_grad():
         cz = model.gamma.code(model.normalise_cvar(cvar))
     scale = model.offset_scale
@@ -101,6 +116,8 @@ def evaluate(model, faces, off, mask, body, cvar, garment):
             mu, logvar, _ = model.encode(o, b, c)
             pred, pm = model.decode(mu, c)
             sel = m[0] > 0.5
+            if pm is None:  # DVAE: no mask branch
+                pm = m
             surface = ((pred - o)[0][sel].norm(dim=1).mean() * 1000).item() if sel.any() else 0.0
             keep = m[0][faces].min(dim=1).values > 0.5
             a1, a2 = gcvae.face_normals(b + pred, faces)[0][keep], gcvae.face_normals(b + o, faces)[0][keep]
@@ -124,7 +141,7 @@ def evaluate(model, faces, off, mask, body, cvar, garment):
     return out
 
 
-def export(model, out, cvar_example):
+def export(model, out, cvar_example, prefix="svae"):
     import onnx
     import onnxruntime as ort
 
@@ -135,12 +152,13 @@ def export(model, out, cvar_example):
     body = model.body_mean.reshape(1, 1, 3).expand(1, n, 3).contiguous()
     offsets = torch.zeros(1, n, 3)
     paths = {}
+    decoded = ["offsets"] if model.dynamic else ["offsets", "mask"]
     for name, module, args, inputs, outputs in [
-        ("decoder", gcvae.Decoder(model).eval(), (z, cvar), ["z", "cvar"], ["offsets", "mask"]),
+        ("decoder", gcvae.Decoder(model).eval(), (z, cvar), ["z", "cvar"], decoded),
         ("encoder", gcvae.Encoder(model).eval(), (offsets, body, cvar), ["offsets", "body", "cvar"],
          ["mu", "logvar", "cvar_z"]),
     ]:
-        path = out / f"svae_{name}.onnx"
+        path = out / f"{prefix}_{name}.onnx"
         prog = torch.onnx.export(module, args, dynamo=True, opset_version=18, input_names=inputs,
                                  output_names=outputs, external_data=False, verbose=False)
         prog.save(str(path), external_data=False)
@@ -151,7 +169,8 @@ def export(model, out, cvar_example):
         session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
         got = session.run(outputs, {k: a.numpy() for k, a in zip(inputs, args)})
         with torch.no_grad():
-            want = [t.numpy() for t in module(*args)]
+            want = module(*args)
+            want = [t.numpy() for t in (want if isinstance(want, tuple) else (want,))]
         # Issue 13: the decoder's offsets (m) agree within 1e-4 mm; its
         # mask probabilities within 1e-6; the encoder's codes (unit scale)
         # within 1e-5.
@@ -167,9 +186,10 @@ def export(model, out, cvar_example):
                 "z": {"shape": list(z.shape), "data": z.numpy().ravel().tolist()},
                 "cvar": {"shape": list(cvar.shape), "data": cvar.numpy().ravel().tolist()},
                 "offsets": {"shape": list(got[0].shape), "data": got[0].ravel().tolist()},
-                "mask": {"shape": list(got[1].shape), "data": got[1].ravel().tolist()},
             }
-            (out / "svae_decoder.json").write_text(json.dumps(reference) + "\n")
+            if not model.dynamic:
+                reference["mask"] = {"shape": list(got[1].shape), "data": got[1].ravel().tolist()}
+            (out / f"{prefix}_decoder.json").write_text(json.dumps(reference) + "\n")
     model.train()
     return paths
 
@@ -187,6 +207,8 @@ def main(argv=None):
     ap.add_argument("--gamma-steps", type=int, default=500)
     ap.add_argument("--dataset", default=None, help="the dataset's name, for the model card")
     ap.add_argument("--kl", type=float, default=LAMBDA["kl"], help="λKL, the KL term's weight")
+    ap.add_argument("--svae", default=None,
+                    help="train DVAE on the dynamic rows, with z_s from DIR/svae_encoder.onnx")
     a = ap.parse_args(argv)
     t0 = time.time()
     LAMBDA["kl"] = a.kl
@@ -196,7 +218,12 @@ def main(argv=None):
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     data = dict(np.load(a.data))
-    which, (off, mask, body, cvar, split, garment) = rows(data, a.rows)
+    dynamic = a.svae is not None
+    prefix = "dvae" if dynamic else "svae"
+    z_static = garment_codes(data, pathlib.Path(a.svae) / "svae_encoder.onnx") if dynamic else None
+    if dynamic and len(data["frame_static"]) == 0:
+        sys.exit(f"{a.data}: no dynamic rows (export it with --every N ≥ 1 from a dataset with motion)")
+    which, (off, mask, body, cvar, split, garment) = rows(data, "dynamic" if dynamic else a.rows, z_static)
     off, body, cvar = off.astype(np.float32), body.astype(np.float32), cvar.astype(np.float32)
     mask = mask.astype(np.float32)
     train = np.flatnonzero(split == 0)
@@ -204,7 +231,7 @@ def main(argv=None):
     if len(train) == 0:
         sys.exit(f"{a.data}: no training rows")
     stats = statistics(off[train], mask[train], body[train], cvar[train])
-    model = gcvae.SVAE(data, stats, base=a.base)
+    model = gcvae.SVAE(data, stats, base=a.base, dynamic=dynamic)
     faces = torch.from_numpy(data["graph_faces"].astype(np.int64))
     gen = torch.Generator().manual_seed(a.seed)
     # Γ first (L1 on the reconstructed cvar), then frozen.
@@ -251,16 +278,95 @@ def main(argv=None):
         "test": evaluate(model, faces, off[held], mask[held], body[held], cvar[held], garment[held]),
         "paper_tab3_all": {"surface_mm": 14.3, "normals_rad": 1.04, "mask_iou": 0.9518, "kl": 0.982},
     }
-    paths = export(model, out, cvar[train[0]])
+    if dynamic:
+        del metrics["paper_tab3_all"]
+        for entry in metrics["test"].values():
+            entry.pop("mask_iou")  # the frame's own mask: DVAE predicts none
+        metrics["model"] = "DVAE"
+        metrics["svae"] = str(a.svae)
+        # Tab. 4, the full model conditioned on 4 frames: surface mm / normals rad.
+        metrics["baselines"] = baselines(data, held)
+        metrics["paper_tab4"] = {"Top": [20.1, 1.23], "Tshirt": [28.0, 1.28], "Trousers": [18.5, 0.86],
+                                 "Skirt": [33.2, 0.89], "Jumpsuit": [26.1, 1.09], "Dress": [32.2, 1.11],
+                                 "all": [26.1, 1.08]}
+    paths = export(model, out, cvar[train[0]], prefix)
     metrics["onnx_vs_torch_max_abs"] = {k: v for _, (_, d) in paths.items() for k, v in d.items()}
     counts = {GARMENTS[g]: int((garment[train] == g).sum()) for g in range(len(GARMENTS)) if (garment[train] == g).any()}
     metrics["train_rows_by_garment"] = counts
     metrics["dataset"] = a.dataset or str(a.data)
     metrics["samples"] = int(len(np.unique(data["sample"]))) if "sample" in data else len(split)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
-    (out / "model_card.md").write_text(card(metrics, a.data))
+    name = "dvae_" if dynamic else ""
+    (out / f"{name}metrics.json").write_text(json.dumps(metrics, indent=1) + "\n")
+    (out / f"{name}model_card.md").write_text(dvae_card(metrics) if dynamic else card(metrics, a.data))
     print(json.dumps(metrics["test"]["all"]))
     return metrics
+
+
+def garment_codes(data, encoder):
+    """z_s of every static row: the mean SVAE's encoder gives it."""
+    import onnxruntime as ort
+
+    session = ort.InferenceSession(str(encoder), providers=["CPUExecutionProvider"])
+    cvar = np.concatenate([data["shape"], data["gender"][:, None], data["tightness"]], axis=1).astype(np.float32)
+    codes = []
+    for i in range(len(cvar)):
+        feed = {"offsets": data["offsets"][i:i + 1].astype(np.float32),
+                "body": data["body"][i:i + 1].astype(np.float32), "cvar": cvar[i:i + 1]}
+        codes.append(session.run(["mu"], feed)[0][0])
+    return np.array(codes, np.float32).reshape(len(cvar), gcvae.LATENT)
+
+
+def baselines(data, held):
+    """What DVAE must beat on the held-out frames (surface mm over each
+    frame's mask, overall and per garment): the body itself (zero offsets)
+    and the frame's static garment's offsets carried unchanged onto the
+    posed body."""
+    s = data["frame_static"].astype(np.int64)
+    per = {}
+    for r in held:
+        m = data["frame_mask"][r].astype(bool)
+        true = data["frame_offsets"][r][m]
+        zero = float(np.linalg.norm(true, axis=1).mean() * 1000)
+        rest = float(np.linalg.norm(data["offsets"][s[r]][m] - true, axis=1).mean() * 1000)
+        for key in ("all", GARMENTS[int(data["garment"][s[r]])]):
+            per.setdefault(key, []).append((zero, rest))
+    return {k: {"zero_offsets_mm": float(np.mean([v[0] for v in x])), "static_offsets_mm": float(np.mean([v[1] for v in x]))}
+            for k, x in per.items()}
+
+
+def dvae_card(m):
+    """DVAE's model card: data, rows, epochs, wall time, Tab. 4."""
+    fmt = lambda v, d: "–" if v is None else f"{v:.{d}f}"  # noqa: E731
+    lines = [
+        "# c3d DVAE (dynamic garment model)",
+        "",
+        "Trained by `tools/gcvae/train.py --svae DIR` (`bash tools/gcvae/train.sh DATASET OUT --svae DIR`).",
+        "",
+        f"- **Data:** `{m['dataset']}`, {m['samples']} samples; {m['train_rows']} training frames"
+        f" ({', '.join(f'{k} {v}' for k, v in m['train_rows_by_garment'].items())}), {m['test_rows']} held out"
+        " (the dataset's own split, by sequence). A frame is a garment's PC16 frame on the body posed by it.",
+        f"- **Condition:** β, gender, γ, θ of 4 frames 3 apart (a 12-frame clip, as Tab. 4's best row) and z_s"
+        f" from `{m['svae']}`'s encoder; {m['graph_vertices']} graph vertices; {m['parameters']:,} parameters.",
+        f"- **Training:** {m['epochs']} epochs, batch {m['batch']}, seed {m['seed']}, Adam 1e-3,"
+        f" λKL {m['lambda']['kl']:g}; {m['train_seconds']:.0f} s wall on {torch.get_num_threads()} CPU threads.",
+        f"- **Export:** ONNX opset 18, (z, cvar) → offsets; onnxruntime matches PyTorch within"
+        f" {m['onnx_vs_torch_max_abs']['offsets']:.1e} m.",
+        "",
+        f"Tab. 4's measures on the {m['evaluated_on']} rows (z_d = the encoder's mean; offsets over the frame's mask):",
+        "",
+        "| rows | n | surface mm | normals rad | body alone (zero offsets) mm | static garment's offsets mm | paper (4 frames) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in m["test"].items():
+        p = m["paper_tab4"].get(name)
+        paper = f"{p[0]} / {p[1]}" if p else "–"
+        base = m["baselines"].get(name, {})
+        lines.append(f"| {name} | {r['rows']} | {fmt(r['surface_mm'], 1)} | {fmt(r['normals_rad'], 2)} |"
+                     f" {fmt(base.get('zero_offsets_mm'), 1)} | {fmt(base.get('static_offsets_mm'), 1)} | {paper} |")
+    lines += ["", "The two baselines are what the model must beat: the frame's body surface itself, and its static",
+              "garment's offsets carried unchanged onto the posed body. The paper's figures are on CLOTH3D's",
+              "dynamic split, whose garments are looser; this is a small model on a few c3d samples.", ""]
+    return "\n".join(lines)
 
 
 def card(m, data):

@@ -3,8 +3,13 @@
 #
 #     bash tools/gcvae/train.sh DATASET OUT [train.py options, e.g. --epochs 30]
 #
-# 1. `c3d model export-data DATASET --every 1` registers every garment onto
-#    the body graph (OUT/data.npz);
+# and DVAE, on a dataset with motion, given a trained SVAE's folder:
+#
+#     EVERY=3 bash tools/gcvae/train.sh DATASET OUT --svae assets/models
+#
+# 1. `c3d model export-data DATASET --every $EVERY` (default 1) registers
+#    every garment onto the body graph, and every EVERY-th frame of it
+#    (OUT/data.npz);
 # 2. tools/gcvae/train.py trains Γ, then SVAE, evaluates on the test split
 #    and exports the decoder and encoder to ONNX (OUT/svae_*.onnx,
 #    OUT/metrics.json).
@@ -28,5 +33,5 @@ if [ ! -x "$c3d" ]; then
     (cd "$root" && cargo build --release -p c3d-cli)
 fi
 mkdir -p "$out"
-"$c3d" model export-data "$dataset" --out "$out/data.npz" --every 1
+"$c3d" model export-data "$dataset" --out "$out/data.npz" --every "${EVERY:-1}"
 "$python" "$root/tools/gcvae/train.py" "$out/data.npz" "$out" --dataset "$(basename "$dataset")" "$@"

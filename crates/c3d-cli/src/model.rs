@@ -22,7 +22,8 @@ pub enum ModelCmd {
         tightness (S x 2), garment (S: 0 Tshirt, 1 Top, 2 Trousers, 3 Skirt, 4 Jumpsuit, 5 Dress),\n  \
         split (S: 0 train, 1 test), sample (S: index of the sample folder in name order),\n  \
         registration_error_mm (S: mean distance of the garment's vertices to the surface rebuilt from the offsets)\n  \
-        frame_offsets, frame_mask, frame_body (D x ...), frame_pose (D x 72), frame_static (D: its static row),\n  \
+        frame_offsets, frame_mask, frame_body (D x ...), frame_pose (D x 72), frame_clip_pose (D x 4 x 72: theta of \
+        the frames 9, 6, 3 and 0 before the row's, clamped at the first: DVAE's 12-frame clip), frame_static (D: its static row),\n  \
         frame_index (D), frame_registration_error_mm (D)\n  \
         segment (N: 21 body segments), and the pooling hierarchy, levels l = 0..5 (level 0 is the graph, level 5 one \
         node per segment): levelL_edges (E x 2), levelL_segment, levelL_pool (nodes of level L+1 x width: members \
@@ -56,12 +57,19 @@ pub enum ModelCmd {
         frames, else each garment's rest OBJ. z is the encoder's mean.\n\n\
         Example:\n  c3d model eval --model assets/models/svae_decoder.onnx --data static-samples")]
     Eval {
-        /// The decoder (svae_decoder.onnx).
+        /// The decoder (svae_decoder.onnx; with --svae-encoder, dvae_decoder.onnx).
         #[arg(long)]
         model: PathBuf,
-        /// The encoder (default: svae_encoder.onnx beside --model).
+        /// The encoder (default: svae_encoder.onnx, or with --svae-encoder dvae_encoder.onnx, beside --model).
         #[arg(long)]
         encoder: Option<PathBuf>,
+        /// SVAE's encoder, which codes each frame's static garment (z_s): --model is then a DVAE
+        /// decoder, measured as the paper's Tab. 4 on the frames of the held-out split.
+        #[arg(long)]
+        svae_encoder: Option<PathBuf>,
+        /// DVAE: every N-th frame of each sample.
+        #[arg(long, default_value_t = 10, requires = "svae_encoder")]
+        every: usize,
         /// The dataset folder.
         #[arg(long)]
         data: PathBuf,
@@ -91,6 +99,11 @@ pub enum ModelCmd {
         /// Frames of the motion to write.
         #[arg(long, default_value_t = 300, requires = "motion")]
         frames: usize,
+        /// DVAE's decoder (dvae_decoder.onnx): each frame of the motion decoded on the posed body,
+        /// conditioned on the pose clip and the garment code, so the garment wrinkles and swings
+        /// (without it, every vertex is skinned to its body vertex).
+        #[arg(long, requires = "motion")]
+        dynamic: Option<PathBuf>,
         /// The garment's file name stem.
         #[arg(long, default_value = "Garment")]
         name: String,
@@ -132,7 +145,12 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             }
             Ok(Outcome::Success)
         }
-        ModelCmd::Eval { model, encoder, data } => {
+        ModelCmd::Eval { model, encoder, svae_encoder, every, data } => {
+            if let Some(svae) = svae_encoder {
+                let encoder = encoder.unwrap_or_else(|| model.with_file_name("dvae_encoder.onnx"));
+                let e = c3d::evaluate::evaluate_dynamic(&model, &encoder, &svae, None, &data, every)?;
+                return tab4(w, &e, &data);
+            }
             let encoder = encoder.unwrap_or_else(|| model.with_file_name("svae_encoder.onnx"));
             let e = c3d::evaluate::evaluate(&model, &encoder, None, &data)?;
             writeln!(
@@ -175,6 +193,7 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             seed,
             motion,
             frames,
+            dynamic,
             name,
             count,
             out,
@@ -192,6 +211,7 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                 let motion = motion.as_deref().map(|m| (c3d::human::MotionRequest::new(m), frames));
                 let req = c3d::generate::Request {
                     model: &model,
+                    dynamic: dynamic.as_deref(),
                     library: None,
                     gender,
                     shape: &shape,
@@ -232,4 +252,38 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             Ok(Outcome::Success)
         }
     }
+}
+
+/// DVAE's measures beside the paper's Tab. 4 (its full model on 4 frames).
+fn tab4(w: &mut dyn Write, e: &c3d::evaluate::Evaluation, data: &std::path::Path) -> anyhow::Result<Outcome> {
+    const PAPER: [(&str, f64, f64); 7] = [
+        ("Top", 20.1, 1.23),
+        ("Tshirt", 28.0, 1.28),
+        ("Trousers", 18.5, 0.86),
+        ("Skirt", 33.2, 0.89),
+        ("Jumpsuit", 26.1, 1.09),
+        ("Dress", 32.2, 1.11),
+        ("all", 26.1, 1.08),
+    ];
+    writeln!(w, "{} {} frames of {}, z_s and z_d = the encoders' means", e.all.0, e.split, data.display())?;
+    writeln!(
+        w,
+        "{:<10} {:>5} {:>11} {:>12} {:>7} {:>14}   paper (Tab. 4, 4 frames)",
+        "", "rows", "surface mm", "normals rad", "KL", "body alone mm"
+    )?;
+    let line = |w: &mut dyn Write, name: &str, n: usize, m: &c3d::evaluate::Measures| {
+        let paper =
+            PAPER.iter().find(|p| p.0 == name).map_or("–".to_string(), |p| format!("{} mm, {} rad", p.1, p.2));
+        let alone = e.body_alone_mm.get(name).copied().unwrap_or(f64::NAN);
+        writeln!(
+            w,
+            "{name:<10} {n:>5} {:>11.1} {:>12.2} {:>7.3} {alone:>14.1}   {paper}",
+            m.surface_mm, m.normals_rad, m.kl
+        )
+    };
+    line(w, "all", e.all.0, &e.all.1)?;
+    for (name, (n, m)) in &e.by_garment {
+        line(w, name, *n, m)?;
+    }
+    Ok(Outcome::Success)
 }

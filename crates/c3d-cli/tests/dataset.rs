@@ -478,6 +478,19 @@ fn exports_training_data(dataset: &Path, tmp: &Path) {
     assert_eq!(npz.i64("mask").unwrap().shape, [garments, n]);
     assert_eq!(npz.f32("frame_offsets").unwrap().shape, [frames, n, 3]);
     assert_eq!(npz.f32("frame_pose").unwrap().shape, [frames, 72]);
+    // DVAE's clip: θ of the frames 9, 6, 3 and 0 back, clamped at the
+    // first; its last is the row's own pose, and at a motion's second
+    // frame (--every 1) the first three are the first frame's.
+    let clip = npz.f32("frame_clip_pose").unwrap();
+    assert_eq!(clip.shape, [frames, 4, 72]);
+    let pose = npz.f32("frame_pose").unwrap().data;
+    let index = npz.i64("frame_index").unwrap().data;
+    for row in 0..frames {
+        assert_eq!(clip.data[(row * 4 + 3) * 72..(row * 4 + 4) * 72], pose[row * 72..(row + 1) * 72]);
+        if index[row] == 1 {
+            assert_eq!(clip.data[row * 4 * 72..(row * 4 + 1) * 72], pose[(row - 1) * 72..row * 72]);
+        }
+    }
     let mask = npz.i64("mask").unwrap().data;
     let kinds = npz.i64("garment").unwrap().data;
     let errors = npz.f32("registration_error_mm").unwrap().data;
@@ -489,6 +502,37 @@ fn exports_training_data(dataset: &Path, tmp: &Path) {
             assert!(e < 5.0, "row {row} (garment {kind}): registration error {e} mm");
         }
     }
+    // Tab. 4 for the committed DVAE on these frames, through the CLI: its
+    // "all" row is the library's evaluation, beside the body alone.
+    let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
+    let text = c3d()
+        .env("ORT_DYLIB_PATH", ort_library())
+        .args(["model", "eval", "--every", "1", "--model"])
+        .arg(models.join("dvae_decoder.onnx"))
+        .arg("--svae-encoder")
+        .arg(models.join("svae_encoder.onnx"))
+        .arg("--data")
+        .arg(dataset)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(text).unwrap();
+    let e = c3d::evaluate::evaluate_dynamic(
+        &models.join("dvae_decoder.onnx"),
+        &models.join("dvae_encoder.onnx"),
+        &models.join("svae_encoder.onnx"),
+        Some(&ort_library()),
+        dataset,
+        1,
+    )
+    .unwrap();
+    let all = text.lines().find(|l| l.starts_with("all ")).unwrap_or_else(|| panic!("{text}"));
+    let v: Vec<f64> = all.split_whitespace().skip(1).take(5).map(|x| x.parse().unwrap()).collect();
+    assert_eq!(v[0] as usize, e.all.0, "{text}");
+    assert!((v[1] - e.all.1.surface_mm).abs() < 0.05 && (v[4] - e.body_alone_mm["all"]).abs() < 0.05, "{text}");
+    assert!(e.all.0 > 0 && e.all.0 <= frames && e.all.1.surface_mm > 0.0 && e.all.1.mask_iou.is_nan(), "{text}");
     let bad = tmp.join("not-a-dataset");
     std::fs::create_dir_all(&bad).unwrap();
     c3d()

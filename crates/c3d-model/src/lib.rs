@@ -16,7 +16,9 @@
 //! is the decoded garment's boundary smoothing (Eq. 6).
 //! The network itself is trained in Python (`tools/gcvae/`) and run
 //! through [`Model`] by the root crate's `generate` and `evaluate`.
-//! **Not built yet:** the skirt topology (legs joined) and DVAE.
+//! Both of the paper's networks run through it: SVAE (a garment on a body)
+//! and DVAE (its frames on a moving body).
+//! **Not built yet:** the skirt topology (legs joined).
 //!
 //! Why load at run time: Debian has no onnxruntime, and ort's default
 //! build downloads a binary at build time, which a clean CI machine here
