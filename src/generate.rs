@@ -5,7 +5,10 @@
 //!    probability; cvar = β, gender, γ) through ONNX Runtime;
 //! 3. keep the graph's faces whose three corners the mask keeps (> 0.5),
 //!    on the rest body of β (rest pose, relative to the root joint: the
-//!    frame `export-data`'s rows and the OBJ of a sample use);
+//!    frame `export-data`'s rows and the OBJ of a sample use), each vertex
+//!    kept [`GAP`] off the body along its normal ([`lift_off_body`]);
+//!    after step 4, any vertex still inside the body (by its winding
+//!    number) is put [`GAP`] in front of it ([`resolve_inside`]);
 //! 4. smooth the boundary by Eq. 6 (`c3d_model::smooth`).
 //!
 //! It writes `<name>.obj`, `generated.json` (the z and cvar used) and
@@ -18,12 +21,14 @@
 //!   conditioned on β, gender, γ, θ over the 12-frame clip that ends there
 //!   ([`crate::dataset::CLIP`]) and the garment code z (z_s), with the
 //!   wrinkle code z_d = 0, its prior's mean; the SVAE's mask keeps the
-//!   same faces, and Eq. 6 smooths each frame's boundary;
+//!   same faces, each vertex is kept [`GAP`] off the posed body, Eq. 6
+//!   smooths each frame's boundary, and [`resolve_inside`] clears the body;
 //! - without one, each garment vertex is skinned with the weights of the
 //!   body vertex it was decoded on (its rest position, offset included,
 //!   carried back to the body's zero pose through that vertex's own
 //!   rest-pose transform, then posed), so it follows the body as SMPL+D
-//!   offsets do, with no wrinkles of its own.
+//!   offsets do, with no wrinkles of its own; [`resolve_inside`] clears
+//!   the body where a joint's bend folds the garment into it.
 
 use std::path::{Path, PathBuf};
 
@@ -35,6 +40,54 @@ use c3d_model::{Model, ModelError, Tensor};
 use rand::SeedableRng;
 
 use crate::human::{self, MotionRequest};
+
+/// How far off the body every generated vertex stays, along its body
+/// vertex's normal, m: the cloth solver's contact margin (c3d-sim's
+/// `Config::margin`), so a generated garment sits where a simulated one
+/// would. The collision term of Eq. 4 is a training loss, not a
+/// guarantee: a tight garment's decoded offsets are a few millimetres,
+/// and where they err they dip under the skin (DVAE's walking trousers
+/// showed the shins through in patches until this).
+pub const GAP: f32 = 0.002;
+
+/// Moves each of `placed` (a graph vertex's body point plus its decoded
+/// offset) out along its body normal until it lies [`GAP`] off the body
+/// point; those already farther are unmoved.
+pub fn lift_off_body(placed: &mut [Vec3], body: &[Vec3], normals: &[Vec3]) {
+    for ((p, b), n) in placed.iter_mut().zip(body).zip(normals) {
+        let height = (*p - *b).dot(*n);
+        if height < GAP {
+            *p += *n * (GAP - height);
+        }
+    }
+}
+
+/// Puts every one of `points` that lies inside the body (`body` with
+/// `faces`, by the whole body's winding number) back outside, [`GAP`] in
+/// front of its nearest body triangle, and returns how many it moved.
+/// Lifting along a body vertex's normal cannot clear an armpit or a
+/// crotch, where one part's normal points into the next, and Eq. 6 moves
+/// rim vertices along a limb (a walking jumpsuit's hems went 20 mm into the
+/// shins). A point the first placement leaves inside (in a crease) is
+/// placed again, up to three times.
+pub fn resolve_inside(points: &mut [Vec3], body: &[Vec3], faces: &[[u32; 3]]) -> usize {
+    let inside = c3d_core::measure::Inside::new(body, faces);
+    let mut moved = 0;
+    for p in points.iter_mut() {
+        let mut was = false;
+        for _ in 0..3 {
+            if inside.winding(*p).abs() <= 0.5 {
+                break;
+            }
+            let Some((q, _, t)) = inside.closest(*p) else { break };
+            let [a, b, c] = inside.triangle(t);
+            *p = q + (b - a).cross(c - a).normalize_or_zero() * GAP;
+            was = true;
+        }
+        moved += usize::from(was);
+    }
+    moved
+}
 
 /// The decoder's latent size (tools/gcvae/gcvae.py's LATENT).
 pub const LATENT: usize = 128;
@@ -222,7 +275,8 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
     let graph_rest = graph.positions(&rest);
     let off: Vec<Vec3> = offsets.data.chunks_exact(3).map(|o| Vec3::new(o[0], o[1], o[2])).collect();
     let keep: Vec<bool> = mask.data.iter().map(|&m| m > 0.5).collect();
-    let placed: Vec<Vec3> = graph_rest.iter().zip(&off).map(|(p, o)| *p + *o).collect();
+    let mut placed: Vec<Vec3> = graph_rest.iter().zip(&off).map(|(p, o)| *p + *o).collect();
+    lift_off_body(&mut placed, &graph_rest, &graph.positions(&c3d_core::body::vertex_normals(&rest, &model.faces)));
     let smoothed = c3d_model::smooth::smooth_boundary(&placed, &graph.faces, &keep, c3d_model::smooth::ITERATIONS);
     // The kept faces, on the graph vertices they use, renumbered.
     let faces: Vec<[u32; 3]> = graph.faces.iter().filter(|f| f.iter().all(|&v| keep[v as usize])).copied().collect();
@@ -243,8 +297,10 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
             }
         }
     }
+    let mut positions: Vec<Vec3> = used.iter().map(|&v| smoothed[v]).collect();
+    resolve_inside(&mut positions, &rest, &model.faces);
     let mesh = TriMesh {
-        positions: used.iter().map(|&v| smoothed[v]).collect(),
+        positions,
         faces: faces.iter().map(|f| f.map(|v| index[v as usize])).collect(),
         ..TriMesh::default()
     };
@@ -282,15 +338,19 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
                     offsets.shape
                 )));
             }
-            let placed: Vec<Vec3> = graph
-                .positions(&body)
+            let graph_body = graph.positions(&body);
+            let mut placed: Vec<Vec3> = graph_body
                 .iter()
                 .zip(offsets.data.chunks_exact(3))
                 .map(|(p, o)| *p + Vec3::new(o[0], o[1], o[2]))
                 .collect();
+            let normals = graph.positions(&c3d_core::body::vertex_normals(&body, &model.faces));
+            lift_off_body(&mut placed, &graph_body, &normals);
             let smoothed =
                 c3d_model::smooth::smooth_boundary(&placed, &graph.faces, &keep, c3d_model::smooth::ITERATIONS);
-            frames.push((used.iter().map(|&g| smoothed[g]).collect(), root, motion.poses[f]));
+            let mut points: Vec<Vec3> = used.iter().map(|&g| smoothed[g]).collect();
+            resolve_inside(&mut points, &body, &model.faces);
+            frames.push((points, root, motion.poses[f]));
         }
     } else if let Some((motion, count)) = &req.motion {
         let motion = human::load_motion(motion)?;
@@ -306,7 +366,14 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
                 .pose_shaped(&zero, &motion.poses[f], motion.trans[f])
                 .map_err(|e| GenerateError::Input(format!("the motion, frame {f}: {e}")))?;
             let root = posed.joints[0];
-            let pts = used.iter().map(|&g| posed.vertices[graph.vertices[g] as usize] - root).collect();
+            let mut pts: Vec<Vec3> = used.iter().map(|&g| posed.vertices[graph.vertices[g] as usize] - root).collect();
+            // Skinning folds the garment with the body at the joints: the
+            // body there, without the garment's offsets, clears it.
+            let body = model
+                .pose_shaped(&shaped, &motion.poses[f], motion.trans[f])
+                .map_err(|e| GenerateError::Input(format!("the motion, frame {f}: {e}")))?;
+            let at_root: Vec<Vec3> = body.vertices.iter().map(|p| *p - body.joints[0]).collect();
+            resolve_inside(&mut pts, &at_root, &model.faces);
             frames.push((pts, root, motion.poses[f]));
         }
     }

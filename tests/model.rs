@@ -208,8 +208,11 @@ fn trained_dvae_decoder_matches_python_onnxruntime() {
 /// With DVAE (`--dynamic`), each frame of the motion is DVAE's offsets
 /// decoded on the body posed by that frame, conditioned on the clip of
 /// poses ending there and the garment code; the SVAE's mask keeps the
-/// same faces on every frame. Decoded again here, the PC16's interior
-/// vertices are those offsets on the posed body (within the cache's f16).
+/// same faces on every frame. Decoded again here, the PC16's vertices are
+/// those offsets on the posed body (within the cache's f16), lifted 2 mm
+/// off the skin, the rim smoothed by Eq. 6 and the body cleared; and by
+/// the exact winding number, no vertex is inside deeper than the body's
+/// own overlap.
 #[test]
 fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
     let tmp = tempfile::tempdir().unwrap();
@@ -267,7 +270,7 @@ fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
     assert_eq!(used.len(), obj.positions.len());
     let motion = c3d::human::load_motion(&c3d::human::MotionRequest::new("walk")).unwrap();
     let mut model = Model::open(&dvae, Some(&lib)).unwrap();
-    let (mut worst, mut moved) = (0.0f32, 0.0f32);
+    let (mut worst, mut moved, mut plain) = (0.0f32, 0.0f32, 0usize);
     let mut first: Option<Vec<c3d::glam::Vec3>> = None;
     for (f, frame) in cache.frames().enumerate() {
         let posed = body.pose(&shape, &motion.poses[f], motion.trans[f]).unwrap();
@@ -283,16 +286,43 @@ fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
                 ("cvar", &Tensor::new(vec![1, cond.len()], cond)),
             ])
             .unwrap();
-        let placed: Vec<c3d::glam::Vec3> = graph
-            .positions(&at_root)
+        let graph_body = graph.positions(&at_root);
+        let mut placed: Vec<c3d::glam::Vec3> = graph_body
             .iter()
             .zip(out[0].1.data.chunks_exact(3))
             .map(|(p, o)| *p + c3d::glam::Vec3::new(o[0], o[1], o[2]))
             .collect();
+        let normals = graph.positions(&c3d::body::vertex_normals(&at_root, &body.faces));
+        c3d::generate::lift_off_body(&mut placed, &graph_body, &normals);
+        let smoothed =
+            c3d::model::smooth::smooth_boundary(&placed, &graph.faces, &keep, c3d::model::smooth::ITERATIONS);
+        let mut points: Vec<c3d::glam::Vec3> = used.iter().map(|&v| smoothed[v]).collect();
+        c3d::generate::resolve_inside(&mut points, &at_root, &body.faces);
         for (k, &v) in used.iter().enumerate() {
-            if rim[v].is_empty() {
-                worst = worst.max(frame[k].distance(placed[v]));
+            let want = if rim[v].is_empty() { placed[v] } else { smoothed[v] };
+            if points[k] == want {
+                worst = worst.max(frame[k].distance(want));
+                plain += 1;
             }
+            worst = worst.max(frame[k].distance(points[k]));
+        }
+        // Measured against the whole posed body by the exact winding number
+        // (every triangle, not `resolve_inside`'s tree): nothing is deeper
+        // than the LBS body's own overlap at the armpits on this walk
+        // (`c3d body --shape 0.5,-0.3 --motion walk --frame 0` reports
+        // self-collisions of 2.3 mm; the garment lies 2 mm off the wrong
+        // one), and only a few vertices are inside at all.
+        if f % 12 == 0 {
+            let tris: Vec<[c3d::glam::Vec3; 3]> = body.faces.iter().map(|t| t.map(|i| at_root[i as usize])).collect();
+            let inside = c3d::measure::Inside::new(&at_root, &body.faces);
+            let within: Vec<f32> = frame
+                .iter()
+                .filter(|q| c3d::measure::exact_winding(**q, &tris).abs() > 0.5)
+                .map(|q| inside.distance(*q))
+                .collect();
+            let deepest = within.iter().copied().fold(0.0f32, f32::max);
+            assert!(deepest < 3e-3, "frame {f}: a garment vertex is {deepest} m inside the body");
+            assert!(within.len() * 100 < frame.len(), "frame {f}: {} of {} vertices inside", within.len(), frame.len());
         }
         let now: Vec<c3d::glam::Vec3> = frame.to_vec();
         if let Some(first) = &first {
@@ -302,6 +332,10 @@ fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
         }
     }
     assert!(worst < 2e-3, "a PC16 vertex is {worst} m off DVAE's offsets on the posed body");
+    // Most vertices are the decoder's offsets on the posed body as they
+    // are (interior ones) or after Eq. 6 (the rim), untouched by the lift
+    // and the clearing.
+    assert!(plain * 10 > 9 * used.len() * frames, "{plain} of {} vertex-frames are plain decodes", used.len() * frames);
     assert!(moved > 0.05, "the garment moved only {moved} m over the walk");
     // DVAE wants a motion: refused in one line, nothing written.
     let none = tmp.path().join("none");
@@ -374,12 +408,21 @@ fn generated_garments_are_the_masked_decoder_output_and_follow_the_body() {
     let rest: Vec<c3d::glam::Vec3> = posed.vertices.iter().map(|p| *p - posed.joints[0]).collect();
     let keep: Vec<bool> = out[1].1.data.iter().map(|&m| m > 0.5).collect();
     let rim = c3d::model::smooth::boundary_neighbours(&graph.faces, &keep);
-    let placed: Vec<c3d::glam::Vec3> = graph
-        .positions(&rest)
+    let graph_rest = graph.positions(&rest);
+    let mut placed: Vec<c3d::glam::Vec3> = graph_rest
         .iter()
         .zip(out[0].1.data.chunks_exact(3))
         .map(|(p, o)| *p + c3d::glam::Vec3::new(o[0], o[1], o[2]))
         .collect();
+    let normals = graph.positions(&c3d::body::vertex_normals(&rest, &body.faces));
+    let decoded = placed.clone();
+    c3d::generate::lift_off_body(&mut placed, &graph_rest, &normals);
+    // The lift moves only vertices nearer the body than the gap, along the
+    // body normal, to exactly the gap.
+    for (((p, d), b), n) in placed.iter().zip(&decoded).zip(&graph_rest).zip(&normals) {
+        let h = (*d - *b).dot(*n);
+        assert!(if h >= c3d::generate::GAP { p == d } else { ((*p - *b).dot(*n) - c3d::generate::GAP).abs() < 1e-6 });
+    }
     // The vertices of the kept faces: the OBJ's, all of them; those off
     // the rim are in it unmoved, bit for bit.
     let mut used = vec![false; keep.len()];
