@@ -333,3 +333,51 @@ fn the_body_stage_keeps_the_drawn_motion_mix() {
         assert!(rej * 5 <= *drawn, "{m}: {rej} of {drawn} rejected");
     }
 }
+
+/// A thigh swung forward (hip flexed, as a running stride does) folds the
+/// groin's skin over itself: neighbouring faces that the template has at an
+/// open angle end back to back, and the inverted sheet makes the crease
+/// between thigh and pelvis count as inside the body for the independent
+/// winding-number measure, so cloth lying in the crease read 9.4 mm deep
+/// (`run`'s trousers, issue 11). Solving smooths folds out, moving
+/// only the pelvis's and thighs' vertices and their neighbours, by at
+/// most a couple of centimetres.
+#[test]
+fn a_forward_thigh_leaves_no_fold_in_the_groin() {
+    use c3d::selfcollision::SelfCollision;
+    for g in [Gender::Female, Gender::Male] {
+        let m = default_model(g);
+        let sc = SelfCollision::new(m);
+        assert_eq!(sc.folds(&m.template), 0, "{g:?}: the template has no fold");
+        let mut t = upright();
+        t[2] = Vec3::new(-1.0, 0.0, 0.0);
+        t[5] = Vec3::new(0.9, 0.0, 0.0);
+        let posed = m.pose(&[1.7, 2.3], &t, Vec3::ZERO).unwrap().vertices;
+        let before = sc.folds(&posed);
+        assert!(before > 0, "{g:?}: the crafted stride must fold the groin");
+        let mut solved = posed.clone();
+        let class = sc.solve(&mut solved);
+        assert!(matches!(class, c3d::selfcollision::FrameClass::Solved { .. }), "{g:?}: {class:?}");
+        assert!(sc.folds(&solved) < before, "{g:?}: solving left {} of {before} folds", sc.folds(&solved));
+        // The unfolding alone: only the groin moves.
+        let mut v = posed.clone();
+        assert!(sc.unfold(&mut v) > 0);
+        // Jacobi passes do not flatten every fold within their budget: at
+        // this stride the fat female body keeps 1 of 7, the male 5 of 12.
+        let after = sc.folds(&v);
+        assert!(after < before, "{g:?}: {before} folds, {after} left");
+        let groin = |i: usize| [0, 1, 2].contains(&m.parts[i]);
+        let mut near = vec![false; v.len()];
+        for f in &m.faces {
+            if f.iter().any(|&i| groin(i as usize)) {
+                f.iter().for_each(|&i| near[i as usize] = true);
+            }
+        }
+        for (i, (a, b)) in posed.iter().zip(&v).enumerate() {
+            if a != b {
+                assert!(near[i], "{g:?}: vertex {i} of part {} moved", m.parts[i]);
+                assert!(a.distance(*b) < 0.025, "{g:?}: vertex {i} moved {} m", a.distance(*b));
+            }
+        }
+    }
+}

@@ -14,6 +14,9 @@
 //! [`SEPARATION`] (6 mm) between the parts, as CLOTH3D does so folded cloth
 //! fits between them. Detection runs again afterwards.
 //!
+//! **Folds.** The groin's skin folded over itself by the thigh's swing is
+//! smoothed out ([`SelfCollision::unfold`]).
+//!
 //! **Classification.** A frame is clean, solvable (fixed), or unsolvable:
 //! an arm part intersecting a leg part, a penetration deeper than
 //! [`MAX_DEPTH`], or intersections that remain after [`PASSES`] passes.
@@ -161,6 +164,21 @@ pub struct SelfCollision {
     pairs: Vec<(Segment, Segment)>,
     /// Each vertex's own segment, by its body-part label.
     label: Vec<Segment>,
+    /// The groin's interior edges as their two faces, where the template is
+    /// not folded ([`SelfCollision::unfold`]).
+    creases: Vec<[u32; 2]>,
+}
+
+/// Body parts (SMPL joints) whose folds [`SelfCollision::unfold`] smooths
+/// out: the pelvis and both hips, where a thigh swung forward folds the
+/// skin of the groin over itself.
+const CREASE_PARTS: [u8; 3] = [0, 1, 2];
+/// Smoothing passes of [`SelfCollision::unfold`] at most.
+const UNFOLD_PASSES: usize = 8;
+
+fn face_normal(v: &[Vec3], f: [u32; 3]) -> Vec3 {
+    let [a, b, c] = f.map(|i| v[i as usize]);
+    (b - a).cross(c - a).normalize_or_zero()
 }
 
 fn segment_triangle(p: Vec3, q: Vec3, [a, b, c]: [Vec3; 3]) -> Option<Vec3> {
@@ -256,7 +274,75 @@ impl SelfCollision {
             n.dedup();
         });
         let label = (0..model.vertex_count() as u32).map(seg_of).collect();
-        SelfCollision { faces: model.faces.clone(), neighbours, segment_faces, segment_vertices, pairs, label }
+        let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
+        for (i, f) in model.faces.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (f[k], f[(k + 1) % 3]);
+                by_edge.entry((a.min(b), a.max(b))).or_default().push(i as u32);
+            }
+        }
+        let groin = |f: u32| model.faces[f as usize].iter().all(|&v| CREASE_PARTS.contains(&model.parts[v as usize]));
+        let mut creases: Vec<[u32; 2]> = by_edge
+            .values()
+            .filter(|fs| fs.len() == 2 && groin(fs[0]) && groin(fs[1]))
+            .map(|fs| [fs[0], fs[1]])
+            .filter(|[f, g]| {
+                let n = |x: u32| face_normal(&model.template, model.faces[x as usize]);
+                n(*f).dot(n(*g)) > 0.0
+            })
+            .collect();
+        creases.sort_unstable();
+        SelfCollision { faces: model.faces.clone(), neighbours, segment_faces, segment_vertices, pairs, label, creases }
+    }
+
+    /// Smooths out the groin's folds: where a thigh swung forward folds the
+    /// skin over itself, two neighbouring faces that the template has at an
+    /// open angle end up back to back (their normals opposed), and the
+    /// fold's inverted sheet turns the crease between thigh and pelvis into
+    /// "inside" for every winding-number test, so cloth lying in the crease
+    /// counts as 9 mm deep in the thigh (`run`'s trousers, issue 11). The
+    /// vertices of each folded pair and their one-ring are moved to the
+    /// mean of their neighbours (a Jacobi Laplacian pass), until no pair is
+    /// folded or [`UNFOLD_PASSES`] are done. Edge-face tests skip such
+    /// pairs: they share an edge. Returns the vertices moved.
+    /// How many of the groin's neighbouring face pairs are folded back to
+    /// back in `v` ([`SelfCollision::unfold`] smooths them out).
+    pub fn folds(&self, v: &[Vec3]) -> usize {
+        self.folded(v).len()
+    }
+
+    fn folded(&self, v: &[Vec3]) -> Vec<[u32; 2]> {
+        let n = |f: u32| face_normal(v, self.faces[f as usize]);
+        self.creases.iter().filter(|[f, g]| n(*f).dot(n(*g)) < 0.0).copied().collect()
+    }
+
+    pub fn unfold(&self, v: &mut [Vec3]) -> usize {
+        let mut moved = std::collections::BTreeSet::new();
+        for _ in 0..UNFOLD_PASSES {
+            let folded = self.folded(v);
+            if folded.is_empty() {
+                break;
+            }
+            let mut region = std::collections::BTreeSet::new();
+            for &[f, g] in &folded {
+                for &i in self.faces[f as usize].iter().chain(&self.faces[g as usize]) {
+                    region.insert(i);
+                    region.extend(self.neighbours[i as usize].iter().copied());
+                }
+            }
+            let smoothed: Vec<(u32, Vec3)> = region
+                .iter()
+                .map(|&i| {
+                    let ring = &self.neighbours[i as usize];
+                    (i, ring.iter().map(|&j| v[j as usize]).sum::<Vec3>() / ring.len().max(1) as f32)
+                })
+                .collect();
+            for (i, p) in smoothed {
+                v[i as usize] = p;
+            }
+            moved.extend(region);
+        }
+        moved.len()
     }
 
     /// Intersection points between the edges of one segment and the faces
@@ -464,8 +550,9 @@ impl SelfCollision {
                 break;
             }
         }
-        if any {
-            FrameClass::Solved { moved, depth }
+        let unfolded = self.unfold(v);
+        if any || unfolded > 0 {
+            FrameClass::Solved { moved: moved + unfolded, depth }
         } else {
             FrameClass::Clean
         }
