@@ -89,6 +89,28 @@ pub fn resolve_inside(points: &mut [Vec3], body: &[Vec3], faces: &[[u32; 3]]) ->
     moved
 }
 
+/// The garment's vertices (`used`, graph indices) from decoded `offsets`
+/// (x, y, z per graph vertex) on `body` (all the body model's vertices):
+/// each placed on its body vertex, lifted [`GAP`] off the skin, the rim
+/// smoothed by Eq. 6 under the mask `keep`, then the body cleared. The
+/// static garment and each DVAE frame are made so.
+fn dress(
+    model: &BodyModel,
+    graph: &BodyGraph,
+    body: &[Vec3],
+    offsets: &[f32],
+    (keep, used): (&[bool], &[usize]),
+) -> Vec<Vec3> {
+    let graph_body = graph.positions(body);
+    let mut placed: Vec<Vec3> =
+        graph_body.iter().zip(offsets.chunks_exact(3)).map(|(p, o)| *p + Vec3::new(o[0], o[1], o[2])).collect();
+    lift_off_body(&mut placed, &graph_body, &graph.positions(&c3d_core::body::vertex_normals(body, &model.faces)));
+    let smoothed = c3d_model::smooth::smooth_boundary(&placed, &graph.faces, keep, c3d_model::smooth::ITERATIONS);
+    let mut points: Vec<Vec3> = used.iter().map(|&v| smoothed[v]).collect();
+    resolve_inside(&mut points, body, &model.faces);
+    points
+}
+
 /// The decoder's latent size (tools/gcvae/gcvae.py's LATENT).
 pub const LATENT: usize = 128;
 /// SVAE's condition: β (10), gender, γ (2).
@@ -272,12 +294,7 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
     let (shaped, posed_rest) = rest_body(model, req.shape)?;
     let root = posed_rest.joints[0];
     let rest: Vec<Vec3> = posed_rest.vertices.iter().map(|p| *p - root).collect();
-    let graph_rest = graph.positions(&rest);
-    let off: Vec<Vec3> = offsets.data.chunks_exact(3).map(|o| Vec3::new(o[0], o[1], o[2])).collect();
     let keep: Vec<bool> = mask.data.iter().map(|&m| m > 0.5).collect();
-    let mut placed: Vec<Vec3> = graph_rest.iter().zip(&off).map(|(p, o)| *p + *o).collect();
-    lift_off_body(&mut placed, &graph_rest, &graph.positions(&c3d_core::body::vertex_normals(&rest, &model.faces)));
-    let smoothed = c3d_model::smooth::smooth_boundary(&placed, &graph.faces, &keep, c3d_model::smooth::ITERATIONS);
     // The kept faces, on the graph vertices they use, renumbered.
     let faces: Vec<[u32; 3]> = graph.faces.iter().filter(|f| f.iter().all(|&v| keep[v as usize])).copied().collect();
     if faces.is_empty() {
@@ -297,10 +314,8 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
             }
         }
     }
-    let mut positions: Vec<Vec3> = used.iter().map(|&v| smoothed[v]).collect();
-    resolve_inside(&mut positions, &rest, &model.faces);
     let mesh = TriMesh {
-        positions,
+        positions: dress(model, &graph, &rest, &offsets.data, (&keep, &used)),
         faces: faces.iter().map(|f| f.map(|v| index[v as usize])).collect(),
         ..TriMesh::default()
     };
@@ -338,19 +353,7 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
                     offsets.shape
                 )));
             }
-            let graph_body = graph.positions(&body);
-            let mut placed: Vec<Vec3> = graph_body
-                .iter()
-                .zip(offsets.data.chunks_exact(3))
-                .map(|(p, o)| *p + Vec3::new(o[0], o[1], o[2]))
-                .collect();
-            let normals = graph.positions(&c3d_core::body::vertex_normals(&body, &model.faces));
-            lift_off_body(&mut placed, &graph_body, &normals);
-            let smoothed =
-                c3d_model::smooth::smooth_boundary(&placed, &graph.faces, &keep, c3d_model::smooth::ITERATIONS);
-            let mut points: Vec<Vec3> = used.iter().map(|&g| smoothed[g]).collect();
-            resolve_inside(&mut points, &body, &model.faces);
-            frames.push((points, root, motion.poses[f]));
+            frames.push((dress(model, &graph, &body, &offsets.data, (&keep, &used)), root, motion.poses[f]));
         }
     } else if let Some((motion, count)) = &req.motion {
         let motion = human::load_motion(motion)?;

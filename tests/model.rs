@@ -217,30 +217,11 @@ fn trained_dvae_decoder_matches_python_onnxruntime() {
 fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
     let tmp = tempfile::tempdir().unwrap();
     let (lib, svae, dvae) = (library(), asset("svae_decoder.onnx"), asset("dvae_decoder.onnx"));
-    let (shape, frames) = ([0.5f32, -0.3], 14);
+    let (shape, frames) = (SHAPE, 14);
     let out = tmp.path().join("d");
-    fn req<'a>(
-        (svae, lib, shape): (&'a Path, &'a Path, &'a [f32]),
-        out: &'a Path,
-        dynamic: Option<&'a Path>,
-        motion: Option<(c3d::human::MotionRequest<'a>, usize)>,
-    ) -> c3d::generate::Request<'a> {
-        c3d::generate::Request {
-            model: svae,
-            dynamic,
-            library: Some(lib),
-            gender: c3d::Gender::Female,
-            shape,
-            tightness: [-0.5, 0.2],
-            code: c3d::generate::Code::Seed(3),
-            motion,
-            name: "Garment",
-            out,
-        }
-    }
-    let fixed = (svae.as_path(), lib.as_path(), &shape[..]);
     let walk = || Some((c3d::human::MotionRequest::new("walk"), frames));
-    let g = c3d::generate::generate(&req(fixed, &out, Some(&dvae), walk())).unwrap();
+    let seed = || c3d::generate::Code::Seed(3);
+    let g = c3d::generate::generate(&request(&lib, (&svae, Some(&dvae)), seed(), walk(), &out)).unwrap();
     assert_eq!(g.frames, frames);
     let obj = c3d::io::read_obj(out.join("Garment.obj")).unwrap();
     let cache = c3d::io::PointCache::read(out.join("Garment.pc16")).unwrap();
@@ -286,13 +267,7 @@ fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
                 ("cvar", &Tensor::new(vec![1, cond.len()], cond)),
             ])
             .unwrap();
-        let graph_body = graph.positions(&at_root);
-        let mut placed: Vec<c3d::glam::Vec3> = graph_body
-            .iter()
-            .zip(out[0].1.data.chunks_exact(3))
-            .map(|(p, o)| *p + c3d::glam::Vec3::new(o[0], o[1], o[2]))
-            .collect();
-        let normals = graph.positions(&c3d::body::vertex_normals(&at_root, &body.faces));
+        let (graph_body, normals, mut placed) = placed_on(&graph, body, &at_root, &out[0].1.data);
         c3d::generate::lift_off_body(&mut placed, &graph_body, &normals);
         let smoothed =
             c3d::model::smooth::smooth_boundary(&placed, &graph.faces, &keep, c3d::model::smooth::ITERATIONS);
@@ -339,9 +314,54 @@ fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
     assert!(moved > 0.05, "the garment moved only {moved} m over the walk");
     // DVAE wants a motion: refused in one line, nothing written.
     let none = tmp.path().join("none");
-    let e = c3d::generate::generate(&req(fixed, &none, Some(&dvae), None)).unwrap_err().to_string();
+    let e = c3d::generate::generate(&request(&lib, (&svae, Some(&dvae)), seed(), None, &none)).unwrap_err().to_string();
     assert!(e.ends_with("a DVAE decoder makes a motion's frames: give a motion too") && !e.contains('\n'), "{e}");
     assert!(!none.exists());
+}
+
+/// The test body's shape (female; tightness (−0.5, 0.2)).
+const SHAPE: [f32; 2] = [0.5, -0.3];
+
+/// A request for one garment on the test body from the SVAE decoder
+/// `svae` (and DVAE's, `dvae`, for the motion's frames).
+fn request<'a>(
+    lib: &'a Path,
+    (svae, dvae): (&'a Path, Option<&'a Path>),
+    code: c3d::generate::Code,
+    motion: Option<(c3d::human::MotionRequest<'a>, usize)>,
+    out: &'a Path,
+) -> c3d::generate::Request<'a> {
+    c3d::generate::Request {
+        model: svae,
+        dynamic: dvae,
+        library: Some(lib),
+        gender: c3d::Gender::Female,
+        shape: &SHAPE,
+        tightness: [-0.5, 0.2],
+        code,
+        motion,
+        name: "Garment",
+        out,
+    }
+}
+
+/// Decoded `offsets` (x, y, z per graph vertex) placed on `body` (root
+/// relative): the graph's body points, their normals, and the placed
+/// garment before `generate`'s lift.
+fn placed_on(
+    graph: &c3d::model::register::BodyGraph,
+    model: &c3d::body::BodyModel,
+    body: &[c3d::glam::Vec3],
+    offsets: &[f32],
+) -> (Vec<c3d::glam::Vec3>, Vec<c3d::glam::Vec3>, Vec<c3d::glam::Vec3>) {
+    let graph_body = graph.positions(body);
+    let placed = graph_body
+        .iter()
+        .zip(offsets.chunks_exact(3))
+        .map(|(p, o)| *p + c3d::glam::Vec3::new(o[0], o[1], o[2]))
+        .collect();
+    let normals = graph.positions(&c3d::body::vertex_normals(body, &model.faces));
+    (graph_body, normals, placed)
 }
 
 fn generate_to(out: &Path, code: c3d::generate::Code, motion: Option<(&str, usize)>) -> c3d::generate::Generated {
@@ -356,20 +376,9 @@ fn generate_with(
     code: c3d::generate::Code,
     motion: Option<(&str, usize)>,
 ) -> c3d::generate::Generated {
-    let lib = library();
-    let model = asset("svae_decoder.onnx");
-    let req = c3d::generate::Request {
-        model: &model,
-        dynamic: None,
-        library: Some(&lib),
-        gender: c3d::Gender::Female,
-        shape: &[0.5, -0.3],
-        tightness: [-0.5, 0.2],
-        code,
-        motion: motion.map(|(m, n)| (c3d::human::MotionRequest::new(m), n)),
-        name: "Garment",
-        out,
-    };
+    let (lib, model) = (library(), asset("svae_decoder.onnx"));
+    let motion = motion.map(|(m, n)| (c3d::human::MotionRequest::new(m), n));
+    let req = request(&lib, (&model, None), code, motion, out);
     match generator {
         Some(g) => g.generate(&req).unwrap(),
         None => c3d::generate::generate(&req).unwrap(),
@@ -404,17 +413,11 @@ fn generated_garments_are_the_masked_decoder_output_and_follow_the_body() {
         .unwrap();
     let body = c3d::io::default_model(c3d::Gender::Female);
     let graph = c3d::model::register::BodyGraph::new(body);
-    let posed = body.pose(&[0.5, -0.3], &c3d::motion::rest_pose(), c3d::glam::Vec3::ZERO).unwrap();
+    let posed = body.pose(&SHAPE, &c3d::motion::rest_pose(), c3d::glam::Vec3::ZERO).unwrap();
     let rest: Vec<c3d::glam::Vec3> = posed.vertices.iter().map(|p| *p - posed.joints[0]).collect();
     let keep: Vec<bool> = out[1].1.data.iter().map(|&m| m > 0.5).collect();
     let rim = c3d::model::smooth::boundary_neighbours(&graph.faces, &keep);
-    let graph_rest = graph.positions(&rest);
-    let mut placed: Vec<c3d::glam::Vec3> = graph_rest
-        .iter()
-        .zip(out[0].1.data.chunks_exact(3))
-        .map(|(p, o)| *p + c3d::glam::Vec3::new(o[0], o[1], o[2]))
-        .collect();
-    let normals = graph.positions(&c3d::body::vertex_normals(&rest, &body.faces));
+    let (graph_rest, normals, mut placed) = placed_on(&graph, body, &rest, &out[0].1.data);
     let decoded = placed.clone();
     c3d::generate::lift_off_body(&mut placed, &graph_rest, &normals);
     // The lift moves only vertices nearer the body than the gap, along the

@@ -334,9 +334,13 @@ def baselines(data, held):
             for k, x in per.items()}
 
 
+def fmt(v, d):
+    """A model card's number: `d` decimals, or a dash for none."""
+    return "–" if v is None else f"{v:.{d}f}"
+
+
 def dvae_card(m):
     """DVAE's model card: data, rows, epochs, wall time, Tab. 4."""
-    fmt = lambda v, d: "–" if v is None else f"{v:.{d}f}"  # noqa: E731
     lines = [
         "# c3d DVAE (dynamic garment model)",
         "",
@@ -371,7 +375,6 @@ def dvae_card(m):
 
 def card(m, data):
     """The model card: data, sample count, epochs, wall time, Tab. 3."""
-    fmt = lambda v, d: "–" if v is None else f"{v:.{d}f}"  # noqa: E731
     lines = [
         "# c3d SVAE (static garment model)",
         "",

@@ -505,20 +505,9 @@ fn exports_training_data(dataset: &Path, tmp: &Path) {
     // Tab. 4 for the committed DVAE on these frames, through the CLI: its
     // "all" row is the library's evaluation, beside the body alone.
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models");
-    let text = c3d()
-        .env("ORT_DYLIB_PATH", ort_library())
-        .args(["model", "eval", "--every", "1", "--model"])
-        .arg(models.join("dvae_decoder.onnx"))
-        .arg("--svae-encoder")
-        .arg(models.join("svae_encoder.onnx"))
-        .arg("--data")
-        .arg(dataset)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let text = String::from_utf8(text).unwrap();
+    let (dvae, svae) = (models.join("dvae_decoder.onnx"), models.join("svae_encoder.onnx"));
+    let (text, all) =
+        model_eval(&["--every".as_ref(), "1".as_ref(), "--svae-encoder".as_ref(), svae.as_os_str()], &dvae, dataset);
     let e = c3d::evaluate::evaluate_dynamic(
         &models.join("dvae_decoder.onnx"),
         &models.join("dvae_encoder.onnx"),
@@ -528,7 +517,6 @@ fn exports_training_data(dataset: &Path, tmp: &Path) {
         1,
     )
     .unwrap();
-    let all = text.lines().find(|l| l.starts_with("all ")).unwrap_or_else(|| panic!("{text}"));
     let v: Vec<f64> = all.split_whitespace().skip(1).take(5).map(|x| x.parse().unwrap()).collect();
     assert_eq!(v[0] as usize, e.all.0, "{text}");
     assert!((v[1] - e.all.1.surface_mm).abs() < 0.05 && (v[4] - e.body_alone_mm["all"]).abs() < 0.05, "{text}");
@@ -753,19 +741,7 @@ fn static_samples_hold_the_rest_pose() {
     // measures finite) and generates a garment that follows a walk, which
     // export gltf reads as a sample.
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/svae_decoder.onnx");
-    let text = c3d()
-        .env("ORT_DYLIB_PATH", ort_library())
-        .args(["model", "eval", "--model"])
-        .arg(&model)
-        .arg("--data")
-        .arg(&out)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let text = String::from_utf8(text).unwrap();
-    let all = text.lines().find(|l| l.starts_with("all ")).unwrap_or_else(|| panic!("{text}"));
+    let (text, all) = model_eval(&[], &model, &out);
     let v: Vec<f64> = all.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
     assert!(
         v.len() == 5 && v[0] >= 1.0 && v[1..].iter().all(|x| x.is_finite()) && (0.0..=1.0).contains(&v[3]),
@@ -799,6 +775,27 @@ fn static_samples_hold_the_rest_pose() {
         .arg(tmp.path().join("no"))
         .assert()
         .code(2);
+}
+
+/// `c3d model eval --model MODEL --data DATA` with `extra` options, which
+/// must succeed: its output, and the table's "all" row.
+fn model_eval(extra: &[&std::ffi::OsStr], model: &Path, data: &Path) -> (String, String) {
+    let out = c3d()
+        .env("ORT_DYLIB_PATH", ort_library())
+        .args(["model", "eval"])
+        .args(extra)
+        .arg("--model")
+        .arg(model)
+        .arg("--data")
+        .arg(data)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(out).unwrap();
+    let all = text.lines().find(|l| l.starts_with("all ")).unwrap_or_else(|| panic!("{text}")).to_string();
+    (text, all)
 }
 
 /// ONNX Runtime's library: `ORT_DYLIB_PATH`, else the onnxruntime wheel in

@@ -274,25 +274,29 @@ impl SelfCollision {
             n.dedup();
         });
         let label = (0..model.vertex_count() as u32).map(seg_of).collect();
-        let mut by_edge: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
-        for (i, f) in model.faces.iter().enumerate() {
-            for k in 0..3 {
-                let (a, b) = (f[k], f[(k + 1) % 3]);
-                by_edge.entry((a.min(b), a.max(b))).or_default().push(i as u32);
-            }
-        }
         let groin = |f: u32| model.faces[f as usize].iter().all(|&v| CREASE_PARTS.contains(&model.parts[v as usize]));
-        let mut creases: Vec<[u32; 2]> = by_edge
-            .values()
-            .filter(|fs| fs.len() == 2 && groin(fs[0]) && groin(fs[1]))
-            .map(|fs| [fs[0], fs[1]])
-            .filter(|[f, g]| {
-                let n = |x: u32| face_normal(&model.template, model.faces[x as usize]);
-                n(*f).dot(n(*g)) > 0.0
-            })
+        let rest_normal = |f: u32| face_normal(&model.template, model.faces[f as usize]);
+        // Each interior edge once, as its two faces, lower index first.
+        let mut creases: Vec<[u32; 2]> = crate::geometry::edge_neighbours(&model.faces)
+            .iter()
+            .enumerate()
+            .flat_map(|(f, across)| across.iter().map(move |&g| [f as u32, g]))
+            .filter(|&[f, g]| g != u32::MAX && f < g && groin(f) && groin(g))
+            .filter(|&[f, g]| rest_normal(f).dot(rest_normal(g)) > 0.0)
             .collect();
         creases.sort_unstable();
         SelfCollision { faces: model.faces.clone(), neighbours, segment_faces, segment_vertices, pairs, label, creases }
+    }
+
+    /// How many of the groin's neighbouring face pairs are folded back to
+    /// back in `v` ([`SelfCollision::unfold`] smooths them out).
+    pub fn folds(&self, v: &[Vec3]) -> usize {
+        self.folded(v).len()
+    }
+
+    fn folded(&self, v: &[Vec3]) -> Vec<[u32; 2]> {
+        let n = |f: u32| face_normal(v, self.faces[f as usize]);
+        self.creases.iter().filter(|[f, g]| n(*f).dot(n(*g)) < 0.0).copied().collect()
     }
 
     /// Smooths out the groin's folds: where a thigh swung forward folds the
@@ -305,17 +309,6 @@ impl SelfCollision {
     /// mean of their neighbours (a Jacobi Laplacian pass), until no pair is
     /// folded or [`UNFOLD_PASSES`] are done. Edge-face tests skip such
     /// pairs: they share an edge. Returns the vertices moved.
-    /// How many of the groin's neighbouring face pairs are folded back to
-    /// back in `v` ([`SelfCollision::unfold`] smooths them out).
-    pub fn folds(&self, v: &[Vec3]) -> usize {
-        self.folded(v).len()
-    }
-
-    fn folded(&self, v: &[Vec3]) -> Vec<[u32; 2]> {
-        let n = |f: u32| face_normal(v, self.faces[f as usize]);
-        self.creases.iter().filter(|[f, g]| n(*f).dot(n(*g)) < 0.0).copied().collect()
-    }
-
     pub fn unfold(&self, v: &mut [Vec3]) -> usize {
         let mut moved = std::collections::BTreeSet::new();
         for _ in 0..UNFOLD_PASSES {
