@@ -23,7 +23,7 @@
 //! ½·B·k² per unit area in every direction, the plate's energy). Both follow the mesh's own areas and
 //! lengths, so a fabric behaves the same at any resolution.
 
-use c3d_core::glam::Vec3;
+use c3d_core::glam::{Vec3, Vec3A};
 use c3d_core::TriMesh;
 
 use crate::fabric::Fabric;
@@ -70,19 +70,27 @@ pub const FLAT: f32 = 0.005;
 /// same arithmetic. Degenerate triangles give a zero gradient, and flat
 /// ones that of a triangle [`FLAT`] high.
 pub fn dihedral(x: [Vec3; 4]) -> (f32, [Vec3; 4]) {
+    let (theta, g) = dihedral_simd(x.map(Vec3A::from));
+    (theta, g.map(Vec3::from))
+}
+
+/// [`dihedral`] in glam's SIMD `Vec3A`, for the solver's per-substep pass:
+/// each lane's operations are Vec3's (its dot adds x, y, z in order, its
+/// cross takes the same products), so the bits are the same.
+pub fn dihedral_simd(x: [Vec3A; 4]) -> (f32, [Vec3A; 4]) {
     let e = x[1] - x[0];
     let len = e.length();
     let n1 = e.cross(x[2] - x[0]);
     let n2 = (x[3] - x[0]).cross(e);
     let (l1, l2) = (n1.length_squared(), n2.length_squared());
     if len < 1e-12 || l1 < 1e-24 || l2 < 1e-24 {
-        return (0.0, [Vec3::ZERO; 4]);
+        return (0.0, [Vec3A::ZERO; 4]);
     }
     let u = e / len;
     let theta = atan2(n1.cross(n2).dot(u), n1.dot(n2));
     // |n| = edge × height: below FLAT × the edge, the height is taken as that.
     let cap = FLAT * e.dot(e);
-    let inverse = |n: Vec3, l: f32| if l < cap * cap { n / (l.sqrt() * cap) } else { n / l };
+    let inverse = |n: Vec3A, l: f32| if l < cap * cap { n / (l.sqrt() * cap) } else { n / l };
     let (a1, a2) = (inverse(n1, l1), inverse(n2, l2));
     let g2 = -len * a1;
     let g3 = -len * a2;

@@ -1199,7 +1199,7 @@ impl<'g> Solver<'g> {
                         cpu::implicit::init(p, &s.prev, &s.work, &self.vel, offsets, springs, ho, hr, &mut s.cg);
                         for cg in &cg_params {
                             cpu::implicit::hinge_dot(cg, hinges, &mut s.cg);
-                            cpu::implicit::product(p, cg, &s.prev, offsets, springs, ho, hr, &mut s.cg);
+                            cpu::implicit::product(p, cg, &s.prev, offsets, ho, hr, &mut s.cg);
                             cpu::implicit::update(p, cg, &mut s.work, &mut s.cg);
                             std::mem::swap(&mut s.cg.dir, &mut s.cg.dir_old);
                         }

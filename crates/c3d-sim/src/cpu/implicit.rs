@@ -5,10 +5,10 @@
 //! numbers in the same order.
 #![allow(clippy::needless_range_loop)] // index loops mirror the shader
 
-use c3d_core::glam::{Mat3, Vec3, Vec4, Vec4Swizzles};
+use c3d_core::glam::{Mat3A, Vec3, Vec3A, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
-use crate::cloth::{dihedral, wrap_angle, Constraint, Hinge};
+use crate::cloth::{dihedral_simd, wrap_angle, Constraint, Hinge};
 use crate::solver::{CgParams, StepParams};
 
 /// Workgroup size of the shader.
@@ -25,13 +25,19 @@ pub struct CgState {
     pub dinv: Vec<Vec4>,
     /// The last iteration's direction (the shader's other buffer).
     pub dir_old: Vec<Vec4>,
-    /// Per spring entry: (n, along), (across, 0, 0, 0).
+    /// Per spring entry: (n, along), (across, length, the other end's
+    /// index as bits, 0). The shader keeps (across, 0, 0, 0) and reads the
+    /// other end and the length again; the twin keeps them here so that
+    /// `init`'s rows and every `product` stream one array (same values).
     pub coef: Vec<Vec4>,
     /// Per hinge: ∇θ at its four vertices, w = h²·κ at the first and
     /// h²·κ·(θ − θ̄) at the second.
     pub hinge_grads: Vec<Vec4>,
     /// Per hinge: ∇θ·d this iteration.
     pub hinge_dots: Vec<f32>,
+    /// Per hinge: h²·κ·∇θ·d, the factor `product` applies to each of its
+    /// gradients (the shader's product multiplies it out per reference).
+    pub hinge_scaled: Vec<f32>,
     /// Per vertex, this pass's term of a dot product (before its
     /// workgroup sum); reused so that no pass allocates.
     pub terms: Vec<f32>,
@@ -51,6 +57,7 @@ impl CgState {
             coef: vec![Vec4::ZERO; 2 * springs],
             hinge_grads: vec![Vec4::ZERO; 4 * hinges],
             hinge_dots: vec![0.0; hinges],
+            hinge_scaled: vec![0.0; hinges],
             terms: vec![0.0; n],
         }
     }
@@ -89,26 +96,40 @@ fn workgroup_sums(values: &[f32], out: &mut [f32]) {
     }
 }
 
+/// Spring entry `e` as `init` cached it: `spring`'s values.
+fn cached(coef: &[Vec4], e: usize) -> Spring {
+    let (a, b) = (coef[2 * e], coef[2 * e + 1]);
+    Spring { n: v3(a), along: a.w, across: b.x, len: b.y }
+}
+
+/// The twin's hot passes (`bend`, `init`, `hinge_dot`, `product`) compute in
+/// glam's SIMD Vec3A: lane for lane the same IEEE operations as Vec3 (its
+/// dot adds x, y, z in order, its cross takes the same products), so the
+/// same bits in fewer instructions. This is the xyz of a Vec4.
+fn v3(a: Vec4) -> Vec3A {
+    Vec3A::from_vec4(a)
+}
+
 /// `Spring` / `spring` in the shader.
 struct Spring {
-    n: Vec3,
+    n: Vec3A,
     along: f32,
     across: f32,
     len: f32,
 }
 
-fn spring(prev: &[Vec4], x: Vec3, c: &Constraint) -> Spring {
-    let e = x - prev[c.j as usize].xyz();
+fn spring(prev: &[Vec4], x: Vec3A, c: &Constraint) -> Spring {
+    let e = x - v3(prev[c.j as usize]);
     let len = e.length();
     let k = 1.0 / c.compliance;
     if len < 1e-9 {
-        return Spring { n: Vec3::ZERO, along: 0.0, across: k, len };
+        return Spring { n: Vec3A::ZERO, along: 0.0, across: k, len };
     }
     let across = k * (1.0 - c.rest / len).max(0.0);
     Spring { n: e / len, along: k - across, across, len }
 }
 
-fn apply(s: &Spring, v: Vec3) -> Vec3 {
+fn apply(s: &Spring, v: Vec3A) -> Vec3A {
     s.n * (s.along * s.n.dot(v)) + s.across * v
 }
 
@@ -121,13 +142,13 @@ fn precondition(dinv: &[Vec4], i: usize, r: Vec3) -> Vec3 {
 /// semidefinite terms, so its determinant is at least m³; one below that
 /// has cancelled in f32 (a stiff hinge's rank-one term), and the
 /// diagonal's inverse preconditions instead.
-fn block_inverse(a: Mat3, m: f32) -> [Vec3; 3] {
+fn block_inverse(a: Mat3A, m: f32) -> [Vec3A; 3] {
     let (c0, c1, c2) = (a.y_axis.cross(a.z_axis), a.z_axis.cross(a.x_axis), a.x_axis.cross(a.y_axis));
     let det = a.x_axis.dot(c0);
     if det >= m * m * m {
         [c0 / det, c1 / det, c2 / det]
     } else {
-        [Vec3::X / a.x_axis.x, Vec3::Y / a.y_axis.y, Vec3::Z / a.z_axis.z]
+        [Vec3A::X / a.x_axis.x, Vec3A::Y / a.y_axis.y, Vec3A::Z / a.z_axis.z]
     }
 }
 
@@ -136,9 +157,9 @@ fn block_inverse(a: Mat3, m: f32) -> [Vec3; 3] {
 pub fn bend(p: &StepParams, prev: &[Vec4], work: &[Vec4], hinges: &[Hinge], s: &mut CgState) {
     (s.hinge_grads.par_chunks_mut(4), s.hinge_dots.par_iter_mut()).into_par_iter().zip(hinges).for_each(
         |((out, dot), hg)| {
-            let (theta, g) = dihedral(hg.v.map(|v| prev[v as usize].xyz()));
+            let (theta, g) = dihedral_simd(hg.v.map(|v| v3(prev[v as usize])));
             let c = p.dt * p.dt * hg.stiffness;
-            *dot = hinge_dot_of(g, hg.v, |j| work[j].xyz() - prev[j].xyz());
+            *dot = hinge_dot_of(g, hg.v, |j| v3(work[j]) - v3(prev[j]));
             out[0] = g[0].extend(c);
             out[1] = g[1].extend(c * wrap_angle(theta - hg.rest));
             out[2] = g[2].extend(0.0);
@@ -149,7 +170,7 @@ pub fn bend(p: &StepParams, prev: &[Vec4], work: &[Vec4], hinges: &[Hinge], s: &
 
 /// A hinge's ∇θ·u over its four vertices `v` (gradients `g`), with u at
 /// each vertex from `at`, summed in the shader's order.
-fn hinge_dot_of(g: [Vec3; 4], v: [u32; 4], at: impl Fn(usize) -> Vec3) -> f32 {
+fn hinge_dot_of(g: [Vec3A; 4], v: [u32; 4], at: impl Fn(usize) -> Vec3A) -> f32 {
     let mut s = g[0].dot(at(v[0] as usize));
     for a in 1..4 {
         s += g[a].dot(at(v[a] as usize));
@@ -176,11 +197,12 @@ pub fn init(
     s.coef.par_chunks_mut(2).zip(springs).for_each(|(out, c)| {
         let x = prev[c.i as usize];
         if x.w > 0.0 {
-            let sp = spring(prev, x.xyz(), c);
+            let sp = spring(prev, v3(x), c);
             out[0] = sp.n.extend(sp.along);
-            out[1] = Vec4::new(sp.across, 0.0, 0.0, 0.0);
+            out[1] = Vec4::new(sp.across, sp.len, f32::from_bits(c.j), 0.0);
         }
     });
+    let coef = &s.coef;
     let (grads, dots) = (&s.hinge_grads, &s.hinge_dots);
     let rows = (&mut s.res[..n], &mut s.pre[..n], s.dinv[..3 * n].par_chunks_mut(3), &mut s.terms[..n]);
     rows.into_par_iter().enumerate().for_each(|(i, (res, pre, dinv, rz))| {
@@ -191,30 +213,30 @@ pub fn init(
             return;
         }
         let (h, h2, m) = (p.dt, p.dt * p.dt, 1.0 / x.w);
-        let mut b = m * h * vel[i].xyz();
-        let mut a = Mat3::from_diagonal(Vec3::splat(m));
-        let dxi = work[i].xyz() - x.xyz();
+        let mut b = m * h * v3(vel[i]);
+        let mut a = Mat3A::from_diagonal(Vec3::splat(m));
+        let dxi = v3(work[i]) - v3(x);
         let mut adx = m * dxi;
-        for c in &springs[offsets[i] as usize..offsets[i + 1] as usize] {
-            let sp = spring(prev, x.xyz(), c);
+        for e in offsets[i] as usize..offsets[i + 1] as usize {
+            let (c, sp) = (&springs[e], cached(coef, e));
             b -= h2 * (1.0 / c.compliance) * (sp.len - c.rest) * sp.n;
             let o = sp.along * h2;
-            a += Mat3::from_cols(sp.n * (o * sp.n.x), sp.n * (o * sp.n.y), sp.n * (o * sp.n.z));
-            a += Mat3::from_diagonal(Vec3::splat(h2 * sp.across));
+            a += Mat3A::from_cols(sp.n * (o * sp.n.x), sp.n * (o * sp.n.y), sp.n * (o * sp.n.z));
+            a += Mat3A::from_diagonal(Vec3::splat(h2 * sp.across));
             let j = c.j as usize;
-            adx += h2 * apply(&sp, dxi - (work[j].xyz() - prev[j].xyz()));
+            adx += h2 * apply(&sp, dxi - (v3(work[j]) - v3(prev[j])));
         }
         for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
             let (r, h4) = (r as usize, r as usize & !3);
-            let g = grads[r].xyz();
+            let g = v3(grads[r]);
             let c = grads[h4].w;
             b -= grads[h4 + 1].w * g;
-            a += Mat3::from_cols(g * (c * g.x), g * (c * g.y), g * (c * g.z));
+            a += Mat3A::from_cols(g * (c * g.x), g * (c * g.y), g * (c * g.z));
             adx += (c * dots[r >> 2]) * g;
         }
         let r = b - adx;
         let inv = block_inverse(a, m);
-        let z = Vec3::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
+        let z = Vec3A::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
         (*res, *pre, *rz) = (r.extend(0.0), z.extend(0.0), r.dot(z));
         for k in 0..3 {
             dinv[k] = inv[k].extend(0.0);
@@ -249,29 +271,30 @@ pub fn hinge_dot(cg: &CgParams, hinges: &[Hinge], s: &mut CgState) {
     let (pre, old) = (&s.pre, &s.dir_old);
     s.dir.par_iter_mut().enumerate().for_each(|(j, d)| *d = (pre[j].xyz() + beta * old[j].xyz()).extend(0.0));
     let (dir, grads) = (&s.dir, &s.hinge_grads);
-    s.hinge_dots.par_iter_mut().zip(hinges).enumerate().for_each(|(h, (out, hg))| {
-        let g = std::array::from_fn(|a| grads[4 * h + a].xyz());
-        *out = hinge_dot_of(g, hg.v, |j| dir[j].xyz());
-    });
+    (s.hinge_dots.par_iter_mut(), s.hinge_scaled.par_iter_mut()).into_par_iter().zip(hinges).enumerate().for_each(
+        |(h, ((out, scaled), hg))| {
+            let g = std::array::from_fn(|a| v3(grads[4 * h + a]));
+            *out = hinge_dot_of(g, hg.v, |j| v3(dir[j]));
+            *scaled = grads[4 * h].w * *out;
+        },
+    );
 }
 
 /// `product`, with the direction `hinge_dot` set.
-#[allow(clippy::too_many_arguments)]
 pub fn product(
     p: &StepParams,
     cg: &CgParams,
     prev: &[Vec4],
     offsets: &[u32],
-    springs: &[Constraint],
     hinge_offsets: &[u32],
     hinge_refs: &[u32],
     s: &mut CgState,
 ) {
     let (k, g, n) = (cg.iter as usize, cg.groups as usize, p.count as usize);
     let h2 = p.dt * p.dt;
-    let (dir, coef, grads, dots) = (&s.dir, &s.coef, &s.hinge_grads, &s.hinge_dots);
+    let (dir, coef, grads, scaled) = (&s.dir, &s.coef, &s.hinge_grads, &s.hinge_scaled);
     (&mut s.prod[..n], &mut s.terms[..n]).into_par_iter().enumerate().for_each(|(i, (out, term))| {
-        let d = dir[i].xyz();
+        let d = v3(dir[i]);
         let x = prev[i];
         if x.w <= 0.0 {
             (*out, *term) = (Vec4::ZERO, 0.0);
@@ -279,13 +302,13 @@ pub fn product(
         }
         let mut q = d / x.w;
         for e in offsets[i] as usize..offsets[i + 1] as usize {
-            let a = coef[2 * e];
-            let sp = Spring { n: a.xyz(), along: a.w, across: coef[2 * e + 1].x, len: 0.0 };
-            q += h2 * apply(&sp, d - dir[springs[e].j as usize].xyz());
+            let (a, b) = (coef[2 * e], coef[2 * e + 1]);
+            let (n, u) = (v3(a), d - v3(dir[b.z.to_bits() as usize]));
+            q += h2 * (n * (a.w * n.dot(u)) + b.x * u);
         }
         for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
             let r = r as usize;
-            q += (grads[r & !3].w * dots[r >> 2]) * grads[r].xyz();
+            q += scaled[r >> 2] * v3(grads[r]);
         }
         (*out, *term) = (q.extend(0.0), d.dot(q));
     });
@@ -323,20 +346,20 @@ mod tests {
     /// f32's cofactors give a determinant of exactly 0 for it.
     #[test]
     fn a_block_that_cancels_is_inverted_by_its_diagonal() {
-        let a = Mat3::from_cols(
-            Vec3::new(84.17419, -0.21258868, 61.562008),
-            Vec3::new(-0.21258868, 0.0012749034, -0.15548582),
-            Vec3::new(61.562008, -0.15548582, 45.02426),
+        let a = Mat3A::from_cols(
+            Vec3A::new(84.17419, -0.21258868, 61.562008),
+            Vec3A::new(-0.21258868, 0.0012749034, -0.15548582),
+            Vec3A::new(61.562008, -0.15548582, 45.02426),
         );
         let det = a.x_axis.dot(a.y_axis.cross(a.z_axis));
         assert!(det < 1e-9, "the logged block cancels ({det})");
         let inv = block_inverse(a, 1e-3);
         assert!(inv.iter().all(|r| r.is_finite()));
-        assert_eq!(inv[0], Vec3::X / a.x_axis.x);
+        assert_eq!(inv[0], Vec3A::X / a.x_axis.x);
         // A well-conditioned block keeps its exact inverse.
-        let b = Mat3::from_cols(Vec3::new(2.0, 0.5, 0.0), Vec3::new(0.5, 1.0, 0.0), Vec3::new(0.0, 0.0, 1.0));
+        let b = Mat3A::from_cols(Vec3A::new(2.0, 0.5, 0.0), Vec3A::new(0.5, 1.0, 0.0), Vec3A::new(0.0, 0.0, 1.0));
         let inv = block_inverse(b, 0.5);
-        let back = Mat3::from_cols(inv[0], inv[1], inv[2]).transpose() * b;
-        assert!(back.abs_diff_eq(Mat3::IDENTITY, 1e-6), "{back:?}");
+        let back = Mat3A::from_cols(inv[0], inv[1], inv[2]).transpose() * b;
+        assert!(back.abs_diff_eq(Mat3A::IDENTITY, 1e-6), "{back:?}");
     }
 }
