@@ -12,6 +12,12 @@
 # one draw.
 #
 #   bash tools/quality/five_motions.sh OUT [MOTION:SEED ...]
+#   SELF=1 bash tools/quality/five_motions.sh OUT   # as the dataset runs it
+#
+# By default the body is judged as posed, as the ignored test does (its
+# thigh–shin contacts on `run` left alone). With SELF=1 each run passes
+# `--solve-self-collisions`, as `c3d dataset generate` does, so the check
+# sees the body its data is simulated on (its groin's folds smoothed out).
 #
 # Builds the release binary, writes OUT/outfit<SEED> and OUT/<motion><seed>
 # (each a `c3d simulate` sample), prints one line per garment, and exits 1
@@ -26,6 +32,8 @@ if [ ${#cases[@]} -eq 0 ]; then
         for s in 5 4 2 11; do cases+=("$m:$s"); done
     done
 fi
+self=()
+[ "${SELF:-0}" = 1 ] && self=(--solve-self-collisions)
 cargo build --release -q -p c3d-cli
 c3d=target/release/c3d
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
@@ -33,8 +41,8 @@ mkdir -p "$out"
 for c in "${cases[@]}"; do
     m=${c%%:*} s=${c##*:}
     [ -d "$out/outfit$s" ] || $c3d outfit sample --seed "$s" --gender female --tightness 0,0 --out "$out/outfit$s" >/dev/null
-    $c3d simulate --outfit "$out/outfit$s" --motion "$m" --frames 60 --gender female --out "$out/$m$s" >/dev/null 2>&1 \
-        || { echo "$m seed $s: simulate failed (rerun: $c3d simulate --outfit $out/outfit$s --motion $m --frames 60 --gender female --out $out/$m$s)"; continue; }
+    $c3d simulate --outfit "$out/outfit$s" --motion "$m" --frames 60 --gender female ${self[@]+"${self[@]}"} --out "$out/$m$s" >/dev/null 2>&1 \
+        || { echo "$m seed $s: simulate failed (rerun: $c3d simulate --outfit $out/outfit$s --motion $m --frames 60 --gender female ${self[*]:-} --out $out/$m$s)"; continue; }
 done
 python3 - "$out" "${cases[@]}" <<'PY'
 import json, sys
