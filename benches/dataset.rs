@@ -22,7 +22,7 @@ fn dataset(c: &mut Criterion) {
         eprintln!("dataset bench: skipped outside `cargo bench` (an iteration takes minutes)");
         return;
     }
-    let gpu = Gpu::new().ok();
+    let gpu = Gpu::new().ok().filter(|g| g.check_solver().is_ok());
     let plan = Plan {
         seed: 3,
         sequences: 1,

@@ -43,6 +43,7 @@ fn ball(r: f32, rings: usize, segments: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
 
 fn solver(c: &mut Criterion) {
     let gpu = Gpu::new().expect("the solver bench needs a GPU adapter (lavapipe works)");
+    gpu.check_solver().unwrap_or_else(|e| panic!("{e}"));
     eprintln!("adapter: {}", gpu.adapter);
     // A body-sized collider: 13k triangles, like the open body.
     let (bv, bf) = ball(0.3, 80, 84);

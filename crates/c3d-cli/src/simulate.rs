@@ -101,9 +101,13 @@ fn spacing(s: &str) -> Result<f32, String> {
 /// the best adapter is a software one), named on `w`.
 pub fn device(backend: BackendArg, w: &mut dyn Write) -> anyhow::Result<Option<Gpu>> {
     let gpu = match backend {
-        BackendArg::Gpu => Some(Gpu::new()?),
+        BackendArg::Gpu => {
+            let g = Gpu::new()?;
+            g.check_solver()?;
+            Some(g)
+        }
         BackendArg::Cpu => None,
-        BackendArg::Auto => match Gpu::new() {
+        BackendArg::Auto => match Gpu::new().and_then(|g| g.check_solver().map(|()| g)) {
             Ok(g) if g.adapter.is_software() => {
                 writeln!(
                     w,

@@ -61,6 +61,12 @@ pub enum DeviceError {
     NoAdapter,
     #[error("no adapter's name contains C3D_ADAPTER={wanted:?}; available: {available}")]
     NoMatchingAdapter { wanted: String, available: String },
+    #[error(
+        "{adapter} offers {have} storage buffers per shader stage and the solver's shaders bind \
+         up to {need}: use a Vulkan, Metal or DX12 adapter (apt-get install mesa-vulkan-drivers \
+         libvulkan1 for lavapipe) or --backend cpu"
+    )]
+    TooFewStorageBuffers { adapter: AdapterSummary, have: u32, need: u32 },
     #[error("GPU readback failed (device lost?): {0}")]
     Readback(String),
     #[error("could not open {adapter}: {source}")]
@@ -132,6 +138,18 @@ impl Gpu {
             .await
             .map_err(|source| DeviceError::RequestDevice { adapter: summary.clone(), source: Box::new(source) })?;
         Ok(Gpu { device, queue, adapter: summary })
+    }
+
+    /// Whether this device can run the solver's shaders: it must offer
+    /// [`crate::shaders::STORAGE_BUFFERS`] storage buffers per stage, which
+    /// llvmpipe's GL does not (wgpu then panics building the first
+    /// layout past its limit, collide.wgsl's).
+    pub fn check_solver(&self) -> Result<(), DeviceError> {
+        let (have, need) = (self.device.limits().max_storage_buffers_per_shader_stage, crate::shaders::STORAGE_BUFFERS);
+        if have < need {
+            return Err(DeviceError::TooFewStorageBuffers { adapter: self.adapter.clone(), have, need });
+        }
+        Ok(())
     }
 
     /// Blocks until all submitted work is done.

@@ -72,6 +72,12 @@ pub const FINALIZE: Shader = shader!("finalize.wgsl");
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
 pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, IMPLICIT, LIMIT, COLLIDE, FINALIZE];
 
+/// The most storage buffers one of [`ALL`] binds (implicit.wgsl; collide.wgsl
+/// binds 17): an adapter must offer this many per shader stage to run the
+/// solver. llvmpipe's GL offers 16, so the solver there needs Vulkan
+/// (lavapipe) or the CPU twin.
+pub const STORAGE_BUFFERS: u32 = 18;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -127,6 +133,19 @@ mod tests {
         for s in ALL {
             assert_eq!(s.source(), expand(&std::fs::read_to_string(shader_dir().join(s.name)).unwrap()).unwrap());
         }
+    }
+
+    #[test]
+    fn storage_buffers_is_the_most_any_solver_shader_binds() {
+        let most = ALL
+            .iter()
+            .map(|s| {
+                let module = validate(s.name, &s.source()).unwrap();
+                let storage = |g: &naga::GlobalVariable| matches!(g.space, naga::AddressSpace::Storage { .. });
+                module.global_variables.iter().filter(|(_, g)| storage(g)).count() as u32
+            })
+            .max();
+        assert_eq!(most, Some(STORAGE_BUFFERS));
     }
 
     #[test]
