@@ -302,9 +302,8 @@ pub fn product(
         }
         let mut q = d / x.w;
         for e in offsets[i] as usize..offsets[i + 1] as usize {
-            let (a, b) = (coef[2 * e], coef[2 * e + 1]);
-            let (n, u) = (v3(a), d - v3(dir[b.z.to_bits() as usize]));
-            q += h2 * (n * (a.w * n.dot(u)) + b.x * u);
+            let j = coef[2 * e + 1].z.to_bits() as usize;
+            q += h2 * apply(&cached(coef, e), d - v3(dir[j]));
         }
         for &r in &hinge_refs[hinge_offsets[i] as usize..hinge_offsets[i + 1] as usize] {
             let r = r as usize;
