@@ -13,6 +13,7 @@
 #
 #   bash tools/quality/five_motions.sh OUT [MOTION:SEED ...]
 #   SELF=1 bash tools/quality/five_motions.sh OUT   # as the dataset runs it
+#   SIM_ARGS="--steps-per-frame 20" bash tools/quality/five_motions.sh OUT   # other settings
 #
 # By default the body is judged as posed, as the ignored test does (its
 # thigh–shin contacts on `run` left alone). With SELF=1 each run passes
@@ -34,6 +35,9 @@ if [ ${#cases[@]} -eq 0 ]; then
 fi
 self=()
 [ "${SELF:-0}" = 1 ] && self=(--solve-self-collisions)
+# (Word-split on purpose: SIM_ARGS holds several flags.)
+# shellcheck disable=SC2206
+self+=(${SIM_ARGS:-})
 cargo build --release -q -p c3d-cli
 c3d=target/release/c3d
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
