@@ -286,8 +286,8 @@ fn body_contact(
 
 /// Whether a vertex `offset` from its nearest candidate's point and `depth`
 /// (< 0) behind it along the pseudo-normal is inside the body: only if the
-/// point lies within [`FAR_VERDICT`] or mostly (over 60°) along the
-/// normal. The pseudo-normal's sign tells inside from outside only at the
+/// point lies within [`FAR_VERDICT`] or mostly along the normal (within
+/// 60° of it). The pseudo-normal's sign tells inside from outside only at the
 /// body's nearest point, and the candidates are a few triangles found at
 /// the frame's start. A running skirt's vertex that slid off the buttock
 /// its candidates covered was found 4.8 mm "behind" a crease vertex 3 cm
