@@ -153,13 +153,6 @@ fn inside_at_start(i: u32) -> bool {
 }
 
 // Body contact of cloth vertex i at x: the pushed-out position (or x).
-// A vertex behind its nearest candidate counts as inside the body only if
-// that candidate's point lies within FAR_VERDICT of it or mostly along the
-// normal: the pseudo-normal's sign tells inside from outside only at the
-// nearest point of the whole body, and a farther candidate point off to
-// the side is another part's (`inside_verdict_holds` in the twin).
-const FAR_VERDICT: f32 = 0.01;
-
 fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     let cand = candidates[i];
     var best = 1e30;
@@ -202,11 +195,6 @@ fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     // two margins beyond its travel, so that it gains on any pull inward.
     var y = x + normal * (p.margin - depth);
     if depth < 0.0 {
-        // Behind only if the candidates can tell (inside_verdict_holds).
-        let off = length(x - hit.point);
-        if off > FAR_VERDICT && -depth < 0.5 * off {
-            return x;
-        }
         y = hit.point + normal * p.margin;
         var most = length(x - prev[i].xyz - body_step) + p.margin;
         if inside_at_start(i) {

@@ -187,18 +187,12 @@ impl BodyBvh {
     /// of the path. Triangles count within `reach(i)` of
     /// the path. A triangle is measured only if a bound (below) says it
     /// could beat the fourth nearest or its part's nearest found so far.
-    ///
-    /// `seeds` (each vertex's candidates of the last frame) only speed the
-    /// search up: measured first, they tighten the bounds before the box
-    /// is walked, and ties go to the lower triangle index, so the
-    /// candidates are the same with or without them.
     pub fn path_candidates(
         &self,
         start: &[Vec3],
         motion: &[Vec3],
         reach: impl Fn(usize) -> f32 + Sync,
         parts: Option<(&[u32], f32)>,
-        seeds: Option<&[[u32; CANDIDATES]]>,
     ) -> Vec<[u32; CANDIDATES]> {
         let part_reach = parts.map_or(0.0, |p| p.1);
         let parts = parts.map(|p| p.0);
@@ -240,11 +234,9 @@ impl BodyBvh {
                     if dist[0] <= reach * reach && (dist[0], t) < *at_start {
                         *at_start = (dist[0], t);
                     }
-                    // Ties go to the lower index, so the result does not
-                    // depend on the order triangles are measured in.
-                    if (d_path, t) < near[CANDIDATES - 1] {
+                    if d_path < near[CANDIDATES - 1].0 {
                         let mut at = CANDIDATES - 1;
-                        while at > 0 && near[at - 1] > (d_path, t) {
+                        while at > 0 && near[at - 1].0 > d_path {
                             near[at] = near[at - 1];
                             at -= 1;
                         }
@@ -252,23 +244,16 @@ impl BodyBvh {
                     }
                     if let Some(part) = part_of(t).filter(|_| d_path <= part_reach * part_reach) {
                         match by_part.iter_mut().find(|e| e.0 == part) {
-                            Some(e) if (d_path, t) < (e.1, e.2) => *e = (part, d_path, t),
+                            Some(e) if d_path < e.1 => *e = (part, d_path, t),
                             Some(_) => {}
                             None => by_part.push((part, d_path, t)),
                         }
                     }
                 };
-                let seeds = seeds.and_then(|s| s.get(i)).copied().unwrap_or([NONE; CANDIDATES]);
-                for &t in seeds.iter().filter(|&&t| (t as usize) < self.tris.len()) {
-                    measure(t, &mut near, &mut by_part, &mut at_start);
-                }
                 self.bvh.aabb_traverse(query, |bvh, node| {
                     let n = &bvh.nodes[node as usize];
                     for k in n.first_index..n.first_index + n.prim_count {
                         let t = bvh.primitive_indices[k as usize];
-                        if seeds.contains(&t) {
-                            continue;
-                        }
                         // What the triangle must beat to change anything:
                         // the fourth nearest (within reach), or its part's
                         // nearest (within the part's reach). A triangle
@@ -367,69 +352,14 @@ mod tests {
         faces.push([b, b + 1, b + 2]);
         let bvh = BodyBvh::swept(&from, &to, &faces);
         let p = [Vec3::new(0.002, 0.002, 0.0)];
-        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.05, Some((&[0, 0, 0, 0, 1], 0.25)), None);
+        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.05, Some((&[0, 0, 0, 0, 1], 0.25)));
         assert!(c[0].contains(&4), "the sweeping triangle passes within 5 mm: {:?}", c[0]);
         // Without the sweep, the far part still gets a slot.
         let bvh = BodyBvh::swept(&to, &to, &faces);
-        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.25, None, None);
+        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.25, None);
         assert!(!c[0].contains(&4), "four nearer triangles fill the slots: {:?}", c[0]);
-        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.25, Some((&[0, 0, 0, 0, 1], 0.25)), None);
+        let c = bvh.path_candidates(&p, &[Vec3::ZERO], |_| 0.25, Some((&[0, 0, 0, 0, 1], 0.25)));
         assert!(c[0].contains(&4), "one slot per nearby part: {:?}", c[0]);
-    }
-
-    /// Seeds change nothing but the speed: on a moving grid (whose shared
-    /// corners give many equally near triangles), with parts, any seeds
-    /// (last frame's candidates, or arbitrary triangles) give the same
-    /// candidates as none.
-    #[test]
-    fn path_candidates_are_the_same_with_any_seeds() {
-        let (n, h) = (12usize, 0.01f32);
-        let mut from = Vec::new();
-        for y in 0..=n {
-            for x in 0..=n {
-                from.push(Vec3::new(x as f32 * h, y as f32 * h, 0.0));
-            }
-        }
-        let mut faces = Vec::new();
-        for y in 0..n as u32 {
-            for x in 0..n as u32 {
-                let v = y * (n as u32 + 1) + x;
-                let w = n as u32 + 1;
-                faces.push([v, v + 1, v + w + 1]);
-                faces.push([v, v + w + 1, v + w]);
-            }
-        }
-        let to: Vec<Vec3> = from.iter().map(|p| *p + Vec3::new(0.004, 0.0, 0.002 * (p.x * 40.0).sin())).collect();
-        let parts: Vec<u32> = (0..faces.len()).map(|t| (t % 7 == 0) as u32 + (t / 100) as u32).collect();
-        let bvh = BodyBvh::swept(&from, &to, &faces);
-        let mut rng = 1u32;
-        let mut next = move || {
-            rng = rng.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-            (rng >> 8) as f32 / (1u32 << 24) as f32
-        };
-        // Points on grid corners and edges (exact ties) and anywhere.
-        let points: Vec<Vec3> = (0..200)
-            .map(|k| {
-                let (x, y) = ((next() * n as f32).floor() * h, (next() * n as f32).floor() * h);
-                let z = 0.003 * next();
-                if k % 3 == 0 {
-                    Vec3::new(x, y, z)
-                } else {
-                    Vec3::new(next() * 0.12, next() * 0.12, z)
-                }
-            })
-            .collect();
-        let motion: Vec<Vec3> =
-            (0..points.len()).map(|k| if k % 2 == 0 { Vec3::ZERO } else { Vec3::X * 0.004 }).collect();
-        let reach = |_| 0.02;
-        let part = Some((&parts[..], 0.02));
-        let plain = bvh.path_candidates(&points, &motion, reach, part, None);
-        let arbitrary: Vec<[u32; CANDIDATES]> =
-            (0..points.len()).map(|_| [0; CANDIDATES].map(|_| (next() * faces.len() as f32) as u32)).collect();
-        for seeds in [&plain, &arbitrary] {
-            assert_eq!(bvh.path_candidates(&points, &motion, reach, part, Some(seeds)), plain);
-        }
-        assert!(plain.iter().all(|c| c[0] != NONE), "every point has candidates");
     }
 
     /// A vertex whose predicted path leads far away (a jittering velocity)
@@ -448,7 +378,7 @@ mod tests {
         }
         let bvh = BodyBvh::swept(&v, &v, &faces);
         let p = [Vec3::ZERO];
-        let c = bvh.path_candidates(&p, &[Vec3::new(0.005, -0.075, 0.0)], |_| 0.2, None, None);
+        let c = bvh.path_candidates(&p, &[Vec3::new(0.005, -0.075, 0.0)], |_| 0.2, None);
         assert!(c[0].contains(&0), "the triangle under the start: {:?}", c[0]);
         assert_eq!(c[0].iter().filter(|&&t| t != NONE).count(), CANDIDATES, "{:?}", c[0]);
     }

@@ -1121,8 +1121,7 @@ impl<'g> Solver<'g> {
                 .collect();
             let reach = |i: usize| 0.03 + margin + 2.0 * (motion[i] - shift).length();
             let parts = self.body_parts.as_deref().map(|p| (p, 0.03 + margin));
-            let seeds = (self.candidates.len() == positions.len()).then_some(&self.candidates[..]);
-            let found = bvh.path_candidates(positions, &motion, reach, parts, seeds);
+            let found = bvh.path_candidates(positions, &motion, reach, parts);
             self.candidates.clone_from(&found);
             self.body_end.clear();
             self.body_end.extend_from_slice(body_to);

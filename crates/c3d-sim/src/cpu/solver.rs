@@ -261,9 +261,6 @@ fn body_contact(
         - body_from[f[2]].xyz())
         / 3.0;
     let body_step = motion / p.substeps.max(1) as f32;
-    if depth < 0.0 && !inside_verdict_holds(x - hit.0, depth) {
-        return x;
-    }
     let mut y = x + normal * (p.margin - depth);
     if depth < 0.0 {
         y = hit.0 + normal * p.margin;
@@ -283,27 +280,6 @@ fn body_contact(
     }
     y
 }
-
-/// Whether a vertex `offset` from its nearest candidate's point and `depth`
-/// (< 0) behind it along the pseudo-normal is inside the body: only if the
-/// point lies within [`FAR_VERDICT`] or mostly along the normal (within
-/// 60° of it). The pseudo-normal's sign tells inside from outside only at the
-/// body's nearest point, and the candidates are a few triangles found at
-/// the frame's start. A running skirt's vertex that slid off the buttock
-/// its candidates covered was found 4.8 mm "behind" a crease vertex 3 cm
-/// off to its side, and dragged toward it, further each substep as its own
-/// speed raised the bound on the push, 4 cm into the gluteal crease in one
-/// frame (its edges at 5 × their rest). Farther and off to the side, no
-/// contact; a vertex that does end inside a triangle its candidates lacked
-/// has its frame solved again ([`crate::Solver::step_frame`]). The
-/// condition in collide.wgsl's `body_contact`.
-pub fn inside_verdict_holds(offset: Vec3, depth: f32) -> bool {
-    let off = offset.length();
-    !(off > FAR_VERDICT && -depth < 0.5 * off)
-}
-
-/// collide.wgsl's `FAR_VERDICT`, m.
-pub const FAR_VERDICT: f32 = 0.01;
 
 /// `FaceHit` in collide.wgsl: the nearest candidate cloth triangle.
 struct FaceHit {
@@ -415,54 +391,4 @@ pub fn finalize(p: &StepParams, pos: &[Vec4], prev: &[Vec4], vel: &mut [Vec4]) {
         let nv = (x.xyz() - prev[i].xyz()) / p.dt;
         *v = (nv / (1.0 + p.damping * p.dt)).extend(0.0);
     });
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use bytemuck::Zeroable;
-    use c3d_core::glam::Vec2;
-
-    /// Body contact against one still body triangle (normal +z, corner 0
-    /// at the origin), with corner 0's pseudo-normal tilted as at the lip
-    /// of a crease. `x` is both the vertex's start and its position now.
-    fn contact_at(x: Vec3) -> Vec3 {
-        let corners = [Vec3::ZERO, Vec3::new(0.01, 0.0, 0.0), Vec3::new(0.0, 0.01, 0.0)];
-        let body: Vec<Vec4> = corners.iter().map(|c| c.extend(0.0)).collect();
-        let crease = Vec3::new(0.2, 0.0, 0.98).normalize();
-        let vertex: Vec<Vec4> = [crease, Vec3::Z, Vec3::Z].iter().flat_map(|n| [n.extend(0.0); 2]).collect();
-        let edge = vec![Vec4::Z; 6];
-        let p =
-            StepParams { margin: 0.002, friction: 0.3, alpha: 1.0, body_tris: 1, substeps: 30, ..StepParams::zeroed() };
-        let normals = BodyNormals { vertex: &vertex, edge: &edge };
-        let prev = [x.extend(1.0)];
-        let tris = [[0, 1, 2, 0]];
-        let candidates = [[0, u32::MAX, u32::MAX, u32::MAX]];
-        let body_at = |v: u32| body[v as usize].xyz();
-        body_contact(&p, 0, x, &prev, &body, &body, &tris, &candidates, &body_at, &normals)
-    }
-
-    /// 4 mm behind the triangle's face and there since the substep's
-    /// start: eased out along the normal by two margins.
-    #[test]
-    fn a_vertex_under_the_face_is_pushed_out() {
-        let y = contact_at(Vec3::new(0.003, 0.003, -0.004));
-        assert!(y.z.abs() < 1e-6 && y.truncate().distance(Vec2::splat(0.003)) < 1e-6, "{y}");
-    }
-
-    /// 3 cm off to the side of the corner and 5 mm "behind" its tilted
-    /// pseudo-normal (the running skirt's vertex beside the gluteal
-    /// crease): the candidate cannot tell, so no push; 5 mm off the corner,
-    /// the same verdict holds and the vertex is pushed.
-    #[test]
-    fn a_far_candidate_off_to_the_side_does_not_pull_a_vertex_in() {
-        let far = Vec3::new(-0.03, 0.0, 0.001);
-        let depth = far.dot(Vec3::new(0.2, 0.0, 0.98).normalize());
-        assert!(depth < -0.004, "behind the corner's pseudo-normal: {depth}");
-        assert!(!inside_verdict_holds(far, depth));
-        assert_eq!(contact_at(far), far);
-        let near = Vec3::new(-0.005, 0.0, -0.0002);
-        let y = contact_at(near);
-        assert!(y.distance(near) > 1e-4, "pushed: {near} -> {y}");
-    }
 }
