@@ -33,11 +33,11 @@ if [ ${#cases[@]} -eq 0 ]; then
         for s in 5 4 2 11; do cases+=("$m:$s"); done
     done
 fi
-self=()
-[ "${SELF:-0}" = 1 ] && self=(--solve-self-collisions)
+args=()
+[ "${SELF:-0}" = 1 ] && args=(--solve-self-collisions)
 # (Word-split on purpose: SIM_ARGS holds several flags.)
 # shellcheck disable=SC2206
-self+=(${SIM_ARGS:-})
+args+=(${SIM_ARGS:-})
 cargo build --release -q -p c3d-cli
 c3d=target/release/c3d
 export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp}"
@@ -45,8 +45,8 @@ mkdir -p "$out"
 for c in "${cases[@]}"; do
     m=${c%%:*} s=${c##*:}
     [ -d "$out/outfit$s" ] || $c3d outfit sample --seed "$s" --gender female --tightness 0,0 --out "$out/outfit$s" >/dev/null
-    $c3d simulate --outfit "$out/outfit$s" --motion "$m" --frames 60 --gender female ${self[@]+"${self[@]}"} --out "$out/$m$s" >/dev/null 2>&1 \
-        || { echo "$m seed $s: simulate failed (rerun: $c3d simulate --outfit $out/outfit$s --motion $m --frames 60 --gender female ${self[*]:-} --out $out/$m$s)"; continue; }
+    $c3d simulate --outfit "$out/outfit$s" --motion "$m" --frames 60 --gender female ${args[@]+"${args[@]}"} --out "$out/$m$s" >/dev/null 2>&1 \
+        || { echo "$m seed $s: simulate failed (rerun: $c3d simulate --outfit $out/outfit$s --motion $m --frames 60 --gender female ${args[*]:-} --out $out/$m$s)"; continue; }
 done
 python3 - "$out" "${cases[@]}" <<'PY'
 import json, sys
