@@ -125,32 +125,10 @@ fn pseudo_normal(t: u32, f: vec4<u32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>,
     return normalize(mix(vertex_normals[2u * v].xyz, vertex_normals[2u * v + 1u].xyz, s));
 }
 
-// The body at the substep's start: frame fraction s0.
-fn start_fraction() -> f32 {
-    return max(p.alpha - 1.0 / f32(max(p.substeps, 1u)), 0.0);
-}
-
-// Where cloth point x0 lies on body triangle t at frame fraction s0: the
-// closest point, its feature and the signed distance along its
-// pseudo-normal.
-struct Side {
-    hit: Closest,
-    side: f32,
-}
-
-fn side_at(t: u32, x0: vec3<f32>, s0: f32) -> Side {
-    let f = tris[t];
-    let a = mix(body_from[f.x].xyz, body_to[f.x].xyz, s0);
-    let b = mix(body_from[f.y].xyz, body_to[f.y].xyz, s0);
-    let c = mix(body_from[f.z].xyz, body_to[f.z].xyz, s0);
-    let h = closest_feature(x0, a, b, c);
-    return Side(h, dot(x0 - h.point, pseudo_normal(t, f, a, b, c, h.feature, s0)));
-}
-
 // Was cloth vertex i inside the body at the substep's start: behind the
 // nearest of its candidates then (body and vertex at that instant)?
 fn inside_at_start(i: u32) -> bool {
-    let s0 = start_fraction();
+    let s0 = max(p.alpha - 1.0 / f32(max(p.substeps, 1u)), 0.0);
     let x0 = prev[i].xyz;
     let cand = candidates[i];
     var best = 1e30;
@@ -160,80 +138,49 @@ fn inside_at_start(i: u32) -> bool {
         if t >= p.body_tris {
             break;
         }
-        let h = side_at(t, x0, s0);
-        let dist2 = dot(x0 - h.hit.point, x0 - h.hit.point);
+        let f = tris[t];
+        let a = mix(body_from[f.x].xyz, body_to[f.x].xyz, s0);
+        let b = mix(body_from[f.y].xyz, body_to[f.y].xyz, s0);
+        let c = mix(body_from[f.z].xyz, body_to[f.z].xyz, s0);
+        let h = closest_feature(x0, a, b, c);
+        let dist2 = dot(x0 - h.point, x0 - h.point);
         if dist2 < best {
             best = dist2;
-            side = h.side;
+            side = dot(x0 - h.point, pseudo_normal(t, f, a, b, c, h.feature, s0));
         }
     }
     return best < 1e30 && side < 0.0;
 }
 
-// The nearest candidate of cloth vertex i at x (`tri` = p.body_tris if it
-// has none) and x's signed distance along its pseudo-normal there. With
-// `crossed`, only triangles that x is behind now and that the vertex was in
-// front of at the substep's start count: the faces it crossed.
-struct Contact {
-    hit: Closest,
-    tri: u32,
-    normal: vec3<f32>,
-    depth: f32,
-}
-
-fn nearest_contact(i: u32, x: vec3<f32>, crossed: bool) -> Contact {
+// Body contact of cloth vertex i at x: the pushed-out position (or x).
+fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     let cand = candidates[i];
-    let s0 = start_fraction();
     var best = 1e30;
-    var out = Contact(Closest(vec3<f32>(0.0), FACE), p.body_tris, vec3<f32>(0.0), 0.0);
+    var hit = Closest(vec3<f32>(0.0), FACE);
+    var tri = 0u;
     for (var k = 0u; k < 4u; k++) {
         let t = cand[k];
         if t >= p.body_tris {
             break;
         }
         let f = tris[t];
-        let a = body_at(f.x);
-        let b = body_at(f.y);
-        let c = body_at(f.z);
-        let h = closest_feature(x, a, b, c);
+        let h = closest_feature(x, body_at(f.x), body_at(f.y), body_at(f.z));
         let dist2 = dot(x - h.point, x - h.point);
-        if dist2 >= best {
-            continue;
+        if dist2 < best {
+            best = dist2;
+            hit = h;
+            tri = t;
         }
-        let normal = pseudo_normal(t, f, a, b, c, h.feature, p.alpha);
-        let depth = dot(x - h.point, normal);
-        if crossed && (depth >= 0.0 || side_at(t, prev[i].xyz, s0).side < 0.0) {
-            continue;
-        }
-        best = dist2;
-        out = Contact(h, t, normal, depth);
     }
-    return out;
-}
-
-// Body contact of cloth vertex i at x: the pushed-out position (or x).
-fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
-    var c = nearest_contact(i, x, false);
-    if c.tri >= p.body_tris || c.depth >= p.margin {
+    if best >= 1e30 {
         return x;
     }
-    // Behind its nearest face now but outside at the substep's start: it
-    // is pushed back only through a face it crossed this substep (behind
-    // it now, in front of it then), the nearest such. Behind only faces
-    // it was already behind, it reads inside by a face's pseudo-normal
-    // away from that face (the far side of a crease it slid along, past
-    // the faces it hugged), and is left where it is: a push toward such a
-    // point drove skirt vertices 4 cm into the gluteal crease in a frame.
-    let inside0 = c.depth < 0.0 && inside_at_start(i);
-    if c.depth < 0.0 && !inside0 {
-        c = nearest_contact(i, x, true);
-        if c.tri >= p.body_tris {
-            return x;
-        }
+    let f = tris[tri];
+    let normal = pseudo_normal(tri, f, body_at(f.x), body_at(f.y), body_at(f.z), hit.feature, p.alpha);
+    let depth = dot(x - hit.point, normal);
+    if depth >= p.margin {
+        return x;
     }
-    let f = tris[c.tri];
-    let normal = c.normal;
-    let depth = c.depth;
     // The body contact's friction and recovery use the triangle's motion
     // over the frame.
     let tri_motion = (body_to[f.x].xyz + body_to[f.y].xyz + body_to[f.z].xyz
@@ -248,9 +195,9 @@ fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     // two margins beyond its travel, so that it gains on any pull inward.
     var y = x + normal * (p.margin - depth);
     if depth < 0.0 {
-        y = c.hit.point + normal * p.margin;
+        y = hit.point + normal * p.margin;
         var most = length(x - prev[i].xyz - body_step) + p.margin;
-        if inside0 {
+        if inside_at_start(i) {
             most += p.margin;
         }
         let step = y - x;

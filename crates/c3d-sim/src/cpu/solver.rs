@@ -103,7 +103,6 @@ pub fn collide(
     stretch: &StretchEdges,
 ) {
     let body_at = |v: u32| body_now[v as usize].xyz();
-    let body = Body { p, prev, from: body_from, to: body_to, tris, candidates, at: body_at, normals };
     pos.par_iter_mut().enumerate().take(p.count as usize).for_each(|(i, xi)| {
         let a = work[i];
         if a.w == 0.0 {
@@ -120,7 +119,7 @@ pub fn collide(
         // Cloth contacts first, the body last: it has the final word.
         let y = self_contact(p, x, work, faces, &self_candidates[i]);
         let y = layer_contact(p, y, work, faces, &layer_candidates[i]);
-        *xi = body.contact(i, y).extend(a.w);
+        *xi = body_contact(p, i, y, prev, body_from, body_to, tris, candidates, &body_at, normals).extend(a.w);
     });
 }
 
@@ -188,131 +187,98 @@ impl BodyNormals<'_> {
     }
 }
 
-/// The body as collide.wgsl's body contact reads it.
-struct Body<'a, F: Fn(u32) -> Vec3> {
-    p: &'a StepParams,
-    prev: &'a [Vec4],
-    from: &'a [Vec4],
-    to: &'a [Vec4],
-    tris: &'a [[u32; 4]],
-    candidates: &'a [[u32; 4]],
-    /// The body's vertices at this substep.
-    at: F,
-    normals: &'a BodyNormals<'a>,
-}
-
-/// `Contact` in collide.wgsl: a candidate's closest point and feature, the
-/// triangle, its pseudo-normal there and the signed distance along it.
-struct Contact {
-    hit: (Vec3, Feature),
-    tri: u32,
-    normal: Vec3,
-    depth: f32,
-}
-
-impl<F: Fn(u32) -> Vec3> Body<'_, F> {
-    /// `start_fraction` in collide.wgsl.
-    fn start_fraction(&self) -> f32 {
-        (self.p.alpha - 1.0 / self.p.substeps.max(1) as f32).max(0.0)
-    }
-
-    /// `side_at` in collide.wgsl: the closest point of triangle `t` at frame
-    /// fraction `s0` to `x0`, and `x0`'s signed distance along its
-    /// pseudo-normal.
-    fn side_at(&self, t: u32, x0: Vec3, s0: f32) -> ((Vec3, Feature), f32) {
-        let f = self.tris[t as usize];
-        let at = |v: u32| self.from[v as usize].xyz().lerp(self.to[v as usize].xyz(), s0);
+/// `inside_at_start` in collide.wgsl.
+#[allow(clippy::too_many_arguments)]
+fn inside_at_start(
+    p: &StepParams,
+    i: usize,
+    prev: &[Vec4],
+    body_from: &[Vec4],
+    body_to: &[Vec4],
+    tris: &[[u32; 4]],
+    candidates: &[[u32; 4]],
+    normals: &BodyNormals,
+) -> bool {
+    let s0 = (p.alpha - 1.0 / p.substeps.max(1) as f32).max(0.0);
+    let x0 = prev[i].xyz();
+    let (mut best, mut side) = (1e30f32, 1.0f32);
+    for &t in &candidates[i] {
+        if t >= p.body_tris {
+            break;
+        }
+        let f = tris[t as usize];
+        let at = |v: u32| body_from[v as usize].xyz().lerp(body_to[v as usize].xyz(), s0);
         let corners = [at(f[0]), at(f[1]), at(f[2])];
         let h = closest_feature(x0, corners);
-        (h, (x0 - h.0).dot(self.normals.at(t, f, corners, h.1, s0)))
-    }
-
-    /// `inside_at_start` in collide.wgsl.
-    fn inside_at_start(&self, i: usize) -> bool {
-        let (s0, x0) = (self.start_fraction(), self.prev[i].xyz());
-        let (mut best, mut side) = (1e30f32, 1.0f32);
-        for &t in &self.candidates[i] {
-            if t >= self.p.body_tris {
-                break;
-            }
-            let (h, d) = self.side_at(t, x0, s0);
-            let d2 = (x0 - h.0).dot(x0 - h.0);
-            if d2 < best {
-                (best, side) = (d2, d);
-            }
-        }
-        best < 1e30 && side < 0.0
-    }
-
-    /// `nearest_contact` in collide.wgsl.
-    fn nearest(&self, i: usize, x: Vec3, crossed: bool) -> Contact {
-        let s0 = self.start_fraction();
-        let mut best = 1e30f32;
-        let mut out = Contact { hit: (Vec3::ZERO, FACE), tri: self.p.body_tris, normal: Vec3::ZERO, depth: 0.0 };
-        for &t in &self.candidates[i] {
-            if t >= self.p.body_tris {
-                break;
-            }
-            let f = self.tris[t as usize];
-            let corners = [(self.at)(f[0]), (self.at)(f[1]), (self.at)(f[2])];
-            let h = closest_feature(x, corners);
-            let d2 = (x - h.0).dot(x - h.0);
-            if d2 >= best {
-                continue;
-            }
-            let normal = self.normals.at(t, f, corners, h.1, self.p.alpha);
-            let depth = (x - h.0).dot(normal);
-            if crossed && (depth >= 0.0 || self.side_at(t, self.prev[i].xyz(), s0).1 < 0.0) {
-                continue;
-            }
+        let d2 = (x0 - h.0).dot(x0 - h.0);
+        if d2 < best {
             best = d2;
-            out = Contact { hit: h, tri: t, normal, depth };
+            side = (x0 - h.0).dot(normals.at(t, f, corners, h.1, s0));
         }
-        out
     }
+    best < 1e30 && side < 0.0
+}
 
-    /// `body_contact` in collide.wgsl.
-    fn contact(&self, i: usize, x: Vec3) -> Vec3 {
-        let p = self.p;
-        let mut c = self.nearest(i, x, false);
-        if c.tri >= p.body_tris || c.depth >= p.margin {
-            return x;
+/// `body_contact` in collide.wgsl.
+#[allow(clippy::too_many_arguments)]
+fn body_contact(
+    p: &StepParams,
+    i: usize,
+    x: Vec3,
+    prev: &[Vec4],
+    body_from: &[Vec4],
+    body_to: &[Vec4],
+    tris: &[[u32; 4]],
+    candidates: &[[u32; 4]],
+    body_at: &impl Fn(u32) -> Vec3,
+    normals: &BodyNormals,
+) -> Vec3 {
+    let corners = |f: [u32; 4]| [body_at(f[0]), body_at(f[1]), body_at(f[2])];
+    let (mut best, mut hit, mut tri) = (1e30f32, (Vec3::ZERO, FACE), 0u32);
+    for &t in &candidates[i] {
+        if t >= p.body_tris {
+            break;
         }
-        let inside0 = c.depth < 0.0 && self.inside_at_start(i);
-        if c.depth < 0.0 && !inside0 {
-            c = self.nearest(i, x, true);
-            if c.tri >= p.body_tris {
-                return x;
-            }
+        let h = closest_feature(x, corners(tris[t as usize]));
+        let d2 = (x - h.0).dot(x - h.0);
+        if d2 < best {
+            (best, hit, tri) = (d2, h, t);
         }
-        let f = self.tris[c.tri as usize].map(|v| v as usize);
-        let (normal, depth) = (c.normal, c.depth);
-        let motion = (self.to[f[0]].xyz() + self.to[f[1]].xyz() + self.to[f[2]].xyz()
-            - self.from[f[0]].xyz()
-            - self.from[f[1]].xyz()
-            - self.from[f[2]].xyz())
-            / 3.0;
-        let body_step = motion / p.substeps.max(1) as f32;
-        let prev = self.prev[i].xyz();
-        let mut y = x + normal * (p.margin - depth);
-        if depth < 0.0 {
-            y = c.hit.0 + normal * p.margin;
-            let mut most = (x - prev - body_step).length() + p.margin;
-            if inside0 {
-                most += p.margin;
-            }
-            let step = y - x;
-            y = x + step * (most / step.length().max(1e-12)).min(1.0);
-        }
-        let rel = (y - prev) - body_step;
-        let tangential = rel - normal * rel.dot(normal);
-        let tl = tangential.length();
-        if tl > 0.0 {
-            let cut = tl.min(p.friction * (p.margin - depth).min(p.margin));
-            y -= tangential * (cut / tl);
-        }
-        y
     }
+    if best >= 1e30 {
+        return x;
+    }
+    let f = tris[tri as usize];
+    let normal = normals.at(tri, f, corners(f), hit.1, p.alpha);
+    let depth = (x - hit.0).dot(normal);
+    if depth >= p.margin {
+        return x;
+    }
+    let f = f.map(|v| v as usize);
+    let motion = (body_to[f[0]].xyz() + body_to[f[1]].xyz() + body_to[f[2]].xyz()
+        - body_from[f[0]].xyz()
+        - body_from[f[1]].xyz()
+        - body_from[f[2]].xyz())
+        / 3.0;
+    let body_step = motion / p.substeps.max(1) as f32;
+    let mut y = x + normal * (p.margin - depth);
+    if depth < 0.0 {
+        y = hit.0 + normal * p.margin;
+        let mut most = (x - prev[i].xyz() - body_step).length() + p.margin;
+        if inside_at_start(p, i, prev, body_from, body_to, tris, candidates, normals) {
+            most += p.margin;
+        }
+        let step = y - x;
+        y = x + step * (most / step.length().max(1e-12)).min(1.0);
+    }
+    let rel = (y - prev[i].xyz()) - body_step;
+    let tangential = rel - normal * rel.dot(normal);
+    let tl = tangential.length();
+    if tl > 0.0 {
+        let cut = tl.min(p.friction * (p.margin - depth).min(p.margin));
+        y -= tangential * (cut / tl);
+    }
+    y
 }
 
 /// `FaceHit` in collide.wgsl: the nearest candidate cloth triangle.
@@ -425,125 +391,4 @@ pub fn finalize(p: &StepParams, pos: &[Vec4], prev: &[Vec4], vel: &mut [Vec4]) {
         let nv = (x.xyz() - prev[i].xyz()) / p.dt;
         *v = (nv / (1.0 + p.damping * p.dt)).extend(0.0);
     });
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use c3d_core::geometry::{edge_neighbours, pseudo_normals};
-
-    /// A 0.2 m cube centred on the origin, outward wound. Its top (y = 0.1)
-    /// is split along the diagonal from (x, z) = (−, −) to (+, +): face 0
-    /// holds z ≥ x, face 1 z ≤ x. Faces 2 and 3 are the side x = +0.1, face 3
-    /// holding its top edge from z = −0.1 to +0.1.
-    fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
-        let v: Vec<Vec3> = (0..8)
-            .map(|b| Vec3::new((b & 1) as f32, ((b >> 1) & 1) as f32, ((b >> 2) & 1) as f32) * 0.2 - 0.1)
-            .collect();
-        let id = |x: u32, y: u32, z: u32| x | (y << 1) | (z << 2);
-        // Each quad's corners in turn; split along its first corner's diagonal.
-        let quads = [
-            [id(0, 1, 0), id(0, 1, 1), id(1, 1, 1), id(1, 1, 0)],
-            [id(1, 0, 0), id(1, 0, 1), id(1, 1, 1), id(1, 1, 0)],
-            [id(0, 0, 0), id(0, 0, 1), id(1, 0, 1), id(1, 0, 0)],
-            [id(0, 0, 0), id(0, 0, 1), id(0, 1, 1), id(0, 1, 0)],
-            [id(0, 0, 0), id(0, 1, 0), id(1, 1, 0), id(1, 0, 0)],
-            [id(0, 0, 1), id(0, 1, 1), id(1, 1, 1), id(1, 0, 1)],
-        ];
-        let mut faces = Vec::new();
-        for q in quads {
-            for mut f in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
-                let [a, b, c] = f.map(|i| v[i as usize]);
-                if (b - a).cross(c - a).dot(a + b + c) < 0.0 {
-                    f.swap(1, 2);
-                }
-                faces.push(f);
-            }
-        }
-        (v, faces)
-    }
-
-    /// `collide` on one cloth vertex moving from `x0` to `x` beside the static
-    /// cube, with the body candidates `candidates`; no friction.
-    fn contact(x0: Vec3, x: Vec3, candidates: [u32; 4]) -> Vec3 {
-        let (v, faces) = cube();
-        let (vn, en) = pseudo_normals(&v, &faces, &edge_neighbours(&faces));
-        let vertex: Vec<Vec4> = vn.iter().flat_map(|n| [n.extend(0.0); 2]).collect();
-        let edge: Vec<Vec4> =
-            en.iter().flat_map(|e| [e[0], e[1], e[2], e[0], e[1], e[2]].map(|n| n.extend(0.0))).collect();
-        let body: Vec<Vec4> = v.iter().map(|p| p.extend(0.0)).collect();
-        let tris: Vec<[u32; 4]> = faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
-        let p = StepParams {
-            gravity: [0.0; 3],
-            dt: 1.0 / 900.0,
-            drag: 0.0,
-            damping: 0.0,
-            margin: 0.002,
-            friction: 0.0,
-            alpha: 1.0,
-            count: 1,
-            body_tris: tris.len() as u32,
-            substeps: 1,
-            flags: 0,
-            body_vertices: v.len() as u32,
-            layer_gap: 0.005,
-            cloth_faces: 0,
-            max_stretch: 0.0,
-            pad0: 0,
-            pad1: 0,
-            pad2: 0,
-        };
-        let none = [u32::MAX; 4];
-        let mut pos = [Vec4::ZERO];
-        let stretch = StretchEdges { offsets: &[0, 0], edges: &[] };
-        collide(
-            &p,
-            &[x.extend(1.0)],
-            &mut pos,
-            &[x0.extend(1.0)],
-            &body,
-            &body,
-            &tris,
-            &[candidates],
-            &body,
-            &[],
-            &[none],
-            &[Vec4::ZERO],
-            &[Vec4::new(0.0, 0.0, 0.0, -1.0)],
-            &[none],
-            &BodyNormals { vertex: &vertex, edge: &edge },
-            &stretch,
-        );
-        pos[0].xyz()
-    }
-
-    /// A vertex that slid off the top face it hugged (face 0, the only top
-    /// face among its candidates) reads 2.1 mm "behind" the side's top edge
-    /// 5.4 mm away, whose pseudo-normal points up and out at 45°. It was
-    /// behind that edge at the substep's start too, outside the cube, so it
-    /// crossed no face and stays where it is; pushed toward that edge, as
-    /// the verdict alone would, it would move 6 mm sideways (in the body's
-    /// gluteal crease such pushes, each larger, carried skirt vertices 4 cm
-    /// deep in one frame).
-    #[test]
-    fn a_far_faces_verdict_does_not_drag_a_vertex() {
-        let (x0, x) = (Vec3::new(0.085, 0.103, 0.095), Vec3::new(0.095, 0.102, 0.08));
-        let y = contact(x0, x, [0, 2, 3, u32::MAX]);
-        assert!(y.distance(x) < 1e-7, "moved {} mm to {y}", 1e3 * y.distance(x));
-    }
-
-    /// The other cases of `body_contact`: a vertex that crossed the side this
-    /// substep goes back out to the margin; one within the margin in front
-    /// goes out to it; one inside at the substep's start (behind its nearest
-    /// face then) is eased out by its travel plus two margins.
-    #[test]
-    fn crossing_and_near_vertices_are_pushed_out() {
-        let side = [2, 3, u32::MAX, u32::MAX];
-        let crossed = contact(Vec3::new(0.103, 0.0, 0.02), Vec3::new(0.098, 0.0, 0.02), side);
-        assert!(crossed.abs_diff_eq(Vec3::new(0.102, 0.0, 0.02), 1e-6), "{crossed}");
-        let near = contact(Vec3::new(0.103, 0.0, 0.02), Vec3::new(0.101, 0.0, 0.02), side);
-        assert!(near.abs_diff_eq(Vec3::new(0.102, 0.0, 0.02), 1e-6), "{near}");
-        let inside = contact(Vec3::new(0.09, 0.0, 0.02), Vec3::new(0.09, 0.0, 0.02), side);
-        assert!(inside.abs_diff_eq(Vec3::new(0.094, 0.0, 0.02), 1e-6), "{inside}");
-    }
 }
