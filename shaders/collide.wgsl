@@ -11,7 +11,8 @@
 // Body collision: the body moves within the frame, its vertices interpolated
 // between the frame's start and end. Each cloth vertex checks the candidate
 // triangles found for it on the CPU once per frame (unused slots last) and
-// takes the nearest. Inside or outside is decided at that closest point by
+// takes the nearest, then walks over the body's triangles from it to the
+// locally nearest point (`walk`). Inside or outside is decided at that closest point by
 // its feature's angle-weighted pseudo-normal (face, edge or vertex;
 // Bærentzen and Aanæs 2005), which is exact for a closed mesh where the face
 // normal alone misjudges points beside an edge or a corner. A vertex closer
@@ -59,6 +60,9 @@
 // other end, bits of the rest length).
 @group(0) @binding(16) var<storage, read> stretch_offsets: array<u32>;
 @group(0) @binding(17) var<storage, read> stretch_edges: array<vec2<u32>>;
+// Per body triangle, the triangle across each edge k (corner k to k + 1);
+// 0xffffffff on a boundary.
+@group(0) @binding(18) var<storage, read> body_adjacent: array<vec4<u32>>;
 
 // Closest-point features (crates/c3d-core/src/geometry.rs): corner k,
 // edge k (corner k to k + 1), or the face.
@@ -152,6 +156,64 @@ fn inside_at_start(i: u32) -> bool {
     return best < 1e30 && side < 0.0;
 }
 
+// How many triangles `walk` may step over.
+const WALK_STEPS: u32 = 8u;
+
+struct Walked {
+    hit: Closest,
+    tri: u32,
+}
+
+// From body triangle t, whose closest point to x is h, step to the
+// triangle across the edge that point lies on (at a corner, the nearer of
+// the two across its edges) while that one's closest point is nearer:
+// the body's locally nearest point, which the frame's candidates miss when
+// the vertex has slid off them within the frame. Its pseudo-normal is the
+// one that tells inside from outside; a far candidate's edge or corner
+// misjudges it (a dress hem read 3 mm inside a thigh edge 2.8 cm away and
+// was pulled back to it every substep, its edges at 5 × rest).
+fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
+    var t = t0;
+    var h = h0;
+    var best = dot(x - h.point, x - h.point);
+    for (var step = 0u; step < WALK_STEPS; step++) {
+        if h.feature == FACE {
+            break;
+        }
+        // The edges to look across: the feature's edge, or a corner's two.
+        var across = vec2<u32>(h.feature - EDGE, 3u);
+        if h.feature < EDGE {
+            across = vec2<u32>(h.feature, (h.feature + 2u) % 3u);
+        }
+        let adj = body_adjacent[t];
+        var moved = false;
+        var next = t;
+        var next_h = h;
+        for (var j = 0u; j < 2u; j++) {
+            let k = across[j];
+            if k >= 3u || adj[k] >= p.body_tris {
+                continue;
+            }
+            let u = adj[k];
+            let f = tris[u];
+            let hu = closest_feature(x, body_at(f.x), body_at(f.y), body_at(f.z));
+            let d2 = dot(x - hu.point, x - hu.point);
+            if d2 < best {
+                best = d2;
+                next = u;
+                next_h = hu;
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+        t = next;
+        h = next_h;
+    }
+    return Walked(h, t);
+}
+
 // Body contact of cloth vertex i at x: the pushed-out position (or x).
 fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     let cand = candidates[i];
@@ -175,6 +237,9 @@ fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     if best >= 1e30 {
         return x;
     }
+    let walked = walk(x, tri, hit);
+    hit = walked.hit;
+    tri = walked.tri;
     let f = tris[tri];
     let normal = pseudo_normal(tri, f, body_at(f.x), body_at(f.y), body_at(f.z), hit.feature, p.alpha);
     let depth = dot(x - hit.point, normal);

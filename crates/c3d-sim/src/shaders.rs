@@ -72,8 +72,7 @@ pub const FINALIZE: Shader = shader!("finalize.wgsl");
 /// Every shader c3d embeds; a test checks this matches `shaders/`.
 pub const ALL: &[Shader] = &[INTEGRATE, PREDICT, IMPLICIT, LIMIT, COLLIDE, FINALIZE];
 
-/// The most storage buffers one of [`ALL`] binds (implicit.wgsl; collide.wgsl
-/// binds 17): an adapter must offer this many per shader stage to run the
+/// The most storage buffers one of [`ALL`] binds (implicit.wgsl and collide.wgsl): an adapter must offer this many per shader stage to run the
 /// solver. llvmpipe's GL offers 16, so the solver there needs Vulkan
 /// (lavapipe) or the CPU twin.
 pub const STORAGE_BUFFERS: u32 = 18;

@@ -522,6 +522,7 @@ impl<'g> Solver<'g> {
         let (ring2_offsets, ring2) =
             if config.self_contact { two_rings(n, &cloth.faces) } else { (vec![0; n + 1], Vec::new()) };
         let cloth_faces4 = faces_with_open_edges(&cloth.faces);
+        let body_adjacent = c3d_core::geometry::edge_neighbours(body_faces);
         let exec = match gpu {
             None => Exec::Cpu(Box::new(CpuState {
                 prev: pos.clone(),
@@ -539,7 +540,16 @@ impl<'g> Solver<'g> {
             })),
             Some(gpu) => Exec::Gpu(
                 gpu,
-                Box::new(Self::gpu_state(gpu, &cloth, &pos, &tris, &cloth_faces4, body_vertices, &config)),
+                Box::new(Self::gpu_state(
+                    gpu,
+                    &cloth,
+                    &pos,
+                    &tris,
+                    &body_adjacent,
+                    &cloth_faces4,
+                    body_vertices,
+                    &config,
+                )),
             ),
         };
         let attach_world = cloth.attach.clone();
@@ -549,7 +559,7 @@ impl<'g> Solver<'g> {
             config,
             body_faces: body_faces.to_vec(),
             body_vertices,
-            body_adjacent: c3d_core::geometry::edge_neighbours(body_faces),
+            body_adjacent,
             body_parts: None,
             attach: attach_world,
             attach_local: false,
@@ -578,6 +588,7 @@ impl<'g> Solver<'g> {
         cloth: &Cloth,
         pos: &[Vec4],
         tris: &[[u32; 4]],
+        body_adjacent: &[[u32; 3]],
         faces4: &[[u32; 4]],
         body_vertices: usize,
         config: &Config,
@@ -605,6 +616,8 @@ impl<'g> Solver<'g> {
         let self_candidates = init("self candidates", bytemuck::cast_slice(&vec![[NONE; 4]; n]));
         let vertex_normals = init("body vertex normals", bytemuck::cast_slice(&vec![Vec4::ZERO; 2 * body_vertices]));
         let edge_normals = init("body edge normals", bytemuck::cast_slice(&vec![Vec4::ZERO; 6 * tris.len()]));
+        let adjacent4: Vec<[u32; 4]> = body_adjacent.iter().map(|a| [a[0], a[1], a[2], NONE]).collect();
+        let body_adjacent = init("body adjacency", bytemuck::cast_slice(&adjacent4));
         let faces_b = init("faces", bytemuck::cast_slice(faces4));
         let attach = init("attach", bytemuck::cast_slice(&cloth.attach));
         let goal = init("goal", bytemuck::cast_slice(&cloth.goal));
@@ -670,6 +683,7 @@ impl<'g> Solver<'g> {
                     (&edge_normals, true),
                     (&stretch_offsets, true),
                     (&stretch_edges, true),
+                    (&body_adjacent, true),
                 ]
             };
         }
@@ -1231,7 +1245,11 @@ impl<'g> Solver<'g> {
                         &self.cloth.goal,
                         &self.attach,
                         &s.self_candidates,
-                        &cpu::solver::BodyNormals { vertex: &s.vertex_normals, edge: &s.edge_normals },
+                        &cpu::solver::BodyNormals {
+                            vertex: &s.vertex_normals,
+                            edge: &s.edge_normals,
+                            adjacent: &self.body_adjacent,
+                        },
                         &stretch,
                     );
                 }

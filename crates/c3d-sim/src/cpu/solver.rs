@@ -170,6 +170,9 @@ pub fn strain_limit(p: &StepParams, i: usize, x: Vec3, w: f32, work: &[Vec4], st
 pub struct BodyNormals<'a> {
     pub vertex: &'a [Vec4],
     pub edge: &'a [Vec4],
+    /// Per body triangle the triangle across each edge (binding 18,
+    /// `body_adjacent`; `u32::MAX` on a boundary).
+    pub adjacent: &'a [[u32; 3]],
 }
 
 impl BodyNormals<'_> {
@@ -219,6 +222,45 @@ fn inside_at_start(
     best < 1e30 && side < 0.0
 }
 
+/// `WALK_STEPS` in collide.wgsl.
+const WALK_STEPS: u32 = 8;
+
+/// `walk` in collide.wgsl: from triangle `t` (closest point `h` to `x`),
+/// across the edges that point lies on while the next triangle's closest
+/// point is nearer.
+fn walk(
+    p: &StepParams,
+    x: Vec3,
+    mut t: u32,
+    mut h: (Vec3, Feature),
+    tris: &[[u32; 4]],
+    adjacent: &[[u32; 3]],
+    corners: &impl Fn([u32; 4]) -> [Vec3; 3],
+) -> (u32, (Vec3, Feature)) {
+    let mut best = (x - h.0).dot(x - h.0);
+    for _ in 0..WALK_STEPS {
+        if h.1 == FACE {
+            break;
+        }
+        let across = if h.1 < EDGE { [h.1, (h.1 + 2) % 3] } else { [h.1 - EDGE, 3] };
+        let mut next = None;
+        for k in across {
+            let Some(&u) = adjacent[t as usize].get(k as usize).filter(|&&u| u < p.body_tris) else {
+                continue;
+            };
+            let hu = closest_feature(x, corners(tris[u as usize]));
+            let d2 = (x - hu.0).dot(x - hu.0);
+            if d2 < best {
+                best = d2;
+                next = Some((u, hu));
+            }
+        }
+        let Some(n) = next else { break };
+        (t, h) = n;
+    }
+    (t, h)
+}
+
 /// `body_contact` in collide.wgsl.
 #[allow(clippy::too_many_arguments)]
 fn body_contact(
@@ -248,6 +290,7 @@ fn body_contact(
     if best >= 1e30 {
         return x;
     }
+    (tri, hit) = walk(p, x, tri, hit, tris, normals.adjacent, &corners);
     let f = tris[tri as usize];
     let normal = normals.at(tri, f, corners(f), hit.1, p.alpha);
     let depth = (x - hit.0).dot(normal);
@@ -391,4 +434,129 @@ pub fn finalize(p: &StepParams, pos: &[Vec4], prev: &[Vec4], vel: &mut [Vec4]) {
         let nv = (x.xyz() - prev[i].xyz()) / p.dt;
         *v = (nv / (1.0 + p.damping * p.dt)).extend(0.0);
     });
+}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use c3d_core::geometry::{edge_neighbours, pseudo_normals};
+
+    /// A 0.2 m cube centred on the origin, outward wound. Its top (y = 0.1)
+    /// is split along the diagonal from (x, z) = (−, −) to (+, +): face 0
+    /// holds z ≥ x, face 1 z ≤ x. Faces 2 and 3 are the side x = +0.1, face 3
+    /// holding its top edge from z = −0.1 to +0.1.
+    fn cube() -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let v: Vec<Vec3> = (0..8)
+            .map(|b| Vec3::new((b & 1) as f32, ((b >> 1) & 1) as f32, ((b >> 2) & 1) as f32) * 0.2 - 0.1)
+            .collect();
+        let id = |x: u32, y: u32, z: u32| x | (y << 1) | (z << 2);
+        // Each quad's corners in turn; split along its first corner's diagonal.
+        let quads = [
+            [id(0, 1, 0), id(0, 1, 1), id(1, 1, 1), id(1, 1, 0)],
+            [id(1, 0, 0), id(1, 0, 1), id(1, 1, 1), id(1, 1, 0)],
+            [id(0, 0, 0), id(0, 0, 1), id(1, 0, 1), id(1, 0, 0)],
+            [id(0, 0, 0), id(0, 0, 1), id(0, 1, 1), id(0, 1, 0)],
+            [id(0, 0, 0), id(0, 1, 0), id(1, 1, 0), id(1, 0, 0)],
+            [id(0, 0, 1), id(0, 1, 1), id(1, 1, 1), id(1, 0, 1)],
+        ];
+        let mut faces = Vec::new();
+        for q in quads {
+            for mut f in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+                let [a, b, c] = f.map(|i| v[i as usize]);
+                if (b - a).cross(c - a).dot(a + b + c) < 0.0 {
+                    f.swap(1, 2);
+                }
+                faces.push(f);
+            }
+        }
+        (v, faces)
+    }
+
+    /// `collide` on one cloth vertex moving from `x0` to `x` beside the static
+    /// cube, with the body candidates `candidates`; no friction.
+    fn contact(x0: Vec3, x: Vec3, candidates: [u32; 4]) -> Vec3 {
+        let (v, faces) = cube();
+        let adjacent = edge_neighbours(&faces);
+        let (vn, en) = pseudo_normals(&v, &faces, &adjacent);
+        let vertex: Vec<Vec4> = vn.iter().flat_map(|n| [n.extend(0.0); 2]).collect();
+        let edge: Vec<Vec4> =
+            en.iter().flat_map(|e| [e[0], e[1], e[2], e[0], e[1], e[2]].map(|n| n.extend(0.0))).collect();
+        let body: Vec<Vec4> = v.iter().map(|p| p.extend(0.0)).collect();
+        let tris: Vec<[u32; 4]> = faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
+        let p = StepParams {
+            gravity: [0.0; 3],
+            dt: 1.0 / 900.0,
+            drag: 0.0,
+            damping: 0.0,
+            margin: 0.002,
+            friction: 0.0,
+            alpha: 1.0,
+            count: 1,
+            body_tris: tris.len() as u32,
+            substeps: 1,
+            flags: 0,
+            body_vertices: v.len() as u32,
+            layer_gap: 0.005,
+            cloth_faces: 0,
+            max_stretch: 0.0,
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
+        };
+        let none = [u32::MAX; 4];
+        let mut pos = [Vec4::ZERO];
+        let stretch = StretchEdges { offsets: &[0, 0], edges: &[] };
+        collide(
+            &p,
+            &[x.extend(1.0)],
+            &mut pos,
+            &[x0.extend(1.0)],
+            &body,
+            &body,
+            &tris,
+            &[candidates],
+            &body,
+            &[],
+            &[none],
+            &[Vec4::ZERO],
+            &[Vec4::new(0.0, 0.0, 0.0, -1.0)],
+            &[none],
+            &BodyNormals { vertex: &vertex, edge: &edge, adjacent: &adjacent },
+            &stretch,
+        );
+        pos[0].xyz()
+    }
+
+    /// A vertex 3 mm above the cube's top whose only candidates are the
+    /// side x = +0.1 (its candidates found when it was there) reads 26 mm
+    /// "behind" the side's top edge 4 cm away, whose pseudo-normal points
+    /// up and out at 45°, and inside at the substep's start too. Walking
+    /// from that edge to the top triangle across it finds the top 3 mm
+    /// below: outside, beyond the margin, so it stays where it is. Without
+    /// the walk it is eased 4 mm toward that edge.
+    #[test]
+    fn a_vertex_off_its_candidates_is_judged_by_the_nearest_face() {
+        let x = Vec3::new(0.06, 0.103, 0.0);
+        let y = contact(x, x, [2, 3, u32::MAX, u32::MAX]);
+        assert!(y.distance(x) < 1e-7, "moved {} mm to {y}", 1e3 * y.distance(x));
+        // Just below the top instead, it goes out through the top to the
+        // margin.
+        let x = Vec3::new(0.06, 0.099, 0.0);
+        let y = contact(x, x, [2, 3, u32::MAX, u32::MAX]);
+        assert!(y.abs_diff_eq(Vec3::new(0.06, 0.102, 0.0), 1e-6), "{y}");
+    }
+
+    /// The other cases of `body_contact`: a vertex that crossed the side this
+    /// substep goes back out to the margin; one within the margin in front
+    /// goes out to it; one inside at the substep's start (behind its nearest
+    /// face then) is eased out by its travel plus two margins.
+    #[test]
+    fn crossing_and_near_vertices_are_pushed_out() {
+        let side = [2, 3, u32::MAX, u32::MAX];
+        let crossed = contact(Vec3::new(0.103, 0.0, 0.02), Vec3::new(0.098, 0.0, 0.02), side);
+        assert!(crossed.abs_diff_eq(Vec3::new(0.102, 0.0, 0.02), 1e-6), "{crossed}");
+        let near = contact(Vec3::new(0.103, 0.0, 0.02), Vec3::new(0.101, 0.0, 0.02), side);
+        assert!(near.abs_diff_eq(Vec3::new(0.102, 0.0, 0.02), 1e-6), "{near}");
+        let inside = contact(Vec3::new(0.09, 0.0, 0.02), Vec3::new(0.09, 0.0, 0.02), side);
+        assert!(inside.abs_diff_eq(Vec3::new(0.094, 0.0, 0.02), 1e-6), "{inside}");
+    }
 }
