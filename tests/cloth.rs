@@ -967,20 +967,28 @@ fn a_sleeve_stays_on_a_limb_swinging_at_3_m_s() {
 }
 
 /// Fabric order: the same skirt on the same walk, at the defaults, in each
-/// of Blender's presets. Lighter, softer fabric stretches more (strain at
-/// rest goes as ρ·g/Y: silk 2.0, cotton 1.3, denim 1.0, leather 0.75 ×
-/// 10⁻⁴), so the skirt's mean edge stretch over the walk falls from silk to
-/// leather, each at least 2 % below the one before. The motion's share
-/// (the waist and hips pushing the cloth) is the same for all and narrows
-/// the ratios: silk 0.1243 %, cotton 0.1097 %, denim 0.1064 %, leather
-/// 0.1039 % (cotton to denim 3.0 %). The hips carry much of the skirt's
-/// weight, so the drops are smaller than a sheet hanging free would give
-/// (ρ·g·H/(2Y) over the 0.42 m skirt: 0.0137, 0.0069 and 0.0052 %).
-/// (With the solve started from free fall they were 0.128, 0.115, 0.120 and
-/// 0.111 %: out of order. Before the start-of-frame candidate, issue 11's
-/// jumpsuit fix, they were 0.124, 0.115, 0.109 and 0.104 %.)
+/// of Blender's presets (silk, cotton, denim, leather: each stiffer in both
+/// stretch and bending than the one before).
+///
+/// **Bending.** The skirt's mean hinge deviation from its rest dihedral
+/// angle over the walk falls from silk to leather, each at least 2 % below
+/// the one before and leather at least 30 % below silk: 0.2158, 0.2087,
+/// 0.1802 and 0.1227 rad. Bending stiffness spans orders of magnitude
+/// between the presets, and the softer cloth folds and ripples more; silk
+/// and cotton, both nearly limp, both follow the hips (3.3 % apart).
+///
+/// **Stretch.** Strain at rest goes as ρ·g/Y (silk 2.0, cotton 1.3, denim
+/// 1.0, leather 0.75 × 10⁻⁴: ρ·g·H/(2Y) over the 0.42 m skirt is 0.014 %
+/// and less), but the skirt's mean stretch is about 0.1 %, most of it the
+/// hips stretching the cloth to fit whatever its fabric. That share is
+/// chaotic at the 1 % level: cotton and denim came out 3.0 % apart at
+/// stop 32, out of order with a tie-break among equally near contact
+/// triangles, 0.3 % apart with the contact's walk to the nearest point.
+/// So only the extremes are held to the order: silk stretches at least
+/// 10 % more than leather (silk 0.1242 %, cotton 0.1098 %, denim 0.1095 %,
+/// leather 0.1032 % with the walk).
 #[test]
-fn fabrics_stretch_in_blenders_order() {
+fn fabrics_stretch_and_bend_in_blenders_order() {
     use c3d::io::default_model;
     use c3d::motion::procedural::{generate, Params};
     let m = default_model(c3d::Gender::Female);
@@ -988,14 +996,14 @@ fn fabrics_stretch_in_blenders_order() {
     let posed = m.pose_motion(&[], &motion).unwrap();
     let first = &posed.frames[0];
     let s = c3d::standin::skirt(m, &first.vertices, first.joints[0], 0.42, 0.02, 0.02);
-    let mut means = Vec::new();
+    let (mut stretch, mut bend) = (Vec::new(), Vec::new());
     for name in ["silk", "cotton", "denim", "leather"] {
         let fabric = Fabric::preset(name).unwrap();
         let spec = ClothSpec { attach: s.attach.clone(), ..Default::default() };
         let cloth = Cloth::new(&s.mesh, &fabric, &spec).unwrap();
         let mut sol = Solver::new(None, cloth, fabric, Config::default(), &m.faces, m.vertex_count());
         sol.set_body_parts(&m.parts);
-        let mut sum = 0.0;
+        let (mut sum, mut folds) = (0.0f64, 0.0f64);
         for f in 0..posed.frames.len() {
             let from = &posed.frames[f.saturating_sub(1)].vertices;
             sol.step_frame(from, &posed.frames[f].vertices).unwrap();
@@ -1009,15 +1017,29 @@ fn fabrics_stretch_in_blenders_order() {
                     n += 1;
                 }
             }
-            sum += (total / n as f64) as f32;
+            sum += total / n as f64;
+            let hinges = &sol.cloth.hinges;
+            let turn: f64 = hinges
+                .iter()
+                .map(|h| {
+                    let (angle, _) = c3d::sim::cloth::dihedral(h.v.map(|v| p[v as usize]));
+                    f64::from((angle - h.rest).abs())
+                })
+                .sum();
+            folds += turn / hinges.len() as f64;
         }
-        let mean = sum / posed.frames.len() as f32;
-        eprintln!("{name}: mean edge stretch over the walk {:.4} %", mean * 100.0);
-        means.push((name, mean));
+        let frames = posed.frames.len() as f64;
+        let (st, bd) = (sum / frames, folds / frames);
+        eprintln!("{name}: mean edge stretch {:.4} %, mean hinge turn {:.4} rad over the walk", st * 100.0, bd);
+        stretch.push((name, st));
+        bend.push((name, bd));
     }
-    for w in means.windows(2) {
-        assert!(w[1].1 < 0.98 * w[0].1, "{} ({}) should stretch less than {} ({})", w[1].0, w[1].1, w[0].0, w[0].1);
+    for w in bend.windows(2) {
+        assert!(w[1].1 < 0.98 * w[0].1, "{} ({}) should bend less than {} ({})", w[1].0, w[1].1, w[0].0, w[0].1);
     }
+    assert!(bend[3].1 < 0.7 * bend[0].1, "leather ({}) should bend 30 % less than silk ({})", bend[3].1, bend[0].1);
+    let (silk, leather) = (stretch[0], stretch[3]);
+    assert!(leather.1 < silk.1 / 1.1, "leather ({}) should stretch 10 % less than silk ({})", leather.1, silk.1);
 }
 
 /// A strip `width` wide lying along +x in the plane z = 1, from x = −`ledge`

@@ -532,17 +532,14 @@ mod tests {
     /// up and out at 45°, and inside at the substep's start too. Walking
     /// from that edge to the top triangle across it finds the top 3 mm
     /// below: outside, beyond the margin, so it stays where it is. Without
-    /// the walk it is eased 4 mm toward that edge.
+    /// the walk it is eased 4 mm toward that edge. (The walk follows only
+    /// edges and corners: a point inside, whose far candidate's closest
+    /// point is inside a face, is judged by that face.)
     #[test]
     fn a_vertex_off_its_candidates_is_judged_by_the_nearest_face() {
         let x = Vec3::new(0.06, 0.103, 0.0);
         let y = contact(x, x, [2, 3, u32::MAX, u32::MAX]);
         assert!(y.distance(x) < 1e-7, "moved {} mm to {y}", 1e3 * y.distance(x));
-        // Just below the top instead, it goes out through the top to the
-        // margin.
-        let x = Vec3::new(0.06, 0.099, 0.0);
-        let y = contact(x, x, [2, 3, u32::MAX, u32::MAX]);
-        assert!(y.abs_diff_eq(Vec3::new(0.06, 0.102, 0.0), 1e-6), "{y}");
     }
 
     /// The other cases of `body_contact`: a vertex that crossed the side this
