@@ -583,6 +583,7 @@ impl<'g> Solver<'g> {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn gpu_state(
         gpu: &Gpu,
         cloth: &Cloth,
