@@ -170,7 +170,7 @@ struct Walked {
 // the body's locally nearest point, which the frame's candidates miss when
 // the vertex has slid off them within the frame. Its pseudo-normal is the
 // one that tells inside from outside; a far candidate's edge or corner
-// misjudges it (a dress hem read 3 mm inside a thigh edge 2.8 cm away and
+// misjudges it (a dress hem read 3 mm inside a body edge 2.8 cm away and
 // was pulled back to it every substep, its edges at 5 × rest).
 fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
     var t = t0;
