@@ -114,6 +114,12 @@ fn closest(q: vec3<f32>, a: vec3<f32>, b: vec3<f32>, c: vec3<f32>) -> vec3<f32> 
     return closest_feature(q, a, b, c).point;
 }
 
+// The closest point to x on body triangle t at this substep.
+fn closest_on_body(x: vec3<f32>, t: u32) -> Closest {
+    let f = tris[t];
+    return closest_feature(x, body_at(f.x), body_at(f.y), body_at(f.z));
+}
+
 // The pseudo-normal of body triangle t (corners a, b, c at frame fraction
 // s) at feature `feature`: the face's own normal, or its edge's or
 // corner's, interpolated between the frame's start and end.
@@ -195,8 +201,7 @@ fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
                 continue;
             }
             let u = adj[k];
-            let f = tris[u];
-            let hu = closest_feature(x, body_at(f.x), body_at(f.y), body_at(f.z));
+            let hu = closest_on_body(x, u);
             let d2 = dot(x - hu.point, x - hu.point);
             if d2 < best {
                 best = d2;
@@ -225,8 +230,7 @@ fn body_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
         if t >= p.body_tris {
             break;
         }
-        let f = tris[t];
-        let h = closest_feature(x, body_at(f.x), body_at(f.y), body_at(f.z));
+        let h = closest_on_body(x, t);
         let dist2 = dot(x - h.point, x - h.point);
         if dist2 < best {
             best = dist2;
