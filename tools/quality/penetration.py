@@ -67,7 +67,9 @@ def point_triangle_distance(p, tri):
         dplane = np.abs(np.einsum("ptk,ptk->pt", aq, n)) / np.sqrt(nn)
         u = np.einsum("ptk,ptk->pt", np.cross(aq, ac), n) / nn
         w = np.einsum("ptk,ptk->pt", np.cross(ab, aq), n) / nn
-        inside = (u >= 0) & (w >= 0) & (u + w <= 1)
+        # A degenerate triangle (zero area; the self-collision solve can
+        # crush one) has no plane: only its edges count.
+        inside = (u >= 0) & (w >= 0) & (u + w <= 1) & (nn > 1e-20)
         d = np.where(inside, dplane, np.inf)
         for x, y in ((a, b), (b, c), (c, a)):
             d = np.minimum(d, segment_distance(q, x, y))
