@@ -334,14 +334,27 @@ fn the_body_stage_keeps_the_drawn_motion_mix() {
     }
 }
 
+/// Vertices of the parts garments cover (the body stage's fold smoothing;
+/// head, hands and feet excluded) and their one-ring.
+fn near_covered(m: &c3d::body::BodyModel) -> Vec<bool> {
+    let covered = |i: usize| ![7, 8, 10, 11, 15, 20, 21, 22, 23].contains(&m.parts[i]);
+    let mut near = vec![false; m.template.len()];
+    for f in &m.faces {
+        if f.iter().any(|&i| covered(i as usize)) {
+            f.iter().for_each(|&i| near[i as usize] = true);
+        }
+    }
+    near
+}
+
 /// A thigh swung forward (hip flexed, as a running stride does) folds the
 /// groin's skin over itself: neighbouring faces that the template has at an
 /// open angle end back to back, and the inverted sheet makes the crease
 /// between thigh and pelvis count as inside the body for the independent
 /// winding-number measure, so cloth lying in the crease read 9.4 mm deep
 /// (`run`'s trousers, issue 11). Solving smooths folds out, moving
-/// only the pelvis's and thighs' vertices and their neighbours, by at
-/// most a couple of centimetres.
+/// only vertices of the parts garments cover (here the groin and the bent
+/// knee) and their neighbours, by at most a couple of centimetres.
 #[test]
 fn a_forward_thigh_leaves_no_fold_in_the_groin() {
     use c3d::selfcollision::SelfCollision;
@@ -359,20 +372,14 @@ fn a_forward_thigh_leaves_no_fold_in_the_groin() {
         let class = sc.solve(&mut solved);
         assert!(matches!(class, c3d::selfcollision::FrameClass::Solved { .. }), "{g:?}: {class:?}");
         assert!(sc.folds(&solved) < before, "{g:?}: solving left {} of {before} folds", sc.folds(&solved));
-        // The unfolding alone: only the groin moves.
+        // The unfolding alone moves only where garments go.
         let mut v = posed.clone();
         assert!(sc.unfold(&mut v) > 0);
         // Jacobi passes do not flatten every fold within their budget: at
         // this stride the fat female body keeps 1 of 7, the male 5 of 12.
         let after = sc.folds(&v);
         assert!(after < before, "{g:?}: {before} folds, {after} left");
-        let groin = |i: usize| [0, 1, 2].contains(&m.parts[i]);
-        let mut near = vec![false; v.len()];
-        for f in &m.faces {
-            if f.iter().any(|&i| groin(i as usize)) {
-                f.iter().for_each(|&i| near[i as usize] = true);
-            }
-        }
+        let near = near_covered(m);
         for (i, (a, b)) in posed.iter().zip(&v).enumerate() {
             if a != b {
                 assert!(near[i], "{g:?}: vertex {i} of part {} moved", m.parts[i]);
@@ -380,4 +387,79 @@ fn a_forward_thigh_leaves_no_fold_in_the_groin() {
             }
         }
     }
+}
+
+/// A running arm swung down and back folds the armpit's skin as a thigh
+/// folds the groin's: a T-shirt's vertex lying in the crease read 5.4 mm
+/// inside the body (issue 11's five-motion check, `run`, seed 5). Judged as
+/// the quality measure judges cloth: a point 1 mm out along the skin's
+/// normal at an upper arm's or the chest's vertex must not have the body's
+/// winding number of inside. Over a second of `run`, the posed body has
+/// such points; the body as the dataset solves it (`solve_frames`:
+/// self-collisions, then the folds smoothed and faded over frames) has at
+/// most a tenth as many. And solving does not make the skin jump: the
+/// most a vertex's motion between two frames differs from the posed
+/// body's is at most half what solving each frame alone gives (38 mm at an
+/// upper arm, 17.7 mm faded).
+#[test]
+fn a_running_arm_leaves_no_fold_in_the_armpit() {
+    use c3d::measure::Inside;
+    use c3d::motion::procedural::{generate, Params};
+    use c3d::selfcollision::{FrameClass, SelfCollision};
+    let m = default_model(Gender::Female);
+    let motion = generate("run", &Params { seconds: 1.0, ..Default::default() }).unwrap();
+    let posed = m.pose_motion(&[], &motion).unwrap();
+    let sc = SelfCollision::new(m);
+    let mut solved = posed.frames.clone();
+    let (classes, _) = sc.solve_frames(&mut solved);
+    // Upper arms (16, 17) and the chest and collars (6, 9, 13, 14).
+    let armpit: Vec<usize> = (0..m.template.len()).filter(|&i| [6, 9, 13, 14, 16, 17].contains(&m.parts[i])).collect();
+    let inverted = |v: &[Vec3]| {
+        let inside = Inside::new(v, &m.faces);
+        let n = vertex_normals(v, &m.faces);
+        armpit.iter().filter(|&&i| inside.winding(v[i] + 0.001 * n[i]) > 0.5).count()
+    };
+    // (Frames whose arm and torso stay intersected are rejected by the
+    // dataset, not smoothed; they are left out.)
+    let ok = |f: usize| !matches!(classes[f], FrameClass::Unsolvable { .. });
+    let frames = posed.frames.len();
+    // Each frame solved on its own, for the jump it makes.
+    let alone: Vec<Vec<Vec3>> = posed
+        .frames
+        .iter()
+        .map(|f| {
+            let mut v = f.vertices.clone();
+            sc.solve(&mut v);
+            v
+        })
+        .collect();
+    let (mut before, mut after, mut jump, mut jump_alone) = (0, 0, 0.0f32, 0.0f32);
+    for f in (0..frames).filter(|&f| ok(f)) {
+        before += inverted(&posed.frames[f].vertices);
+        after += inverted(&solved[f].vertices);
+        if f + 1 < frames && ok(f + 1) {
+            let (p0, p1) = (&posed.frames[f].vertices, &posed.frames[f + 1].vertices);
+            let extra = |s0: &[Vec3], s1: &[Vec3]| {
+                (0..p0.len()).map(|i| ((s1[i] - s0[i]) - (p1[i] - p0[i])).length()).fold(0.0f32, f32::max)
+            };
+            jump = jump.max(extra(&solved[f].vertices, &solved[f + 1].vertices));
+            jump_alone = jump_alone.max(extra(&alone[f], &alone[f + 1]));
+        }
+    }
+    let solvable = (0..frames).filter(|&f| ok(f)).count();
+    eprintln!(
+        "points 1 mm outside the armpits that read inside, over {solvable} of {frames} frames: posed {before}, \
+         solved {after}; largest extra jump of the skin between frames {:.1} mm ({:.1} mm each frame solved alone)",
+        jump * 1e3,
+        jump_alone * 1e3
+    );
+    assert!(solvable * 2 >= frames, "only {solvable} of {frames} frames solvable");
+    assert!(before > 0, "the run must fold the armpits");
+    assert!(after * 10 <= before, "solved: {after} of the posed body's {before}");
+    assert!(
+        jump * 2.0 <= jump_alone,
+        "the skin jumps {:.1} mm between frames, {:.1} mm solved alone",
+        jump * 1e3,
+        jump_alone * 1e3
+    );
 }

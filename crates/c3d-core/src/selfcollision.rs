@@ -14,8 +14,9 @@
 //! [`SEPARATION`] (6 mm) between the parts, as CLOTH3D does so folded cloth
 //! fits between them. Detection runs again afterwards.
 //!
-//! **Folds.** The groin's skin folded over itself by the thigh's swing is
-//! smoothed out ([`SelfCollision::unfold`]).
+//! **Folds.** Skin that skinning folded over itself where garments go (the
+//! groin under a swung thigh, the armpit under a swung arm) is smoothed
+//! out ([`SelfCollision::unfold`]).
 //!
 //! **Classification.** A frame is clean, solvable (fixed), or unsolvable:
 //! an arm part intersecting a leg part, a penetration deeper than
@@ -164,15 +165,26 @@ pub struct SelfCollision {
     pairs: Vec<(Segment, Segment)>,
     /// Each vertex's own segment, by its body-part label.
     label: Vec<Segment>,
-    /// The groin's interior edges as their two faces, where the template is
-    /// not folded ([`SelfCollision::unfold`]).
+    /// The interior edges of the parts garments cover ([`CREASE_PARTS`]) as
+    /// their two faces, where the template is not folded
+    /// ([`SelfCollision::unfold`]).
     creases: Vec<[u32; 2]>,
 }
 
 /// Body parts (SMPL joints) whose folds [`SelfCollision::unfold`] smooths
-/// out: the pelvis and both hips, where a thigh swung forward folds the
-/// skin of the groin over itself.
-const CREASE_PARTS: [u8; 3] = [0, 1, 2];
+/// out: every part a garment covers (pelvis, spine, collars, neck, arms to
+/// the wrist, legs to the ankle). Linear blend skinning folds the skin over
+/// itself wherever a joint bends far: the groin as a thigh swings forward,
+/// and the armpit as a running arm swings down and back, where three face
+/// pairs of the upper arm ended back to back and a running T-shirt's
+/// vertex lying in the crease read 5.4 mm inside the body (issue 11's
+/// five-motion check, `run` with seed 5, frame 47). Head, hands and feet
+/// carry no garment and keep their folds (the toes fold through themselves
+/// at rest-like poses).
+const CREASE_PARTS: [u8; 15] = [0, 1, 2, 3, 4, 5, 6, 9, 12, 13, 14, 16, 17, 18, 19];
+/// Frames either side over which [`SelfCollision::solve_frames`] fades a
+/// frame's correction in and out.
+const FADE: usize = 4;
 /// Smoothing passes of [`SelfCollision::unfold`] at most.
 const UNFOLD_PASSES: usize = 8;
 
@@ -274,22 +286,22 @@ impl SelfCollision {
             n.dedup();
         });
         let label = (0..model.vertex_count() as u32).map(seg_of).collect();
-        let groin = |f: u32| model.faces[f as usize].iter().all(|&v| CREASE_PARTS.contains(&model.parts[v as usize]));
+        let covered = |f: u32| model.faces[f as usize].iter().all(|&v| CREASE_PARTS.contains(&model.parts[v as usize]));
         let rest_normal = |f: u32| face_normal(&model.template, model.faces[f as usize]);
         // Each interior edge once, as its two faces, lower index first.
         let mut creases: Vec<[u32; 2]> = crate::geometry::edge_neighbours(&model.faces)
             .iter()
             .enumerate()
             .flat_map(|(f, across)| across.iter().map(move |&g| [f as u32, g]))
-            .filter(|&[f, g]| g != u32::MAX && f < g && groin(f) && groin(g))
+            .filter(|&[f, g]| g != u32::MAX && f < g && covered(f) && covered(g))
             .filter(|&[f, g]| rest_normal(f).dot(rest_normal(g)) > 0.0)
             .collect();
         creases.sort_unstable();
         SelfCollision { faces: model.faces.clone(), neighbours, segment_faces, segment_vertices, pairs, label, creases }
     }
 
-    /// How many of the groin's neighbouring face pairs are folded back to
-    /// back in `v` ([`SelfCollision::unfold`] smooths them out).
+    /// How many neighbouring face pairs of the parts garments cover are
+    /// folded back to back in `v` ([`SelfCollision::unfold`] smooths them out).
     pub fn folds(&self, v: &[Vec3]) -> usize {
         self.folded(v).len()
     }
@@ -299,8 +311,9 @@ impl SelfCollision {
         self.creases.iter().filter(|[f, g]| n(*f).dot(n(*g)) < 0.0).copied().collect()
     }
 
-    /// Smooths out the groin's folds: where a thigh swung forward folds the
-    /// skin over itself, two neighbouring faces that the template has at an
+    /// Smooths out the folds of the parts garments cover ([`CREASE_PARTS`]):
+    /// where a thigh swung forward folds the groin's skin over itself (or an
+    /// arm the armpit's), two neighbouring faces that the template has at an
     /// open angle end up back to back (their normals opposed), and the
     /// fold's inverted sheet turns the crease between thigh and pelvis into
     /// "inside" for every winding-number test, so cloth lying in the crease
@@ -512,6 +525,23 @@ impl SelfCollision {
 
     /// Detects, classifies and (when solvable) fixes one frame in place.
     pub fn solve(&self, v: &mut [Vec3]) -> FrameClass {
+        match self.separate_all(v) {
+            Err(reason) => FrameClass::Unsolvable { reason },
+            Ok((moved, depth, any)) => {
+                let unfolded = self.unfold(v);
+                if any || unfolded > 0 {
+                    FrameClass::Solved { moved: moved + unfolded, depth }
+                } else {
+                    FrameClass::Clean
+                }
+            }
+        }
+    }
+
+    /// The intersections of one frame separated, pass after pass: the
+    /// vertices moved, the deepest penetration and whether there was any,
+    /// or why the frame is unsolvable.
+    fn separate_all(&self, v: &mut [Vec3]) -> Result<(usize, f32, bool), String> {
         let (mut moved, mut depth, mut any) = (0, 0.0f32, false);
         for pass in 0..=PASSES {
             let mut hit = false;
@@ -521,19 +551,15 @@ impl SelfCollision {
                     continue;
                 }
                 if a.is_arm() && b.is_leg() {
-                    return FrameClass::Unsolvable { reason: format!("{} intersects {}", a.name(), b.name()) };
+                    return Err(format!("{} intersects {}", a.name(), b.name()));
                 }
                 if pass == PASSES {
-                    return FrameClass::Unsolvable {
-                        reason: format!("{} and {} still intersect after {PASSES} passes", a.name(), b.name()),
-                    };
+                    return Err(format!("{} and {} still intersect after {PASSES} passes", a.name(), b.name()));
                 }
                 hit = true;
                 let (m, d) = self.separate(v, a, b, &points);
                 if d > MAX_DEPTH {
-                    return FrameClass::Unsolvable {
-                        reason: format!("{} penetrates {} by {:.1} cm", a.name(), b.name(), d * 100.0),
-                    };
+                    return Err(format!("{} penetrates {} by {:.1} cm", a.name(), b.name(), d * 100.0));
                 }
                 moved += m;
                 depth = depth.max(d);
@@ -543,17 +569,83 @@ impl SelfCollision {
                 break;
             }
         }
-        let unfolded = self.unfold(v);
-        if any || unfolded > 0 {
-            FrameClass::Solved { moved: moved + unfolded, depth }
-        } else {
-            FrameClass::Clean
-        }
+        Ok((moved, depth, any))
     }
 
-    /// Solves every frame of a posed motion in parallel.
+    /// Solves every frame of a posed motion (in parallel), the frames in
+    /// time order, so that the correction does not make the skin jump. A
+    /// self-collision or a fold comes and goes with the pose, and solved
+    /// only on the frames where it is the skin jumped: an upper arm's
+    /// vertex moved 38 mm by one frame's solve and 0 by the next, over a
+    /// second of `run` (`a_running_arm_leaves_no_fold_in_the_armpit`),
+    /// which kicks the cloth lying on it. So each frame is first solved on
+    /// its own ([`SelfCollision::solve`]), as a displacement of the posed
+    /// vertices; every vertex then takes, of the displacements of the
+    /// frames within [`FADE`] of its own, the largest after weighting by
+    /// 1 − |Δframe| / (FADE + 1), and the frame is solved again from there
+    /// (what the blend left folded or intersecting; usually little). A
+    /// frame that is unsolvable on its own stays as posed.
     pub fn solve_frames(&self, frames: &mut [Posed]) -> (Vec<FrameClass>, Report) {
-        let classes: Vec<FrameClass> = frames.par_iter_mut().map(|f| self.solve(&mut f.vertices)).collect();
+        let own: Vec<(FrameClass, Vec<(u32, Vec3)>)> = frames
+            .par_iter()
+            .map(|f| {
+                let mut v = f.vertices.clone();
+                let class = self.solve(&mut v);
+                let moves = v
+                    .iter()
+                    .zip(&f.vertices)
+                    .enumerate()
+                    .filter(|(_, (a, b))| a != b)
+                    .map(|(i, (a, b))| (i as u32, *a - *b))
+                    .collect();
+                (class, moves)
+            })
+            .collect();
+        let n = frames.len();
+        let unsolvable = |g: usize| matches!(own[g].0, FrameClass::Unsolvable { .. });
+        let classes: Vec<FrameClass> = frames
+            .par_iter_mut()
+            .enumerate()
+            .map(|(f, frame)| {
+                if unsolvable(f) {
+                    return own[f].0.clone();
+                }
+                // (A BTreeMap and frames in order: the same choice on every run.)
+                let mut pick: std::collections::BTreeMap<u32, (f32, Vec3)> = Default::default();
+                for g in (f.saturating_sub(FADE)..(f + FADE + 1).min(n)).filter(|&g| !unsolvable(g)) {
+                    let w = 1.0 - f.abs_diff(g) as f32 / (FADE + 1) as f32;
+                    for &(i, d) in &own[g].1 {
+                        let e = pick.entry(i).or_insert((0.0, Vec3::ZERO));
+                        if w * d.length() > e.0 {
+                            *e = (w * d.length(), w * d);
+                        }
+                    }
+                }
+                let posed = frame.vertices.clone();
+                for (&i, &(_, d)) in &pick {
+                    frame.vertices[i as usize] += d;
+                }
+                match self.solve(&mut frame.vertices) {
+                    FrameClass::Clean if pick.is_empty() => FrameClass::Clean,
+                    FrameClass::Clean => FrameClass::Solved { moved: pick.len(), depth: 0.0 },
+                    FrameClass::Solved { moved, depth } => {
+                        let first = match own[f].0 {
+                            FrameClass::Solved { depth, .. } => depth,
+                            _ => 0.0,
+                        };
+                        FrameClass::Solved { moved: moved.max(pick.len()), depth: depth.max(first) }
+                    }
+                    // The blend left what its own solve does not: take that.
+                    FrameClass::Unsolvable { .. } => {
+                        frame.vertices.clone_from(&posed);
+                        for &(i, d) in &own[f].1 {
+                            frame.vertices[i as usize] += d;
+                        }
+                        own[f].0.clone()
+                    }
+                }
+            })
+            .collect();
         let mut r = Report::default();
         for (k, c) in classes.iter().enumerate() {
             match c {
