@@ -623,7 +623,7 @@ fn sampled_rest_garments_are_outside_their_body() {
 /// on 2 cores. `tools/quality/five_motions.sh OUT` runs the same 20 through
 /// the CLI, each a sample to look at and replay.
 #[test]
-#[ignore = "fails today (2fdfa8c): 8 of 30; max strain 106-447 % on run (trousers, skirt, top, dress) and jump (t-shirt, top), 5.1-5.9 mm deep for the jump t-shirt and jumpsuit and the turn t-shirt; walk and dance pass (at 2bd7df2, with one strain-limit pass: 7 of 30, the run t-shirt 429 % and 6.4 mm); 25 min"]
+#[ignore = "fails today (stop 35, on the self-collision-solved body): 1 of 30, the jump dress at 117 % max strain for one frame; deepest 1.0 mm; walk, run, turn and dance pass (at stop 34: 5 of 30, 107-111 % and 5.1-5.4 mm; at 2fdfa8c on the posed body: 8 of 30); 25 min"]
 fn every_garment_type_on_five_motions_at_the_defaults() {
     use c3d::garment::outfit::{sample, Whole};
     use c3d::garment::Kind;
@@ -651,9 +651,9 @@ fn every_garment_type_on_five_motions_at_the_defaults() {
                 frames: Some(60),
                 record_transitions: false,
                 config: c3d::sim::solver::Config::default(),
-                // The body's own thigh–shin contacts on `run` are issue
-                // 12's; here the cloth is judged on the motion as posed.
-                self_collision: false,
+                // As the dataset simulates: the body's self-collisions
+                // solved and its folds smoothed (`SELF=1` in the script).
+                self_collision: true,
                 stop_if: None,
                 slide_limit: None,
                 out: out.path(),

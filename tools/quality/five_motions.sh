@@ -15,10 +15,10 @@
 #   SELF=1 bash tools/quality/five_motions.sh OUT   # as the dataset runs it
 #   SIM_ARGS="--steps-per-frame 20" bash tools/quality/five_motions.sh OUT   # other settings
 #
-# By default the body is judged as posed, as the ignored test does (its
-# thigh–shin contacts on `run` left alone). With SELF=1 each run passes
-# `--solve-self-collisions`, as `c3d dataset generate` does, so the check
-# sees the body its data is simulated on (its groin's folds smoothed out).
+# By default the body is judged as posed (its thigh–shin contacts on `run`
+# left alone). With SELF=1 each run passes `--solve-self-collisions`, as
+# `c3d dataset generate` and the ignored test do, so the check sees the
+# body its data is simulated on (its folds smoothed out where garments go).
 #
 # Builds the release binary, writes OUT/outfit<SEED> and OUT/<motion><seed>
 # (each a `c3d simulate` sample), prints one line per garment, and exits 1
