@@ -66,11 +66,10 @@ fn bad_models_and_inputs_get_one_line_errors_naming_the_file() {
 }
 
 /// c3d's own templates on the open body's rest pose, registered onto the
-/// body graph and rebuilt from the offsets: the paper's Fig. 13 round trip.
-/// Upper garments and trousers follow the body, so they rebuild within a
-/// few millimetres; the skirt's panel between the legs has no graph vertex
-/// under it (the paper's joined-legs topology is not built), so its error
-/// is larger and only bounded.
+/// body graph (the skirt onto the skirt topology) and rebuilt from the
+/// offsets: the paper's Fig. 13 round trip. Every template rebuilds within
+/// a few millimetres on average; on the body topology alone the skirt's
+/// panel between the legs has no graph vertex under it.
 #[test]
 fn templates_round_trip_through_the_body_graph() {
     use c3d::garment::Kind;
@@ -80,6 +79,7 @@ fn templates_round_trip_through_the_body_graph() {
         let model = c3d::io::smpl::default_model(gender);
         let body = model.pose(&[], &rest_pose(), Vec3::ZERO).unwrap().vertices;
         let graph = BodyGraph::new(model);
+        let skirt = BodyGraph::skirt(model).unwrap();
         let mut parts = [0usize; 24];
         model.parts.iter().for_each(|&p| parts[p as usize] += 1);
         eprintln!("{gender:?}: graph {} of {} vertices; per part {parts:?}", graph.len(), model.vertex_count());
@@ -90,26 +90,30 @@ fn templates_round_trip_through_the_body_graph() {
         assert!(graph.faces.len() > graph.len(), "{} faces", graph.faces.len());
         let templates = c3d::outfit::templates(model, &Kind::ALL).unwrap();
         for t in &templates {
-            let reg = register(&body, &graph, &t.mesh);
-            let e = reg.error(&body, &graph, &t.mesh).unwrap();
-            eprintln!(
-                "{gender:?} {:?}: {} of {} graph vertices covered; error mean {:.2} mm, p95 {:.2} mm, max {:.1} mm",
-                t.kind,
-                reg.covered(),
-                graph.len(),
-                e.mean * 1e3,
-                e.p95 * 1e3,
-                e.max * 1e3
-            );
+            let on = |g: &BodyGraph| {
+                let reg = register(&body, g, &t.mesh);
+                let e = reg.error(&body, g, &t.mesh).unwrap();
+                eprintln!(
+                    "{gender:?} {:?} on the {} topology: {} of {} graph vertices covered; error mean {:.2} mm, \
+                     p95 {:.2} mm, max {:.1} mm",
+                    t.kind,
+                    if g.skirt.is_some() { "skirt" } else { "body" },
+                    reg.covered(),
+                    g.len(),
+                    e.mean * 1e3,
+                    e.p95 * 1e3,
+                    e.max * 1e3
+                );
+                (reg, e)
+            };
+            let (reg, e) = on(&graph);
             if t.kind == Kind::Skirt {
-                // Above the crotch the skirt lies on the hips and registers
-                // as the others do; below it, it bridges the legs.
-                let d = reg.distances(&body, &graph, &t.mesh).unwrap();
-                let hips: Vec<f32> = d.iter().zip(&t.x).filter(|(_, &x)| x < 0.05).map(|(d, _)| *d).collect();
-                let mean = hips.iter().sum::<f32>() / hips.len() as f32;
-                eprintln!("  its {} vertices within 5 cm of the hip joints: mean {:.2} mm", hips.len(), mean * 1e3);
-                assert!(hips.len() > 100 && mean < 3e-3, "{mean}");
-                assert!(e.mean > 0.02, "the skirt now registers between the legs: tighten this test");
+                assert!(e.mean > 0.02, "the body topology covers the skirt between the legs: {e:?}");
+                let (reg2, e2) = on(&skirt);
+                // On the skirt topology it rebuilds within 5 mm on average
+                // (2.6 mm female, 4.0 mm male; 48 and 56 mm on the body's).
+                assert!(e2.mean < 5e-3 && e2.p95 < 0.025 && e2.mean < 0.15 * e.mean, "{e2:?}");
+                assert!(reg2.covered() > reg.covered(), "{} against {}", reg2.covered(), reg.covered());
             } else {
                 assert!(e.mean < 2.5e-3 && e.p95 < 0.015 && e.max < 0.05, "{e:?}");
                 assert!(reg.covered() > 1000, "{}", reg.covered());
@@ -499,6 +503,80 @@ fn a_reused_session_makes_the_same_garments() {
         generate_with(Some(&mut generator), &reused, c3d::generate::Code::Seed(seed), None);
         for file in ["Garment.obj", "generated.json", "preview.png"] {
             assert_eq!(std::fs::read(once.join(file)).unwrap(), std::fs::read(reused.join(file)).unwrap(), "{file}");
+        }
+    }
+}
+
+/// Boundary loops of a triangle mesh: edges used by one face, chained.
+fn boundary_loops(faces: &[[u32; 3]]) -> usize {
+    let mut uses = std::collections::HashMap::new();
+    for f in faces {
+        for k in 0..3 {
+            let (a, b) = (f[k], f[(k + 1) % 3]);
+            *uses.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    let edges: Vec<(u32, u32)> = uses.into_iter().filter(|(_, n)| *n == 1).map(|(e, _)| e).collect();
+    // Union-find over the boundary vertices.
+    let mut parent: std::collections::HashMap<u32, u32> = edges.iter().flat_map(|&(a, b)| [(a, a), (b, b)]).collect();
+    fn find(p: &mut std::collections::HashMap<u32, u32>, x: u32) -> u32 {
+        let mut r = x;
+        while p[&r] != r {
+            r = p[&r];
+        }
+        p.insert(x, r);
+        r
+    }
+    for &(a, b) in &edges {
+        let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+        parent.insert(ra, rb);
+    }
+    let keys: Vec<u32> = parent.keys().copied().collect();
+    keys.into_iter().map(|k| find(&mut parent, k)).collect::<std::collections::HashSet<_>>().len()
+}
+
+/// The skirt topology (paper §4.2) on the open body: the same vertices as
+/// the body graph; a manifold, consistently wound mesh in which the two
+/// ankle openings have become one hem; and, smoothed, a tube around both
+/// legs: points between the thighs and between the knees are inside it,
+/// though outside the body.
+#[test]
+fn the_skirt_topology_joins_the_legs_into_one_tube() {
+    use c3d::model::register::BodyGraph;
+    use c3d::{glam::Vec3, measure::Inside, motion::rest_pose, Gender};
+    for gender in [Gender::Female, Gender::Male] {
+        let model = c3d::io::smpl::default_model(gender);
+        let rest = model.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
+        let body = BodyGraph::new(model);
+        let skirt = BodyGraph::skirt(model).unwrap();
+        assert_eq!(skirt.vertices, body.vertices);
+        let legs = skirt.skirt.as_ref().unwrap();
+        let mut directed = std::collections::HashSet::new();
+        for f in &skirt.faces {
+            for k in 0..3 {
+                assert!(directed.insert((f[k], f[(k + 1) % 3])), "{gender:?}: edge {:?} twice in one direction", f);
+            }
+        }
+        let (lb, ls) = (boundary_loops(&body.faces), boundary_loops(&skirt.faces));
+        eprintln!(
+            "{gender:?}: seam {} vertices, {} of {} faces are the bridge, {} vertices smoothed; boundary loops {lb} -> {ls}",
+            legs.seam.len(),
+            legs.bridge,
+            skirt.faces.len(),
+            legs.smoothed.len()
+        );
+        // Neck, wrists and ankles; then the ankles are one hem.
+        assert_eq!((lb, ls), (5, 4), "{gender:?}");
+        let smoothed = skirt.positions(&skirt.matching(&rest.vertices));
+        let tube = Inside::new(&smoothed, &skirt.faces);
+        let whole = Inside::new(&rest.vertices, &model.faces);
+        // Between the legs: the midline, halfway between the hip and knee
+        // joints' heights and at their depth.
+        let (hip, knee) = (0.5 * (rest.joints[1] + rest.joints[2]), 0.5 * (rest.joints[4] + rest.joints[5]));
+        for (what, q) in [("thighs", hip.lerp(knee, 0.5)), ("knees", knee)] {
+            let (w_tube, w_body) = (tube.winding(q), whole.winding(q));
+            eprintln!("  between the {what}: winding {w_tube:.2} in the tube, {w_body:.2} in the body");
+            assert!(w_tube > 0.9 && w_body.abs() < 0.1, "{gender:?} {what}: {w_tube} {w_body}");
         }
     }
 }

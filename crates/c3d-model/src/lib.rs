@@ -17,8 +17,10 @@
 //! The network itself is trained in Python (`tools/gcvae/`) and run
 //! through [`Model`] by the root crate's `generate` and `evaluate`.
 //! Both of the paper's networks run through it: SVAE (a garment on a body)
-//! and DVAE (its frames on a moving body).
-//! **Not built yet:** the skirt topology (legs joined).
+//! and DVAE (its frames on a moving body). Skirts and dresses use the
+//! paper's second topology, the inner legs joined ([`skirt`]), for
+//! registration, for the networks' graph convolutions and for the faces of
+//! the garment rebuilt.
 //!
 //! Why load at run time: Debian has no onnxruntime, and ort's default
 //! build downloads a binary at build time, which a clean CI machine here
@@ -27,6 +29,7 @@
 
 pub mod pool;
 pub mod register;
+pub mod skirt;
 pub mod smooth;
 
 use std::ffi::OsString;

@@ -16,15 +16,24 @@
 //! The paper matched by non-rigid ICP and nearest neighbours; this is the
 //! nearest-point half of it, without the ICP. Its error is reported the
 //! paper's way (Fig. 13): every garment vertex's distance to the surface
-//! rebuilt from the offsets ([`Registration::error`]). Skirts and dresses
-//! need the paper's second topology (inner legs joined), which is not
-//! built: on the body graph their panel between the legs is not covered.
+//! rebuilt from the offsets ([`Registration::error`]).
+//!
+//! Skirts and dresses register on the paper's second topology
+//! ([`BodyGraph::skirt`], [`crate::skirt`]): the same vertices with the
+//! inner legs joined. The closest points are found from the body with its
+//! inner legs smoothed across the gap, so that the panel between the legs
+//! is covered; the offsets are still from the unsmoothed body. A garment's
+//! later frames can follow its rest registration's closest points
+//! ([`Registration::follow`]), as the paper registers once per sequence.
 
 use c3d_core::geometry::{closest_feature, EDGE, FACE, VERTEX};
 use c3d_core::glam::Vec3;
 use c3d_core::measure::Inside;
 use c3d_core::{BodyModel, TriMesh};
+use std::borrow::Cow;
 use std::collections::HashMap;
+
+use crate::skirt::SkirtLegs;
 
 /// Parts the graph leaves out, as the paper does (head, hands and feet):
 /// SMPL joint indices of [`c3d_core::JOINT_NAMES`].
@@ -46,6 +55,14 @@ pub struct BodyGraph {
     pub faces: Vec<[u32; 3]>,
     /// The whole body's faces (closest points on the body use them all).
     body_faces: Vec<[u32; 3]>,
+    /// The skirt topology's cut, bridge and smoothing, when this is it.
+    pub skirt: Option<SkirtLegs>,
+}
+
+/// Which of the two topologies a garment type registers on: skirts and
+/// dresses on the skirt topology (paper §4.2), the rest on the body's.
+pub fn skirt_like(garment: &str) -> bool {
+    matches!(garment, "Skirt" | "Dress")
 }
 
 impl BodyGraph {
@@ -54,6 +71,33 @@ impl BodyGraph {
     pub fn new(model: &BodyModel) -> BodyGraph {
         let keep: Vec<bool> = model.parts.iter().map(|p| !DROPPED_PARTS.contains(p)).collect();
         Self::keeping(&model.faces, &keep)
+    }
+
+    /// The skirt topology of `model` ([`crate::skirt`]): the same vertices
+    /// as [`BodyGraph::new`], the inner legs joined. Built on the mean
+    /// shape in the rest pose.
+    pub fn skirt(model: &BodyModel) -> Result<BodyGraph, String> {
+        let keep: Vec<bool> = model.parts.iter().map(|p| !DROPPED_PARTS.contains(p)).collect();
+        let theta = c3d_core::motion::rest_pose();
+        let rest = model.pose(&[], &theta, Vec3::ZERO).map_err(|e| format!("the body model: {e}"))?;
+        // The body's up (its Y) and front (its Z) in the world, turned by
+        // the rest pose's root orientation.
+        let turn = c3d_core::glam::Quat::from_scaled_axis(theta[0]);
+        let frame = [turn * Vec3::Y, turn * Vec3::Z];
+        let legs = SkirtLegs::new(&rest.vertices, &model.faces, &model.parts, &keep, rest.joints[0], frame)
+            .map_err(|e| format!("the skirt topology: {e}"))?;
+        let mut graph = Self::keeping(&legs.faces, &keep);
+        graph.skirt = Some(legs);
+        Ok(graph)
+    }
+
+    /// The body the closest points are taken from: `body` itself, or on
+    /// the skirt topology `body` with its inner legs smoothed.
+    pub fn matching<'a>(&self, body: &'a [Vec3]) -> Cow<'a, [Vec3]> {
+        match &self.skirt {
+            Some(legs) => Cow::Owned(legs.smooth(body)),
+            None => Cow::Borrowed(body),
+        }
     }
 
     /// The graph of the vertices `keep` marks, on a mesh of `faces`.
@@ -71,11 +115,16 @@ impl BodyGraph {
             .filter(|f| f.iter().all(|&v| keep[v as usize]))
             .map(|f| f.map(|v| index[v as usize]))
             .collect();
-        BodyGraph { vertices, faces: graph_faces, body_faces: faces.to_vec() }
+        BodyGraph { vertices, faces: graph_faces, body_faces: faces.to_vec(), skirt: None }
     }
 
     pub fn len(&self) -> usize {
         self.vertices.len()
+    }
+
+    /// How many of the body's faces are the skirt topology's bridge.
+    fn bridge(&self) -> usize {
+        self.skirt.as_ref().map_or(0, |s| s.bridge)
     }
 
     pub fn is_empty(&self) -> bool {
@@ -94,6 +143,22 @@ impl BodyGraph {
 pub struct Registration {
     pub offsets: Vec<Vec3>,
     pub mask: Vec<bool>,
+    /// Per covered graph vertex, the garment point it took: a garment
+    /// face and barycentric weights.
+    pub anchors: Vec<Option<(u32, [f32; 3])>>,
+}
+
+/// Barycentric weights of `c` on triangle `t` (c on or near it).
+fn barycentric(c: Vec3, [a, b, d]: [Vec3; 3]) -> [f32; 3] {
+    let (e0, e1, e2) = (b - a, d - a, c - a);
+    let (d00, d01, d11, d20, d21) = (e0.dot(e0), e0.dot(e1), e1.dot(e1), e2.dot(e0), e2.dot(e1));
+    let den = d00 * d11 - d01 * d01;
+    if den.abs() < 1e-20 {
+        return [1.0, 0.0, 0.0];
+    }
+    let v = (d11 * d20 - d01 * d21) / den;
+    let w = (d00 * d21 - d01 * d20) / den;
+    [1.0 - v - w, v, w]
 }
 
 /// The registration's own error (m): each garment vertex's distance to the
@@ -130,18 +195,32 @@ fn mean_edge(positions: &[Vec3], faces: &[[u32; 3]]) -> f32 {
 /// Registers `garment` on the graph of a rest body whose vertices are
 /// `body` (the body the garment was draped on, in the garment's frame).
 pub fn register(body: &[Vec3], graph: &BodyGraph, garment: &TriMesh) -> Registration {
+    let matching = graph.matching(body);
     let on_garment = Inside::new(&garment.positions, &garment.faces);
-    let on_body = Inside::new(body, &graph.body_faces);
+    let on_body = Inside::new(&matching, &graph.body_faces);
     let boundary = boundary_edges(&garment.faces);
     let mut on_boundary = vec![false; garment.positions.len()];
     for &(a, b) in boundary.keys() {
         on_boundary[a as usize] = true;
         on_boundary[b as usize] = true;
     }
-    let reach = RECIPROCAL_EDGES * mean_edge(body, &graph.body_faces);
-    let mut reg = Registration { offsets: vec![Vec3::ZERO; graph.len()], mask: vec![false; graph.len()] };
+    // The reach is the body's own edge length (the bridge's long faces
+    // left out), or a vertex's longest edge where that is longer (on the
+    // skirt topology's smoothed sheets, whose faces are large).
+    let reach = RECIPROCAL_EDGES * mean_edge(body, &graph.body_faces[..graph.body_faces.len() - graph.bridge()]);
+    let mut longest = vec![0.0f32; body.len()];
+    for f in &graph.body_faces {
+        for k in 0..3 {
+            let (a, b) = (f[k] as usize, f[(k + 1) % 3] as usize);
+            let l = matching[a].distance(matching[b]);
+            longest[a] = longest[a].max(l);
+            longest[b] = longest[b].max(l);
+        }
+    }
+    let n = graph.len();
+    let mut reg = Registration { offsets: vec![Vec3::ZERO; n], mask: vec![false; n], anchors: vec![None; n] };
     for (g, &v) in graph.vertices.iter().enumerate() {
-        let p = body[v as usize];
+        let p = matching[v as usize];
         let Some((c, d, t)) = on_garment.closest(p) else { continue };
         if d > MAX_OFFSET {
             continue;
@@ -160,16 +239,33 @@ pub fn register(body: &[Vec3], graph: &BodyGraph, garment: &TriMesh) -> Registra
             continue;
         }
         let back = on_body.closest(c).map_or(f32::INFINITY, |(q, _, _)| q.distance(p));
-        if back > reach.max(0.5 * d) {
+        if back > reach.max(RECIPROCAL_EDGES * longest[v as usize]).max(0.5 * d) {
             continue;
         }
-        reg.offsets[g] = c - p;
+        reg.offsets[g] = c - body[v as usize];
         reg.mask[g] = true;
+        reg.anchors[g] = Some((t as u32, barycentric(c, on_garment.triangle(t))));
     }
     reg
 }
 
 impl Registration {
+    /// The registration of a later frame of the same garment mesh: each
+    /// covered graph vertex takes the same garment point (face and
+    /// weights) on `garment`'s positions, its offset from `body` (all the
+    /// body's vertices, posed as in that frame).
+    pub fn follow(&self, body: &[Vec3], graph: &BodyGraph, garment: &TriMesh) -> Registration {
+        let mut reg = self.clone();
+        for (g, anchor) in self.anchors.iter().enumerate() {
+            if let Some((t, w)) = anchor {
+                let f = garment.faces[*t as usize].map(|v| garment.positions[v as usize]);
+                let c = w[0] * f[0] + w[1] * f[1] + w[2] * f[2];
+                reg.offsets[g] = c - body[graph.vertices[g] as usize];
+            }
+        }
+        reg
+    }
+
     /// The garment rebuilt from the offsets: every graph vertex moved by
     /// its offset, and the graph's faces whose corners are all masked.
     pub fn rebuild(&self, body: &[Vec3], graph: &BodyGraph) -> TriMesh {
