@@ -93,6 +93,7 @@ fn request<'a>(decoder: &'a Path, lib: &'a Path, out: &'a Path) -> c3d::generate
         shape: &[0.5, -0.3],
         tightness: [-0.5, 0.2],
         code: c3d::generate::Code::Seed(3),
+        skirt: false,
         motion: None,
         name: "Garment",
         out,

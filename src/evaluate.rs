@@ -12,6 +12,9 @@
 //!   the faces inside the true mask;
 //! - mask IoU, the decoded mask thresholded at 0.5;
 //! - KL divergence of q(z | x) from N(0, I), averaged over z's dimensions.
+//!
+//! Skirts and dresses are coded, decoded and measured on the skirt
+//! topology, as they are registered and trained.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -110,20 +113,46 @@ fn static_cvar(reg: &crate::dataset::Registered, s: usize) -> Vec<f32> {
     c
 }
 
+/// The networks' topology input ([`crate::generate::TOPOLOGY_INPUT`]: 1
+/// on the skirt topology), for a model that takes one.
+pub(crate) fn topology(model: &Model, skirt: bool) -> Option<Tensor> {
+    let name = crate::generate::TOPOLOGY_INPUT;
+    model.input_names().iter().any(|n| n == name).then(|| Tensor::new(vec![1, 1], vec![f32::from(u8::from(skirt))]))
+}
+
+/// Runs `model` on `inputs` and, where it takes one, the topology input.
+pub(crate) fn run_on(
+    model: &mut Model,
+    inputs: &[(&str, &Tensor)],
+    skirt: bool,
+) -> Result<Vec<(String, Tensor)>, GenerateError> {
+    let t = topology(model, skirt);
+    let mut all = inputs.to_vec();
+    if let Some(t) = &t {
+        all.push((crate::generate::TOPOLOGY_INPUT, t));
+    }
+    Ok(model.run(&all)?)
+}
+
 /// (μ, log σ²) of one row's offsets and body (n × 3 each) through the
-/// encoder `enc` (opened from `path`).
+/// encoder `enc` (opened from `path`), on the skirt topology if `skirt`.
 fn encode(
     enc: &mut Model,
     path: &Path,
     (off, body): (&[f32], &[f32]),
     cvar: &Tensor,
+    skirt: bool,
 ) -> Result<(Vec<f32>, Vec<f32>), GenerateError> {
     let n = off.len() / 3;
-    let coded = enc.run(&[
-        ("offsets", &Tensor::new(vec![1, n, 3], off.to_vec())),
-        ("body", &Tensor::new(vec![1, n, 3], body.to_vec())),
-        ("cvar", cvar),
-    ])?;
+    let coded = run_on(
+        enc,
+        &[
+            ("offsets", &Tensor::new(vec![1, n, 3], off.to_vec())),
+            ("body", &Tensor::new(vec![1, n, 3], body.to_vec())),
+            ("cvar", cvar),
+        ],
+        skirt,
+    )?;
     let (mu, logvar) = (output(&coded, "mu", path)?, output(&coded, "logvar", path)?);
     if mu.len() != LATENT {
         return Err(GenerateError::Input(format!("{}: mu has {} values, not {LATENT}", path.display(), mu.len())));
@@ -165,7 +194,7 @@ pub fn evaluate_dynamic(
     let mut senc = Model::open(svae_encoder, library)?;
     let reg =
         crate::dataset::register_dataset(dataset, every.max(1)).map_err(|e| GenerateError::Input(e.to_string()))?;
-    let (n, faces) = (reg.graph.len(), &reg.graph.faces);
+    let n = reg.graph.len();
     let clip = crate::dataset::CLIP.len() * 72;
     let test: Vec<usize> = (0..reg.frames.count).filter(|&r| reg.split[reg.frame_static[r] as usize] == 1).collect();
     let (chosen, split_name) =
@@ -181,16 +210,18 @@ pub fn evaluate_dynamic(
         if let std::collections::btree_map::Entry::Vacant(e) = codes.entry(s) {
             let rows = (&reg.rows.offsets[s * n * 3..(s + 1) * n * 3], &reg.rows.body[s * n * 3..(s + 1) * n * 3]);
             let cvar = Tensor::new(vec![1, crate::generate::CVAR], static_cvar(&reg, s));
-            e.insert(encode(&mut senc, svae_encoder, rows, &cvar)?.0);
+            e.insert(encode(&mut senc, svae_encoder, rows, &cvar, reg.topology[s] == 1)?.0);
         }
+        let skirt = reg.topology[s] == 1;
+        let faces = if skirt { &reg.skirt.faces } else { &reg.graph.faces };
         let mut cvar = static_cvar(&reg, s);
         cvar.extend_from_slice(&reg.frame_clip_pose[r * clip..(r + 1) * clip]);
         cvar.extend_from_slice(&codes[&s]);
         let cvar = Tensor::new(vec![1, crate::generate::DVAE_CVAR], cvar);
         let off = &reg.frames.offsets[r * n * 3..(r + 1) * n * 3];
         let b = &reg.frames.body[r * n * 3..(r + 1) * n * 3];
-        let (mu, logvar) = encode(&mut enc, encoder, (off, b), &cvar)?;
-        let decoded = dec.run(&[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)])?;
+        let (mu, logvar) = encode(&mut enc, encoder, (off, b), &cvar, skirt)?;
+        let decoded = run_on(&mut dec, &[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)], skirt)?;
         let p_off = output(&decoded, "offsets", decoder)?;
         if p_off.len() != n * 3 {
             return Err(GenerateError::Input(format!(
@@ -234,7 +265,6 @@ pub fn evaluate(
     };
     let (offsets, mask, body) = (&rows.offsets, &rows.mask, &rows.body);
     let (split, garment) = (&reg.split, &reg.garment);
-    let faces = &reg.graph.faces;
     let n = reg.graph.len();
     let test: Vec<usize> = (0..row_of.len()).filter(|&r| split[row_of[r]] == 1).collect();
     let (chosen, split_name) = if test.is_empty() { ((0..row_of.len()).collect(), "train") } else { (test, "test") };
@@ -245,8 +275,10 @@ pub fn evaluate(
         let cvar = Tensor::new(vec![1, crate::generate::CVAR], static_cvar(&reg, s));
         let off = &offsets[r * n * 3..(r + 1) * n * 3];
         let b = &body[r * n * 3..(r + 1) * n * 3];
-        let (mu, logvar) = encode(&mut enc, encoder, (off, b), &cvar)?;
-        let decoded = dec.run(&[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)])?;
+        let skirt = reg.topology[s] == 1;
+        let faces = if skirt { &reg.skirt.faces } else { &reg.graph.faces };
+        let (mu, logvar) = encode(&mut enc, encoder, (off, b), &cvar, skirt)?;
+        let decoded = run_on(&mut dec, &[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)], skirt)?;
         let (p_off, p_mask) = (output(&decoded, "offsets", decoder)?, output(&decoded, "mask", decoder)?);
         if p_off.len() != n * 3 || p_mask.len() != n {
             return Err(GenerateError::Input(format!(

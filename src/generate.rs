@@ -11,6 +11,11 @@
 //!    number) is put [`GAP`] in front of it ([`resolve_inside`]);
 //! 4. smooth the boundary by Eq. 6 (`c3d_model::smooth`).
 //!
+//! A skirt or dress is decoded on the skirt topology (`Request::skirt`:
+//! the inner legs joined, paper §4.2): the networks take it as their
+//! `topology` input, and its faces are the ones kept, so the panel
+//! between the legs is one surface.
+//!
 //! It writes `<name>.obj`, `generated.json` (the z and cvar used) and
 //! `preview.png` (the garment on its rest body). With
 //! a motion it also writes `<name>.pc16` and `info.mat` in a dataset
@@ -112,6 +117,9 @@ fn dress(
 }
 
 /// The decoder's latent size (tools/gcvae/gcvae.py's LATENT).
+/// The networks' input that picks the topology ([1, 1]: 0 body, 1 skirt).
+pub const TOPOLOGY_INPUT: &str = "topology";
+
 pub const LATENT: usize = 128;
 /// SVAE's condition: β (10), gender, γ (2).
 pub const CVAR: usize = 13;
@@ -148,6 +156,8 @@ pub struct Request<'a> {
     pub shape: &'a [f32],
     pub tightness: [f32; 2],
     pub code: Code,
+    /// Decode on the skirt topology (skirts and dresses).
+    pub skirt: bool,
     /// A motion and how many of its frames to record.
     pub motion: Option<(MotionRequest<'a>, usize)>,
     /// The garment's file name stem.
@@ -274,10 +284,13 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
     let mut cvar: Vec<f32> = (0..10).map(|i| req.shape.get(i).copied().unwrap_or(0.0)).collect();
     cvar.push(f32::from(req.gender.code()));
     cvar.extend(req.tightness);
-    let graph = BodyGraph::new(model);
+    let graph = if req.skirt { BodyGraph::skirt(model).map_err(GenerateError::Input)? } else { BodyGraph::new(model) };
     let t0 = std::time::Instant::now();
-    let out = decoder
-        .run(&[("z", &Tensor::new(vec![1, LATENT], z.clone())), ("cvar", &Tensor::new(vec![1, CVAR], cvar.clone()))])?;
+    let out = crate::evaluate::run_on(
+        decoder,
+        &[("z", &Tensor::new(vec![1, LATENT], z.clone())), ("cvar", &Tensor::new(vec![1, CVAR], cvar.clone()))],
+        req.skirt,
+    )?;
     let decode_seconds = t0.elapsed().as_secs_f64();
     let get = |name: &str| out.iter().find(|(n, _)| n == name).map(|(_, t)| t);
     let bad = |why: String| GenerateError::Input(format!("{}: {why}", req.model.display()));
@@ -338,10 +351,14 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
             }
             cond.extend(&z);
             let t0 = std::time::Instant::now();
-            let out = dvae.run(&[
-                ("z", &Tensor::new(vec![1, LATENT], vec![0.0; LATENT])),
-                ("cvar", &Tensor::new(vec![1, DVAE_CVAR], cond)),
-            ])?;
+            let out = crate::evaluate::run_on(
+                dvae,
+                &[
+                    ("z", &Tensor::new(vec![1, LATENT], vec![0.0; LATENT])),
+                    ("cvar", &Tensor::new(vec![1, DVAE_CVAR], cond)),
+                ],
+                req.skirt,
+            )?;
             decode_seconds += t0.elapsed().as_secs_f64();
             let Some((_, offsets)) = out.iter().find(|(name, _)| name == "offsets") else {
                 return Err(GenerateError::Input(format!("{}: the model has no output named offsets", path.display())));
@@ -393,6 +410,7 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
         "tightness": req.tightness,
         "z": z,
         "cvar": cvar,
+        "topology": if req.skirt { "skirt" } else { "body" },
         "mask_threshold": 0.5,
         "smoothing_iterations": c3d_model::smooth::ITERATIONS,
         "frames": frames.len(),

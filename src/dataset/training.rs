@@ -11,10 +11,17 @@
 //! dataset, the frame rows (`--every 1`) are the outfits draped in the rest
 //! pose after the shape transition: the paper's SVAE data, which
 //! `tools/gcvae/train.py` takes from them.
+//!
+//! Skirts and dresses register on the skirt topology
+//! ([`BodyGraph::skirt`]: the inner legs joined), the rest on the body's;
+//! `topology` says which, per static row. A skirt's frames take the graph
+//! points its rest registration found ([`Registration::follow`]), as the
+//! paper registers once per sequence: matching against a posed body with
+//! its legs smoothed together would misbehave.
 
 use super::*;
 use c3d_core::{BodyModel, TriMesh};
-use c3d_model::register::{register, BodyGraph, Registration};
+use c3d_model::register::{register, skirt_like, BodyGraph, Registration};
 
 /// Levels of the pooling hierarchy written (the graph and five coarser
 /// ones, the last one node per segment: the paper's six).
@@ -66,6 +73,10 @@ pub struct Rows {
 /// [`export_training`] writes, and what `c3d model eval` measures.
 pub struct Registered {
     pub graph: BodyGraph,
+    /// The skirt topology: the same vertices, the inner legs joined.
+    pub skirt: BodyGraph,
+    /// Per static row: 1 where it registered on the skirt topology.
+    pub topology: Vec<i32>,
     /// One static row per garment of each sample.
     pub rows: Rows,
     /// Per static row: β (10), gender code, γ (2), garment code
@@ -115,7 +126,8 @@ fn at_root(model: &BodyModel, betas: &[f32], theta: &Theta, path: &Path) -> Resu
 pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetError> {
     let (rec, _) = report::read_record(dir)?;
     let mut models: BTreeMap<u8, BodyModel> = BTreeMap::new();
-    let mut graph: Option<BodyGraph> = None;
+    let mut graph: Option<(BodyGraph, BodyGraph)> = None;
+    let mut topology = Vec::new();
     let (mut stat, mut dynamic) = (Rows::default(), Rows::default());
     let (mut shape, mut gender, mut tightness, mut garment, mut split, mut sample_of, mut error_mm) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -136,8 +148,12 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
                 None => c3d_io::default_model(info.gender).clone(),
             }),
         };
-        let g = graph.get_or_insert_with(|| BodyGraph::new(model));
-        if g.vertices.last().is_some_and(|&v| v as usize >= model.vertex_count()) {
+        if graph.is_none() {
+            let skirt = BodyGraph::skirt(model).map_err(|e| DatasetError::Input(format!("{}: {e}", path.display())))?;
+            graph = Some((BodyGraph::new(model), skirt));
+        }
+        let (body_graph, skirt_graph) = graph.as_ref().expect("built above");
+        if body_graph.vertices.last().is_some_and(|&v| v as usize >= model.vertex_count()) {
             return Err(DatasetError::Input(format!(
                 "{}: the female and male body models differ in vertex count",
                 path.display()
@@ -146,7 +162,7 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
         let mat = path.join("info.mat");
         let garment_shape = c3d_garment::garment_betas(&info.shape, info.tightness, model.size_betas_grow());
         let rest = at_root(model, &garment_shape, &c3d_core::motion::rest_pose(), &mat)?;
-        let rest_graph = g.positions(&rest);
+        let rest_graph = body_graph.positions(&rest);
         let posed: Vec<(usize, Vec<Vec3>)> = match every {
             0 => Vec::new(),
             n => (0..info.poses.len())
@@ -159,7 +175,10 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
                 return Err(DatasetError::Input(format!("{}: unknown garment {name:?} in info.mat", mat.display())));
             };
             let obj = c3d_io::read_obj(path.join(format!("{name}.obj")))?;
+            let skirt = skirt_like(name);
+            let g = if skirt { skirt_graph } else { body_graph };
             let reg = register(&rest, g, &obj);
+            topology.push(skirt as i32);
             let mean = tally(&mut done.errors, name, reg.error(&rest, g, &obj));
             let row = stat.count as i32;
             stat.push(&reg, &rest_graph);
@@ -177,7 +196,7 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
             let frames: Vec<&[Vec3]> = cache.frames().collect();
             for (f, body) in &posed {
                 let mesh = TriMesh { positions: frames[*f].to_vec(), faces: obj.faces.clone(), ..TriMesh::default() };
-                let reg = register(body, g, &mesh);
+                let reg = if skirt { reg.follow(body, g, &mesh) } else { register(body, g, &mesh) };
                 frame_error_mm.push(1e3 * tally(&mut done.frame_errors, name, reg.error(body, g, &mesh)));
                 dynamic.push(&reg, &g.positions(body));
                 frame_pose.extend(info.poses[*f].iter().flat_map(|t| t.to_array()));
@@ -190,7 +209,7 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
         }
         done.samples += 1;
     }
-    let graph = graph.expect("a sample was read");
+    let (graph, skirt) = graph.expect("a sample was read");
     for e in done.errors.values_mut().chain(done.frame_errors.values_mut()) {
         *e = (e.0, e.1 / e.0 as f32, e.2 / e.0 as f32);
     }
@@ -198,6 +217,8 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
         Exported { static_rows: stat.count, dynamic_rows: dynamic.count, graph_vertices: graph.len(), ..done };
     Ok(Registered {
         graph,
+        skirt,
+        topology,
         rows: stat,
         shape,
         gender,
@@ -232,11 +253,15 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
         .map_err(|e| DatasetError::Input(format!("the body model: {e}")))?;
     let segment = c3d_model::pool::segments(model, g, &mean.vertices, mean.joints[0]);
     let h = c3d_model::pool::hierarchy(&g.positions(&mean.vertices), &g.faces, &segment, POOL_LEVELS);
+    // The skirt topology's edges at every level, through the same pooling.
+    let skirt_edges = h.carry_edges(&c3d_model::pool::mesh_edges(&r.skirt.faces));
     let segment: Vec<i32> = segment.iter().map(|&x| x as i32).collect();
     let mut levels: Vec<(String, Vec<usize>, Vec<i32>)> = Vec::new();
     for (l, level) in h.levels.iter().enumerate() {
         let edges = level.edges.iter().flatten().map(|&v| v as i32).collect();
         levels.push((format!("level{l}_edges"), vec![level.edges.len(), 2], edges));
+        let skirt: Vec<i32> = skirt_edges[l].iter().flatten().map(|&v| v as i32).collect();
+        levels.push((format!("level{l}_skirt_edges"), vec![skirt_edges[l].len(), 2], skirt));
         levels.push((
             format!("level{l}_segment"),
             vec![level.segment.len()],
@@ -254,10 +279,13 @@ pub fn export_training(dir: &Path, out: &Path, every: usize) -> Result<Exported,
     }
     let graph_vertices: Vec<i32> = g.vertices.iter().map(|&v| v as i32).collect();
     let graph_faces: Vec<i32> = g.faces.iter().flatten().map(|&v| v as i32).collect();
+    let skirt_faces: Vec<i32> = r.skirt.faces.iter().flatten().map(|&v| v as i32).collect();
     use c3d_io::npz::Values::{F32, I32, U8};
     let mut arrays = vec![
         ("graph_vertices", vec![n], I32(&graph_vertices)),
         ("graph_faces", vec![g.faces.len(), 3], I32(&graph_faces)),
+        ("skirt_faces", vec![r.skirt.faces.len(), 3], I32(&skirt_faces)),
+        ("topology", vec![s], I32(&r.topology)),
         ("offsets", vec![s, n, 3], F32(&stat.offsets)),
         ("mask", vec![s, n], U8(&stat.mask)),
         ("body", vec![s, n, 3], F32(&stat.body)),

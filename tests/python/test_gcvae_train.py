@@ -56,6 +56,19 @@ def grid_levels(side):
             side_faces.append((idx[y, x], idx[y, x + 1], idx[y + 1, x + 1]))
             side_faces.append((idx[y, x], idx[y + 1, x + 1], idx[y + 1, x]))
     out["graph_faces"] = np.array(side_faces, np.int64)
+    # A second topology, as the skirt topology is to the body's: the grid's
+    # first and last columns joined (a tube), carried up the levels through
+    # the same pooling.
+    idx = np.arange(side * side).reshape(side, side)
+    wrap = [(idx[y, 0], idx[y, side - 1]) for y in range(side)]
+    edges = np.concatenate([out["level0_edges"], np.array(wrap, np.int64)])
+    for level in range(last + 1):
+        out[f"level{level}_skirt_edges"] = edges
+        if level < last:
+            up = out[f"level{level}_unpool"][edges]
+            edges = np.unique(np.sort(up[up[:, 0] != up[:, 1]], axis=1), axis=0)
+    out["skirt_faces"] = np.concatenate([out["graph_faces"], [(idx[y, 0], idx[y, side - 1], idx[y + 1, side - 1])
+                                                              for y in range(side - 1)]])
     return out
 
 
@@ -77,7 +90,7 @@ def fixture(tmp_path, rows=12, side=8):
     offsets[..., 2] = mask * (0.02 - 0.005 * tight[:, :1])
     data.update(offsets=offsets, mask=mask, body=body, shape=shape, gender=(np.arange(rows) % 3 == 0).astype(np.int64),
                 tightness=tight, garment=garment, split=(np.arange(rows) >= rows - 3).astype(np.int64),
-                sample=np.arange(rows) // 2)
+                sample=np.arange(rows) // 2, topology=(garment == 1).astype(np.int64))
     path = tmp_path / "data.npz"
     np.savez(path, **data)
     return path
@@ -104,9 +117,14 @@ def test_svae_trains_a_few_epochs_and_exports_onnx_that_matches_torch(tmp_path):
     session = ort.InferenceSession(str(out / "svae_decoder.onnx"), providers=["CPUExecutionProvider"])
     z = np.array(ref["z"]["data"], np.float32).reshape(ref["z"]["shape"])
     cvar = np.array(ref["cvar"]["data"], np.float32).reshape(ref["cvar"]["shape"])
-    offsets, mask = session.run(["offsets", "mask"], {"z": z, "cvar": cvar})
+    assert ref["topology"]["data"] == [1.0]
+    offsets, mask = session.run(["offsets", "mask"], {"z": z, "cvar": cvar, "topology": np.ones((1, 1), np.float32)})
     assert offsets.shape == (1, 64, 3) and mask.shape == (1, 64)
     assert np.abs(offsets.ravel() - np.array(ref["offsets"]["data"])).max() < 1e-7
+    # The topology input picks the neighbours: the joined columns change
+    # what the decoder makes there.
+    body_offsets, _ = session.run(["offsets", "mask"], {"z": z, "cvar": cvar, "topology": np.zeros((1, 1), np.float32)})
+    assert np.abs(body_offsets - offsets).max() > 1e-6
     assert ((mask >= 0) & (mask <= 1)).all()
     assert metrics["onnx_vs_torch_max_abs"]["offsets"] < 1e-7 and metrics["onnx_vs_torch_max_abs"]["mask"] < 1e-6
     hist = metrics["last_epoch"]
@@ -170,7 +188,7 @@ def test_dvae_trains_on_the_frames_with_svae_codes_and_exports_onnx(tmp_path):
     assert [o.name for o in session.get_outputs()] == ["offsets"]
     z = np.array(ref["z"]["data"], np.float32).reshape(ref["z"]["shape"])
     cvar = np.array(ref["cvar"]["data"], np.float32).reshape(ref["cvar"]["shape"])
-    (offsets,) = session.run(["offsets"], {"z": z, "cvar": cvar})
+    (offsets,) = session.run(["offsets"], {"z": z, "cvar": cvar, "topology": np.ones((1, 1), np.float32)})
     assert np.abs(offsets.ravel() - np.array(ref["offsets"]["data"])).max() < 1e-7
     # z_s is SVAE's encoder mean of the frame's static garment: the same for
     # every frame of it, and not all garments alike.

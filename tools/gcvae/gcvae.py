@@ -14,6 +14,12 @@ convolutions gather a padded neighbour table and sum (Gather, Mul,
 ReduceSum); pooling gathers the pool table and takes the max (Gather,
 ReduceMax); unpooling gathers (copies). No sparse tensors, no scatter.
 
+- Dual topology (paper §4.2, supplementary §9.2): skirts and dresses
+  convolve over the skirt topology's neighbours (the inner legs joined;
+  `levelL_skirt_edges`), the rest over the body's. Every network takes a
+  `topology` input (B × 1: 0 body, 1 skirt) and each convolution blends
+  the two neighbour sums by it, so one exported graph serves both. Data
+  without the skirt arrays uses the body's edges for both.
 - Graph convolution: Chebyshev with K = 1, y = W0·x + W1·T1(L̂)·x, with
   L̂ = 2L/λmax − I and λmax taken as 2 (the usual bound for the normalised
   Laplacian L = I − D^-1/2 A D^-1/2), so T1(L̂)·x = −D^-1/2 A D^-1/2 x:
@@ -84,9 +90,11 @@ class Graph(nn.Module):
         for level in range(self.depth):
             n = len(data[f"level{level}_segment"])
             self.sizes.append(n)
-            idx, wts = neighbour_table(data[f"level{level}_edges"], n)
-            self.register_buffer(f"nbr{level}", torch.from_numpy(idx))
-            self.register_buffer(f"wts{level}", torch.from_numpy(wts))
+            for prefix, key in (("", f"level{level}_edges"), ("s", f"level{level}_skirt_edges")):
+                edges = data[key] if key in data else data[f"level{level}_edges"]
+                idx, wts = neighbour_table(edges, n)
+                self.register_buffer(f"{prefix}nbr{level}", torch.from_numpy(idx))
+                self.register_buffer(f"{prefix}wts{level}", torch.from_numpy(wts))
             if level + 1 < self.depth:
                 self.register_buffer(f"pool{level}", torch.from_numpy(data[f"level{level}_pool"].astype(np.int64)))
                 self.register_buffer(f"unpool{level}", torch.from_numpy(data[f"level{level}_unpool"].astype(np.int64)))
@@ -103,7 +111,9 @@ def gather_nodes(x, index):
 
 
 class ChebConv(nn.Module):
-    """K = 1: W0·x + W1·(T1(L̂)·x) + b over a padded neighbour table."""
+    """K = 1: W0·x + W1·(T1(L̂)·x) + b over a padded neighbour table; T1
+    over the body's or the skirt topology's neighbours as `topo` (B × 1 × 1)
+    says."""
 
     def __init__(self, graph, level, fin, fout):
         super().__init__()
@@ -111,9 +121,12 @@ class ChebConv(nn.Module):
         self.w0 = nn.Linear(fin, fout)
         self.w1 = nn.Linear(fin, fout, bias=False)
 
-    def forward(self, x):
+    def forward(self, x, topo):
         nbr, wts = self.graph.buf("nbr", self.level), self.graph.buf("wts", self.level)
-        t1 = (gather_nodes(x, nbr) * wts).sum(dim=2)
+        snbr, swts = self.graph.buf("snbr", self.level), self.graph.buf("swts", self.level)
+        body = (gather_nodes(x, nbr) * wts).sum(dim=2)
+        skirt = (gather_nodes(x, snbr) * swts).sum(dim=2)
+        t1 = body + topo * (skirt - body)
         return self.w0(x) + self.w1(t1)
 
 
@@ -125,8 +138,8 @@ class Block(nn.Module):
         self.conv = ChebConv(graph, level, fin, fout)
         self.skip = nn.Identity() if fin == fout else nn.Linear(fin, fout, bias=False)
 
-    def forward(self, x):
-        return torch.nn.functional.elu(self.conv(x)) + self.skip(x)
+    def forward(self, x, topo):
+        return torch.nn.functional.elu(self.conv(x, topo)) + self.skip(x)
 
 
 def pool(graph, level, x):
@@ -195,54 +208,58 @@ class SVAE(nn.Module):
     def normalise_cvar(self, cvar):
         return (cvar - self.cvar_mean) / self.cvar_std
 
-    def encode(self, offsets, body, cvar):
-        """(μ, log σ², regressed cvar^z) of garments given in metres."""
+    def encode(self, offsets, body, cvar, topology):
+        """(μ, log σ², regressed cvar^z) of garments given in metres, on
+        the topology `topology` (B × 1) says."""
+        topo = topology.reshape(-1, 1, 1)
         x = torch.cat([offsets / self.offset_scale, (body - self.body_mean) / self.body_scale], dim=2)
-        h = self.enc_in(x)
+        h = self.enc_in(x, topo)
         for level, block in enumerate(self.enc, start=1):
-            h = block(pool(self.graph, level - 1, h))
+            h = block(pool(self.graph, level - 1, h), topo)
         h = torch.nn.functional.elu(self.enc_fc(h.reshape(h.shape[0], -1)))
         return self.mu(h), self.logvar(h), self.cvar_branch(h)
 
-    def decode(self, z, cvar):
-        """(offsets in metres, mask probability) from z and raw cvar; DVAE's
-        mask is None."""
+    def decode(self, z, cvar, topology):
+        """(offsets in metres, mask probability) from z and raw cvar on the
+        topology `topology` (B × 1) says; DVAE's mask is None."""
+        topo = topology.reshape(-1, 1, 1)
         cz = self.gamma.code(self.normalise_cvar(cvar))
         h = self.dec_fc(torch.cat([z, cz], dim=1))
         h = torch.nn.functional.elu(h).reshape(z.shape[0], self.graph.sizes[-1], self.w[-1])
         for k, block in enumerate(self.dec):
             level = self.graph.depth - 2 - k
-            h = block(unpool(self.graph, level, h))
-        h = self.dec_out(h)
-        offsets = self.offsets_head(h) * self.offset_scale
+            h = block(unpool(self.graph, level, h), topo)
+        h = self.dec_out(h, topo)
+        offsets = self.offsets_head(h, topo) * self.offset_scale
         if self.mask_head is None:
             return offsets, None
-        mask = torch.sigmoid(self.mask_head(h)[..., 0])
+        mask = torch.sigmoid(self.mask_head(h, topo)[..., 0])
         return offsets, mask
 
 
 class Decoder(nn.Module):
-    """What is exported: (z, cvar) → (offsets, mask), or DVAE's
-    (z, cvar) → offsets."""
+    """What is exported: (z, cvar, topology) → (offsets, mask), or DVAE's
+    (z, cvar, topology) → offsets."""
 
     def __init__(self, svae):
         super().__init__()
         self.svae = svae
 
-    def forward(self, z, cvar):
-        offsets, mask = self.svae.decode(z, cvar)
+    def forward(self, z, cvar, topology):
+        offsets, mask = self.svae.decode(z, cvar, topology)
         return offsets if mask is None else (offsets, mask)
 
 
 class Encoder(nn.Module):
-    """What is exported: (offsets, body, cvar) → (μ, log σ², cvar^z)."""
+    """What is exported: (offsets, body, cvar, topology) → (μ, log σ²,
+    cvar^z)."""
 
     def __init__(self, svae):
         super().__init__()
         self.svae = svae
 
-    def forward(self, offsets, body, cvar):
-        return self.svae.encode(offsets, body, cvar)
+    def forward(self, offsets, body, cvar, topology):
+        return self.svae.encode(offsets, body, cvar, topology)
 
 
 def face_normals(positions, faces):

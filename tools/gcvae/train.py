@@ -43,25 +43,41 @@ ALLOWED_OPS = {"Gather", "Mul", "ReduceSum", "ReduceMax", "MatMul", "Gemm", "Add
 LAMBDA = {"normals": 1.0, "mask": 1.0, "collision": 1.0, "kl": 1e-3}
 
 
+def topologies(data):
+    """Per static row: 1 where it is on the skirt topology (none without
+    the export's `topology` array)."""
+    return np.asarray(data["topology"] if "topology" in data else np.zeros(len(data["garment"])), np.float32)
+
+
+def faces_of(data):
+    """The body graph's faces and the skirt topology's (the body's again
+    where the data has none), as torch index tensors."""
+    body = data["graph_faces"].astype(np.int64)
+    skirt = data["skirt_faces"].astype(np.int64) if "skirt_faces" in data else body
+    return torch.from_numpy(body), torch.from_numpy(skirt)
+
+
 def rows(data, which, z_static=None):
-    """(offsets, mask, body, cvar, split, garment) as arrays of the chosen
-    rows; `dynamic` rows (DVAE's) need each static row's garment code."""
+    """(offsets, mask, body, cvar, split, garment, topology) as arrays of
+    the chosen rows; `dynamic` rows (DVAE's) need each static row's garment
+    code."""
     if which == "auto":
         poses = data["frame_pose"] if "frame_pose" in data else np.zeros((0, 72))
         which = "frames" if len(poses) and np.allclose(poses, poses[:1]) else "static"
     cvar_all = np.concatenate([data["shape"], data["gender"][:, None], data["tightness"]], axis=1)
+    topo = topologies(data)
     if which == "dynamic":
         s = data["frame_static"].astype(np.int64)
         clip = data["frame_clip_pose"].reshape(len(s), -1)
         cvar = np.concatenate([cvar_all[s], clip, z_static[s]], axis=1)
         out = (data["frame_offsets"], data["frame_mask"], data["frame_body"], cvar,
-               data["split"][s], data["garment"][s])
+               data["split"][s], data["garment"][s], topo[s])
     elif which == "frames":
         s = data["frame_static"].astype(np.int64)
         out = (data["frame_offsets"], data["frame_mask"], data["frame_body"], cvar_all[s],
-               data["split"][s], data["garment"][s])
+               data["split"][s], data["garment"][s], topo[s])
     else:
-        out = (data["offsets"], data["mask"], data["body"], cvar_all, data["split"], data["garment"])
+        out = (data["offsets"], data["mask"], data["body"], cvar_all, data["split"], data["garment"], topo)
     return which, [np.asarray(a) for a in out]
 
 
@@ -77,22 +93,32 @@ def statistics(offsets, mask, body, cvar):
     }
 
 
-def losses(model, faces, off, mask, body, cvar, gen=None):
-    """The loss terms of Eqs. 2–4 on one batch (torch tensors, metres)."""
-    mu, logvar, cz_hat = model.encode(off, body, cvar)
+def normals_term(faces, pred, off, body, mask):
+    """Per row: the summed L1 difference of face normals over the faces
+    inside the mask, and how many faces that is."""
+    keep = (mask[:, faces].min(dim=2).values > 0.5).float()
+    n_pred = gcvae.face_normals(body + pred, faces)
+    n_true = gcvae.face_normals(body + off, faces)
+    return ((n_pred - n_true).abs().sum(dim=2) * keep).sum(dim=1), keep.sum(dim=1)
+
+
+def losses(model, faces, off, mask, body, cvar, topo, gen=None):
+    """The loss terms of Eqs. 2–4 on one batch (torch tensors, metres);
+    `faces` are the body's and the skirt topology's, `topo` (B × 1) says
+    which each row is on."""
+    mu, logvar, cz_hat = model.encode(off, body, cvar, topo)
     eps = torch.randn(mu.shape, generator=gen)
     z = mu + eps * torch.exp(0.5 * logvar)
-    pred, pmask = model.decode(z, cvar)
+    pred, pmask = model.decode(z, cvar, topo)
     if pmask is None:  # DVAE: its static garment's mask
         pmask = mask
     with torch.no_grad():
         cz = model.gamma.code(model.normalise_cvar(cvar))
     scale = model.offset_scale
-    keep = (mask[:, faces].min(dim=2).values > 0.5).float()
-    n_pred = gcvae.face_normals(body + pred, faces)
-    n_true = gcvae.face_normals(body + off, faces)
-    normals = ((n_pred - n_true).abs().sum(dim=2) * keep).sum() / keep.sum().clamp_min(1.0)
-    vn = gcvae.vertex_normals(body, faces)
+    t = topo[:, 0]
+    (sb, nb), (ss, ns) = (normals_term(f, pred, off, body, mask) for f in faces)
+    normals = ((1 - t) * sb + t * ss).sum() / ((1 - t) * nb + t * ns).sum().clamp_min(1.0)
+    vn = gcvae.vertex_normals(body, faces[0])
     inward = torch.relu(-(pred / scale * vn).sum(dim=2)) * mask
     return {
         "offsets": ((pred - off) / scale).abs().mean(),
@@ -104,23 +130,24 @@ def losses(model, faces, off, mask, body, cvar, gen=None):
     }
 
 
-def evaluate(model, faces, off, mask, body, cvar, garment):
+def evaluate(model, faces, off, mask, body, cvar, garment, topo):
     """Tab. 3 on the given rows: surface error (mm, over the true mask),
-    normals (rad, faces inside the true mask), mask IoU, KL; overall and
-    per garment type. z is the encoder's mean."""
+    normals (rad, faces inside the true mask, of the row's topology), mask
+    IoU, KL; overall and per garment type. z is the encoder's mean."""
     model.eval()
     per = []
     with torch.no_grad():
         for i in range(len(off)):
-            o, m, b, c = (torch.from_numpy(a[i:i + 1]).float() for a in (off, mask, body, cvar))
-            mu, logvar, _ = model.encode(o, b, c)
-            pred, pm = model.decode(mu, c)
+            o, m, b, c, t = (torch.from_numpy(a[i:i + 1]).float() for a in (off, mask, body, cvar, topo))
+            mu, logvar, _ = model.encode(o, b, c, t)
+            pred, pm = model.decode(mu, c, t)
+            f = faces[int(topo[i, 0] > 0.5)]
             sel = m[0] > 0.5
             if pm is None:  # DVAE: no mask branch
                 pm = m
             surface = ((pred - o)[0][sel].norm(dim=1).mean() * 1000).item() if sel.any() else 0.0
-            keep = m[0][faces].min(dim=1).values > 0.5
-            a1, a2 = gcvae.face_normals(b + pred, faces)[0][keep], gcvae.face_normals(b + o, faces)[0][keep]
+            keep = m[0][f].min(dim=1).values > 0.5
+            a1, a2 = gcvae.face_normals(b + pred, f)[0][keep], gcvae.face_normals(b + o, f)[0][keep]
             angle = torch.arccos((a1 * a2).sum(dim=1).clamp(-1, 1)).mean().item() if keep.any() else 0.0
             pb = pm[0] > 0.5
             iou = ((pb & sel).sum() / (pb | sel).sum().clamp_min(1)).item()
@@ -149,14 +176,16 @@ def export(model, out, cvar_example, prefix="svae"):
     n = model.graph.sizes[0]
     z = torch.from_numpy(np.random.default_rng(1).normal(size=(1, gcvae.LATENT)).astype(np.float32))
     cvar = torch.from_numpy(cvar_example[None].astype(np.float32))
+    # The reference is on the skirt topology: the path only skirts take.
+    topology = torch.ones(1, 1)
     body = model.body_mean.reshape(1, 1, 3).expand(1, n, 3).contiguous()
     offsets = torch.zeros(1, n, 3)
     paths = {}
     decoded = ["offsets"] if model.dynamic else ["offsets", "mask"]
     for name, module, args, inputs, outputs in [
-        ("decoder", gcvae.Decoder(model).eval(), (z, cvar), ["z", "cvar"], decoded),
-        ("encoder", gcvae.Encoder(model).eval(), (offsets, body, cvar), ["offsets", "body", "cvar"],
-         ["mu", "logvar", "cvar_z"]),
+        ("decoder", gcvae.Decoder(model).eval(), (z, cvar, topology), ["z", "cvar", "topology"], decoded),
+        ("encoder", gcvae.Encoder(model).eval(), (offsets, body, cvar, topology),
+         ["offsets", "body", "cvar", "topology"], ["mu", "logvar", "cvar_z"]),
     ]:
         path = out / f"{prefix}_{name}.onnx"
         prog = torch.onnx.export(module, args, dynamo=True, opset_version=18, input_names=inputs,
@@ -185,6 +214,7 @@ def export(model, out, cvar_example, prefix="svae"):
                 "torch": torch.__version__,
                 "z": {"shape": list(z.shape), "data": z.numpy().ravel().tolist()},
                 "cvar": {"shape": list(cvar.shape), "data": cvar.numpy().ravel().tolist()},
+                "topology": {"shape": list(topology.shape), "data": topology.numpy().ravel().tolist()},
                 "offsets": {"shape": list(got[0].shape), "data": got[0].ravel().tolist()},
             }
             if not model.dynamic:
@@ -223,8 +253,9 @@ def main(argv=None):
     z_static = garment_codes(data, pathlib.Path(a.svae) / "svae_encoder.onnx") if dynamic else None
     if dynamic and len(data["frame_static"]) == 0:
         sys.exit(f"{a.data}: no dynamic rows (export it with --every N ≥ 1 from a dataset with motion)")
-    which, (off, mask, body, cvar, split, garment) = rows(data, "dynamic" if dynamic else a.rows, z_static)
+    which, (off, mask, body, cvar, split, garment, topo) = rows(data, "dynamic" if dynamic else a.rows, z_static)
     off, body, cvar = off.astype(np.float32), body.astype(np.float32), cvar.astype(np.float32)
+    topo = topo.astype(np.float32).reshape(-1, 1)
     mask = mask.astype(np.float32)
     train = np.flatnonzero(split == 0)
     test = np.flatnonzero(split == 1)
@@ -232,7 +263,7 @@ def main(argv=None):
         sys.exit(f"{a.data}: no training rows")
     stats = statistics(off[train], mask[train], body[train], cvar[train])
     model = gcvae.SVAE(data, stats, base=a.base, dynamic=dynamic)
-    faces = torch.from_numpy(data["graph_faces"].astype(np.int64))
+    faces = faces_of(data)
     gen = torch.Generator().manual_seed(a.seed)
     # Γ first (L1 on the reconstructed cvar), then frozen.
     opt = torch.optim.Adam(model.gamma.parameters(), lr=1e-3)
@@ -255,7 +286,7 @@ def main(argv=None):
         total = {}
         for start in range(0, len(perm), a.batch):
             idx = perm[start:start + a.batch]
-            batch = [torch.from_numpy(x[idx]) for x in (off, mask, body, cvar)]
+            batch = [torch.from_numpy(x[idx]) for x in (off, mask, body, cvar, topo)]
             terms = losses(model, faces, *batch, gen=gen)
             loss = terms["offsets"] + terms["cvar"] + sum(LAMBDA[k] * terms[k] for k in LAMBDA)
             opt.zero_grad()
@@ -275,7 +306,7 @@ def main(argv=None):
         "graph_vertices": int(model.graph.sizes[0]), "levels": model.graph.sizes,
         "parameters": int(sum(p.numel() for p in model.parameters())),
         "train_seconds": wall, "gamma_l1": gamma_loss, "last_epoch": history[-1] if history else None,
-        "test": evaluate(model, faces, off[held], mask[held], body[held], cvar[held], garment[held]),
+        "test": evaluate(model, faces, off[held], mask[held], body[held], cvar[held], garment[held], topo[held]),
         "paper_tab3_all": {"surface_mm": 14.3, "normals_rad": 1.04, "mask_iou": 0.9518, "kl": 0.982},
     }
     if dynamic:
@@ -308,10 +339,14 @@ def garment_codes(data, encoder):
 
     session = ort.InferenceSession(str(encoder), providers=["CPUExecutionProvider"])
     cvar = np.concatenate([data["shape"], data["gender"][:, None], data["tightness"]], axis=1).astype(np.float32)
+    topo = topologies(data).reshape(-1, 1)
+    takes_topology = "topology" in {i.name for i in session.get_inputs()}
     codes = []
     for i in range(len(cvar)):
         feed = {"offsets": data["offsets"][i:i + 1].astype(np.float32),
                 "body": data["body"][i:i + 1].astype(np.float32), "cvar": cvar[i:i + 1]}
+        if takes_topology:
+            feed["topology"] = topo[i:i + 1]
         codes.append(session.run(["mu"], feed)[0][0])
     return np.array(codes, np.float32).reshape(len(cvar), gcvae.LATENT)
 

@@ -29,7 +29,9 @@ pub enum ModelCmd {
         node per segment): levelL_edges (E x 2), levelL_segment, levelL_pool (nodes of level L+1 x width: members \
         at level L, padded by repeating the first, for Gather + ReduceMax), levelL_unpool (nodes of level L: their \
         node at level L+1)\n\
-        Skirts and dresses register only above the crotch: the paper's joined-legs topology is not built.\n\n\
+        Skirts and dresses register on the skirt topology (the paper's, inner legs joined; topology (S): 1 there): \
+        skirt_faces (F' x 3), levelL_skirt_edges (its edges at each level, through the same pooling); a skirt's \
+        frames take the graph points of its rest registration.\n\n\
         Example:\n  c3d model export-data samples --out samples.npz\n  \
         python3 -c \"import numpy as np; d = np.load('samples.npz'); print(d['offsets'].shape)\""
     )]
@@ -104,6 +106,10 @@ pub enum ModelCmd {
         /// (without it, every vertex is skinned to its body vertex).
         #[arg(long, requires = "motion")]
         dynamic: Option<PathBuf>,
+        /// The topology to decode on: body, or skirt (the paper's joined inner legs) for skirts and
+        /// dresses. The networks take it as an input, as they were trained.
+        #[arg(long, default_value = "body", value_parser = ["body", "skirt"])]
+        topology: String,
         /// The garment's file name stem.
         #[arg(long, default_value = "Garment")]
         name: String,
@@ -194,6 +200,7 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             motion,
             frames,
             dynamic,
+            topology,
             name,
             count,
             out,
@@ -217,6 +224,7 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
                     shape: &shape,
                     tightness: [t0, t1],
                     code: code.take().unwrap_or(c3d::generate::Code::Seed(seed + k)),
+                    skirt: topology == "skirt",
                     motion,
                     name: &name,
                     out: &dir,

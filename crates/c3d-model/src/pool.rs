@@ -84,6 +84,27 @@ impl Hierarchy {
     }
 }
 
+impl Hierarchy {
+    /// `fine` (edges of level 0, e.g. another topology's on the same
+    /// vertices) carried up the levels through the same pooling: at each
+    /// level the distinct pairs of the members' coarse nodes.
+    pub fn carry_edges(&self, fine: &[[u32; 2]]) -> Vec<Vec<[u32; 2]>> {
+        let mut out = vec![fine.to_vec()];
+        for parent in &self.parent {
+            let set: BTreeSet<[u32; 2]> = out
+                .last()
+                .unwrap()
+                .iter()
+                .map(|&[a, b]| (parent[a as usize], parent[b as usize]))
+                .filter(|(a, b)| a != b)
+                .map(|(a, b)| [a.min(b), a.max(b)])
+                .collect();
+            out.push(set.into_iter().collect());
+        }
+        out
+    }
+}
+
 /// Edges of a triangle mesh, each once.
 pub fn mesh_edges(faces: &[[u32; 3]]) -> Vec<[u32; 2]> {
     let set: BTreeSet<[u32; 2]> =
@@ -242,6 +263,9 @@ mod tests {
             }
         }
         assert_eq!(h.levels[3].edges, [[0, 1]]);
+        // The graph's own edges carried up are each level's edges.
+        let carried = h.carry_edges(&h.levels[0].edges);
+        assert!(carried.iter().zip(&h.levels).all(|(c, l)| *c == l.edges));
         assert_eq!(h, hierarchy(&v, &f, &s, 4), "deterministic");
     }
 }
