@@ -1,5 +1,5 @@
 //! The learned garment model through `ort` on the CPU (issue 13): one
-//! garment's SVAE decoder run ((z, cvar) → offsets and mask on the 4,728
+//! garment's SVAE decoder run ((z, cvar, topology) → offsets and mask on the 4,728
 //! graph vertices), the encoder's run, and the whole `c3d model generate`
 //! path for one static garment (open the model, decode, mask, Eq. 6
 //! smoothing, write the OBJ), with the committed `assets/models`, and
@@ -31,17 +31,21 @@ fn model(c: &mut Criterion) {
     let mut enc = Model::open(&encoder, Some(&lib)).unwrap();
     let z = Tensor::new(vec![1, 128], (0..128).map(|k| ((k as f32) * 0.37).sin()).collect());
     let cvar = Tensor::new(vec![1, 13], vec![0.5, -0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -0.5, 0.2]);
+    // The body's topology (a skirt's takes the same work: both neighbour
+    // sums are taken and blended).
+    let topo = Tensor::new(vec![1, 1], vec![0.0]);
     // The encoder's inputs: a decoded garment's offsets on a body at the origin.
-    let out = dec.run(&[("z", &z), ("cvar", &cvar)]).unwrap();
+    let out = dec.run(&[("z", &z), ("cvar", &cvar), ("topology", &topo)]).unwrap();
     let offsets = out.iter().find(|(k, _)| k == "offsets").unwrap().1.clone();
     let n = offsets.shape[1];
     let body = Tensor::new(vec![1, n, 3], vec![0.0; n * 3]);
 
     let mut group = c.benchmark_group("model");
     group.sample_size(20);
-    group.bench_function("decoder", |b| b.iter(|| dec.run(&[("z", &z), ("cvar", &cvar)]).unwrap()));
+    group
+        .bench_function("decoder", |b| b.iter(|| dec.run(&[("z", &z), ("cvar", &cvar), ("topology", &topo)]).unwrap()));
     group.bench_function("encoder", |b| {
-        b.iter(|| enc.run(&[("offsets", &offsets), ("body", &body), ("cvar", &cvar)]).unwrap())
+        b.iter(|| enc.run(&[("offsets", &offsets), ("body", &body), ("cvar", &cvar), ("topology", &topo)]).unwrap())
     });
     // `generate` writes into a new folder: each run gets its own.
     let out_dir = tempfile::tempdir().unwrap();
@@ -68,7 +72,9 @@ fn model(c: &mut Criterion) {
             .chain((0..c3d::generate::DVAE_CVAR - 13).map(|k| 0.1 * ((k as f32) * 0.11).sin()))
             .collect(),
     );
-    group.bench_function("dvae_decoder", |b| b.iter(|| dyn_dec.run(&[("z", &z), ("cvar", &dyn_cvar)]).unwrap()));
+    group.bench_function("dvae_decoder", |b| {
+        b.iter(|| dyn_dec.run(&[("z", &z), ("cvar", &dyn_cvar), ("topology", &topo)]).unwrap())
+    });
     group.bench_function("generate_dynamic_walk_30_frames", |b| {
         b.iter(|| {
             let out = next();

@@ -168,16 +168,24 @@ fn asset(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models").join(name)
 }
 
+/// The topology input on the body's topology (0) or the skirt's (1).
+fn topology(skirt: bool) -> Tensor {
+    Tensor::new(vec![1, 1], vec![f32::from(u8::from(skirt))])
+}
+
 /// The committed SVAE decoder (assets/models, tools/gcvae/train.py) run
-/// through ort equals Python onnxruntime's outputs stored beside it.
+/// through ort equals Python onnxruntime's outputs stored beside it (on
+/// the skirt topology, the path only skirts and dresses take).
 #[test]
 fn trained_svae_decoder_matches_python_onnxruntime() {
     let reference: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(asset("svae_decoder.json")).unwrap()).unwrap();
     let mut model = Model::open(&asset("svae_decoder.onnx"), Some(&library())).unwrap();
-    assert_eq!(model.input_names(), ["z", "cvar"]);
+    assert_eq!(model.input_names(), ["z", "cvar", "topology"]);
     assert_eq!(model.output_names(), ["offsets", "mask"]);
-    let out = model.run(&[("z", &tensor(&reference["z"])), ("cvar", &tensor(&reference["cvar"]))]).unwrap();
+    let (z, cvar, topo) = (tensor(&reference["z"]), tensor(&reference["cvar"]), tensor(&reference["topology"]));
+    assert_eq!(topo, topology(true));
+    let out = model.run(&[("z", &z), ("cvar", &cvar), ("topology", &topo)]).unwrap();
     for (name, got) in &out {
         let want = tensor(&reference[name.as_str()]);
         assert_eq!(got.shape, want.shape, "{name}");
@@ -188,6 +196,10 @@ fn trained_svae_decoder_matches_python_onnxruntime() {
         out[0].1.shape,
         [1, c3d::model::register::BodyGraph::new(c3d::io::default_model(c3d::Gender::Female)).len(), 3]
     );
+    // The topology picks the neighbours the convolutions sum over.
+    let body = model.run(&[("z", &z), ("cvar", &cvar), ("topology", &topology(false))]).unwrap();
+    let moved = body[0].1.data.iter().zip(&out[0].1.data).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(moved > 1e-5, "the topology input changes nothing ({moved})");
 }
 
 /// The committed DVAE decoder through ort equals Python onnxruntime's
@@ -198,11 +210,11 @@ fn trained_dvae_decoder_matches_python_onnxruntime() {
     let reference: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(asset("dvae_decoder.json")).unwrap()).unwrap();
     let mut model = Model::open(&asset("dvae_decoder.onnx"), Some(&library())).unwrap();
-    assert_eq!(model.input_names(), ["z", "cvar"]);
+    assert_eq!(model.input_names(), ["z", "cvar", "topology"]);
     assert_eq!(model.output_names(), ["offsets"]);
     let cvar = tensor(&reference["cvar"]);
     assert_eq!(cvar.shape, [1, c3d::generate::DVAE_CVAR]);
-    let out = model.run(&[("z", &tensor(&reference["z"])), ("cvar", &cvar)]).unwrap();
+    let out = model.run(&[("z", &tensor(&reference["z"])), ("cvar", &cvar), ("topology", &topology(true))]).unwrap();
     let want = tensor(&reference["offsets"]);
     assert_eq!(out[0].1.shape, want.shape);
     let worst = out[0].1.data.iter().zip(&want.data).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
@@ -240,7 +252,11 @@ fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
     let graph = c3d::model::register::BodyGraph::new(body);
     let mut svae_model = Model::open(&svae, Some(&lib)).unwrap();
     let decoded = svae_model
-        .run(&[("z", &Tensor::new(vec![1, 128], z.clone())), ("cvar", &Tensor::new(vec![1, 13], cvar.clone()))])
+        .run(&[
+            ("z", &Tensor::new(vec![1, 128], z.clone())),
+            ("cvar", &Tensor::new(vec![1, 13], cvar.clone())),
+            ("topology", &topology(false)),
+        ])
         .unwrap();
     let keep: Vec<bool> = decoded[1].1.data.iter().map(|&m| m > 0.5).collect();
     let rim = c3d::model::smooth::boundary_neighbours(&graph.faces, &keep);
@@ -269,6 +285,7 @@ fn dynamic_frames_are_the_dvae_offsets_on_the_posed_body() {
             .run(&[
                 ("z", &Tensor::new(vec![1, 128], vec![0.0; 128])),
                 ("cvar", &Tensor::new(vec![1, cond.len()], cond)),
+                ("topology", &topology(false)),
             ])
             .unwrap();
         let (graph_body, normals, mut placed) = placed_on(&graph, body, &at_root, &out[0].1.data);
@@ -414,7 +431,11 @@ fn generated_garments_are_the_masked_decoder_output_and_follow_the_body() {
     let floats = |k: &str| record[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap() as f32).collect::<Vec<_>>();
     let mut model = Model::open(&asset("svae_decoder.onnx"), Some(&library())).unwrap();
     let out = model
-        .run(&[("z", &Tensor::new(vec![1, 128], floats("z"))), ("cvar", &Tensor::new(vec![1, 13], floats("cvar")))])
+        .run(&[
+            ("z", &Tensor::new(vec![1, 128], floats("z"))),
+            ("cvar", &Tensor::new(vec![1, 13], floats("cvar"))),
+            ("topology", &topology(false)),
+        ])
         .unwrap();
     let body = c3d::io::default_model(c3d::Gender::Female);
     let graph = c3d::model::register::BodyGraph::new(body);

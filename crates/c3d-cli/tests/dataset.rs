@@ -758,6 +758,19 @@ fn static_samples_hold_the_rest_pose() {
         .success()
         .stdout(predicate::str::contains("3 frames"));
     c3d().args(["export", "gltf"]).arg(&gen).arg("--out").arg(tmp.path().join("gen.glb")).assert().success();
+    // On the skirt topology (skirts and dresses), recorded as such.
+    let skirt = tmp.path().join("skirt");
+    c3d()
+        .env("ORT_DYLIB_PATH", ort_library())
+        .args(["model", "generate", "--seed", "2", "--topology", "skirt", "--model"])
+        .arg(&model)
+        .arg("--out")
+        .arg(&skirt)
+        .assert()
+        .success();
+    let record: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(skirt.join("generated.json")).unwrap()).unwrap();
+    assert_eq!(record["topology"], "skirt", "{record}");
     // Without ONNX Runtime: one line naming the variable, nothing written.
     c3d()
         .env_remove("ORT_DYLIB_PATH")

@@ -363,6 +363,34 @@ mod tests {
         assert!(e.mean < 2e-3 && e.max < 0.02, "{e:?}");
     }
 
+    /// A later frame follows the rest registration's garment points: on
+    /// the same meshes it is the registration itself; with the garment
+    /// and the body both moved by one translation, the offsets stay; with
+    /// the garment alone moved, they all change by that move.
+    #[test]
+    fn a_frame_follows_the_rest_registrations_garment_points() {
+        let (body, faces, _) = sphere(0.1, 24, 32, std::f32::consts::PI * 0.999);
+        let graph = BodyGraph::keeping(&faces, &vec![true; body.len()]);
+        let (cap, cap_faces, _) = sphere(0.12, 30, 64, 1.0);
+        let garment = TriMesh { positions: cap, faces: cap_faces, ..TriMesh::default() };
+        let reg = register(&body, &graph, &garment);
+        assert!(reg.covered() > 50);
+        let same = reg.follow(&body, &graph, &garment);
+        let worst = same.offsets.iter().zip(&reg.offsets).map(|(a, b)| a.distance(*b)).fold(0.0f32, f32::max);
+        assert!(worst < 1e-6 && same.mask == reg.mask, "{worst}");
+        let shift = Vec3::new(0.3, -0.2, 0.05);
+        let moved = TriMesh { positions: garment.positions.iter().map(|p| *p + shift).collect(), ..garment.clone() };
+        let body_moved: Vec<Vec3> = body.iter().map(|p| *p + shift).collect();
+        let both = reg.follow(&body_moved, &graph, &moved);
+        let worst = both.offsets.iter().zip(&reg.offsets).map(|(a, b)| a.distance(*b)).fold(0.0f32, f32::max);
+        assert!(worst < 1e-5, "{worst}");
+        let alone = reg.follow(&body, &graph, &moved);
+        for (g, m) in reg.mask.iter().enumerate() {
+            let d = alone.offsets[g] - reg.offsets[g];
+            assert!(if *m { d.distance(shift) < 1e-5 } else { d == Vec3::ZERO }, "{g}: {d:?}");
+        }
+    }
+
     #[test]
     fn the_graph_drops_head_hands_and_feet() {
         let faces = [[0, 1, 2], [1, 3, 2], [2, 3, 4]];
