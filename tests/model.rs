@@ -603,3 +603,69 @@ fn the_skirt_topology_joins_the_legs_into_one_tube() {
         }
     }
 }
+
+/// A skirt through the committed SVAE on the skirt topology: c3d's skirt
+/// template, registered on it, encoded and decoded again (`generate
+/// --topology skirt` with the encoder's mean as the garment code), comes
+/// back as one panel across the front of the legs: the template's point in
+/// front of the gap between the thighs lies on the generated skirt. On the
+/// body's topology the same code leaves that panel out.
+#[test]
+fn a_skirt_decoded_on_the_skirt_topology_spans_the_legs() {
+    use c3d::garment::Kind;
+    use c3d::model::register::{register, BodyGraph};
+    use c3d::{glam::Vec3, measure::Inside, motion::rest_pose, Gender};
+    let tmp = tempfile::tempdir().unwrap();
+    let lib = library();
+    let model = c3d::io::smpl::default_model(Gender::Female);
+    let rest = model.pose(&[], &rest_pose(), Vec3::ZERO).unwrap();
+    let body: Vec<Vec3> = rest.vertices.iter().map(|p| *p - rest.joints[0]).collect();
+    let skirt_graph = BodyGraph::skirt(model).unwrap();
+    let t = c3d::outfit::templates(model, &[Kind::Skirt]).unwrap().remove(0);
+    let garment =
+        c3d::TriMesh { positions: t.mesh.positions.iter().map(|p| *p - rest.joints[0]).collect(), ..t.mesh.clone() };
+    let reg = register(&body, &skirt_graph, &garment);
+    let mut enc = Model::open(&asset("svae_encoder.onnx"), Some(&lib)).unwrap();
+    let n = skirt_graph.len();
+    let flat = |v: &[Vec3]| v.iter().flat_map(|p| p.to_array()).collect::<Vec<f32>>();
+    let coded = enc
+        .run(&[
+            ("offsets", &Tensor::new(vec![1, n, 3], flat(&reg.offsets))),
+            ("body", &Tensor::new(vec![1, n, 3], flat(&skirt_graph.positions(&body)))),
+            ("cvar", &Tensor::new(vec![1, 13], vec![0.0; 13])),
+            ("topology", &topology(true)),
+        ])
+        .unwrap();
+    let mu = coded[0].1.data.clone();
+    // In front of the gap: the template's closest point to the midline
+    // point halfway down the thighs, pushed forward.
+    let (hip, knee) = (0.5 * (rest.joints[1] + rest.joints[2]), 0.5 * (rest.joints[4] + rest.joints[5]));
+    let gap = hip.lerp(knee, 0.5) - rest.joints[0] - 0.1 * Vec3::Y;
+    let on_template = Inside::new(&garment.positions, &garment.faces).closest(gap).unwrap().0;
+    let distance = |skirt: bool| {
+        let out = tmp.path().join(if skirt { "skirt" } else { "body" });
+        let req = c3d::generate::Request {
+            model: &asset("svae_decoder.onnx"),
+            dynamic: None,
+            library: Some(&lib),
+            gender: Gender::Female,
+            shape: &[],
+            tightness: [0.0, 0.0],
+            code: c3d::generate::Code::Given(mu.clone()),
+            skirt,
+            motion: None,
+            name: "Skirt",
+            out: &out,
+        };
+        c3d::generate::generate(&req).unwrap();
+        let obj = c3d::io::read_obj(out.join("Skirt.obj")).unwrap();
+        Inside::new(&obj.positions, &obj.faces).distance(on_template)
+    };
+    let (on_skirt, on_body) = (distance(true), distance(false));
+    eprintln!(
+        "the template's front panel point is {:.1} mm from the skirt-topology decode, {:.1} mm from the body's",
+        on_skirt * 1e3,
+        on_body * 1e3
+    );
+    assert!(on_skirt < 0.015 && on_body > 2.0 * on_skirt, "{on_skirt} {on_body}");
+}

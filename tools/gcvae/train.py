@@ -15,11 +15,13 @@ the paper trained SVAE on), `static` the rest OBJs on the body of β + γ;
 `auto` takes the frames when every frame's pose is the same (a static
 dataset), else the static rows.
 
-Writes OUT/svae_decoder.onnx ((z, cvar) → (offsets, mask)),
-OUT/svae_encoder.onnx ((offsets, body, cvar) → (mu, logvar, cvar_z)),
+Writes OUT/svae_decoder.onnx ((z, cvar, topology) → (offsets, mask)),
+OUT/svae_encoder.onnx ((offsets, body, cvar, topology) → (mu, logvar,
+cvar_z)); topology (B × 1) is 1 for a skirt or dress on the skirt
+topology, 0 on the body's;
 OUT/svae_decoder.json (a z and cvar with onnxruntime's outputs, for the
 Rust parity test), OUT/metrics.json (Tab. 3's measures on the test split)
-and OUT/model_card.md; DVAE's are OUT/dvae_* ((z, cvar) → offsets),
+and OUT/model_card.md; DVAE's are OUT/dvae_* ((z, cvar, topology) → offsets),
 OUT/dvae_metrics.json (Tab. 4's measures) and OUT/dvae_model_card.md.
 PyTorch runs on the CPU unless a GPU is present.
 """
@@ -388,7 +390,7 @@ def dvae_card(m):
         f" from `{m['svae']}`'s encoder; {m['graph_vertices']} graph vertices; {m['parameters']:,} parameters.",
         f"- **Training:** {m['epochs']} epochs, batch {m['batch']}, seed {m['seed']}, Adam 1e-3,"
         f" λKL {m['lambda']['kl']:g}; {m['train_seconds']:.0f} s wall on {torch.get_num_threads()} CPU threads.",
-        f"- **Export:** ONNX opset 18, (z, cvar) → offsets; onnxruntime matches PyTorch within"
+        f"- **Export:** ONNX opset 18, (z, cvar, topology) → offsets; onnxruntime matches PyTorch within"
         f" {m['onnx_vs_torch_max_abs']['offsets']:.1e} m.",
         "",
         f"Tab. 4's measures on the {m['evaluated_on']} rows (z_d = the encoder's mean; offsets over the frame's mask):",
@@ -420,7 +422,8 @@ def card(m, data):
         + f"); {m['train_rows']} training rows ({', '.join(f'{k} {v}' for k, v in m['train_rows_by_garment'].items())}),"
         f" {m['test_rows']} held out (the dataset's own split, by sequence).",
         f"- **Graph:** {m['graph_vertices']} vertices, levels {' → '.join(map(str, m['levels']))};"
-        f" {m['parameters']:,} parameters; finest features {m['base_features']}.",
+        f" {m['parameters']:,} parameters; finest features {m['base_features']}. Skirts and dresses are"
+        " registered and convolved on the skirt topology (inner legs joined; the `topology` input, 1).",
         f"- **Training:** {m['epochs']} epochs, batch {m['batch']}, seed {m['seed']}, Adam 1e-3,"
         f" λKL {m.get('lambda', LAMBDA)['kl']:g};"
         f" {m['train_seconds']:.0f} s wall on {torch.get_num_threads()} CPU threads.",
