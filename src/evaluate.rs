@@ -11,7 +11,11 @@
 //! - normals: mean angle (rad) between decoded and true face normals over
 //!   the faces inside the true mask;
 //! - mask IoU, the decoded mask thresholded at 0.5;
-//! - KL divergence of q(z | x) from N(0, I), averaged over z's dimensions.
+//! - KL divergence of q(z | x) from N(0, I), averaged over z's dimensions;
+//! - SVAE also: garment, the mean distance (mm) from the true garment's own
+//!   vertices (its OBJ, or PC16 frame) to the decoded surface (the decoded
+//!   mask's faces), which counts what the registration misses too: on the
+//!   body's topology a skirt's panel between the legs is not there.
 //!
 //! Skirts and dresses are coded, decoded and measured on the skirt
 //! topology, as they are registered and trained.
@@ -47,6 +51,22 @@ pub struct Evaluation {
     /// DVAE only: per garment type (and "all") the surface error (mm) of
     /// the body alone (zero offsets), the baseline a dynamic model must beat.
     pub body_alone_mm: BTreeMap<String, f64>,
+    /// SVAE only: per garment type (and "all") the mean distance (mm) of
+    /// the true garment's vertices to the decoded surface.
+    pub garment_mm: BTreeMap<String, f64>,
+}
+
+/// The mean distance (mm) of `garment`'s vertices to the surface of
+/// `body` + `offsets` over the `faces` whose corners `mask` keeps (> 0.5);
+/// NaN when it keeps none.
+fn garment_error(garment: &[Vec3], body: &[Vec3], offsets: &[Vec3], mask: &[f32], faces: &[[u32; 3]]) -> f64 {
+    let kept: Vec<[u32; 3]> = faces.iter().filter(|f| f.iter().all(|&v| mask[v as usize] > 0.5)).copied().collect();
+    if kept.is_empty() || garment.is_empty() {
+        return f64::NAN;
+    }
+    let surface: Vec<Vec3> = body.iter().zip(offsets).map(|(b, o)| *b + *o).collect();
+    let near = c3d_core::measure::Inside::new(&surface, &kept);
+    garment.iter().map(|&p| f64::from(near.distance(p))).sum::<f64>() * 1e3 / garment.len() as f64
 }
 
 fn mean(rows: &[Measures]) -> Measures {
@@ -243,7 +263,7 @@ pub fn evaluate_dynamic(
     let (alone_by, alone_all) = tabulate(&alone);
     let mut body_alone_mm: BTreeMap<String, f64> = alone_by.into_iter().map(|(k, v)| (k, v.1.surface_mm)).collect();
     body_alone_mm.insert("all".into(), alone_all.1.surface_mm);
-    Ok(Evaluation { rows: "dynamic", split: split_name, by_garment, all, body_alone_mm })
+    Ok(Evaluation { rows: "dynamic", split: split_name, by_garment, all, body_alone_mm, garment_mm: BTreeMap::new() })
 }
 
 /// Evaluates the decoder `decoder` and encoder `encoder` on `dataset`.
@@ -270,6 +290,7 @@ pub fn evaluate(
     let (chosen, split_name) = if test.is_empty() { ((0..row_of.len()).collect(), "train") } else { (test, "test") };
     let v3 = |d: &[f32]| d.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect::<Vec<_>>();
     let mut per: Vec<(usize, Measures)> = Vec::new();
+    let mut on_garment: Scored = Vec::new();
     for r in chosen {
         let s = row_of[r];
         let cvar = Tensor::new(vec![1, crate::generate::CVAR], static_cvar(&reg, s));
@@ -290,13 +311,29 @@ pub fn evaluate(
         let t_mask: Vec<bool> = mask[r * n..(r + 1) * n].iter().map(|&m| m != 0).collect();
         let m = measure(faces, &v3(b), (&v3(off), &t_mask), (&v3(&p_off), &p_mask), &mu, &logvar);
         per.push((garment[s] as usize, m));
+        // The true garment: the row's PC16 frame, or its rest OBJ.
+        let (path, name) = (&reg.paths[reg.sample[s] as usize], GARMENT_TYPES[garment[s] as usize]);
+        let obj = c3d_io::read_obj(path.join(format!("{name}.obj")))?;
+        let mut truth = obj.positions;
+        if still {
+            let cache = c3d_io::PointCache::read(path.join(format!("{name}.pc16")))?;
+            truth = cache.frames().nth(reg.frame_index[r] as usize).map(<[Vec3]>::to_vec).unwrap_or_default();
+        }
+        let e = garment_error(&truth, &v3(b), &v3(&p_off), &p_mask, faces);
+        if e.is_finite() {
+            on_garment.push((garment[s] as usize, Measures { surface_mm: e, ..Measures::default() }));
+        }
     }
     let (by_garment, all) = tabulate(&per);
+    let (garment_by, garment_all) = tabulate(&on_garment);
+    let mut garment_mm: BTreeMap<String, f64> = garment_by.into_iter().map(|(k, v)| (k, v.1.surface_mm)).collect();
+    garment_mm.insert("all".into(), garment_all.1.surface_mm);
     Ok(Evaluation {
         rows: if still { "frames" } else { "static" },
         split: split_name,
         by_garment,
         all,
         body_alone_mm: BTreeMap::new(),
+        garment_mm,
     })
 }

@@ -100,6 +100,8 @@ pub struct Registered {
     pub frame_error_mm: Vec<f32>,
     /// The body models read, by gender code.
     pub models: BTreeMap<u8, BodyModel>,
+    /// Each sample's folder, by the `sample` index.
+    pub paths: Vec<std::path::PathBuf>,
     pub exported: Exported,
 }
 
@@ -234,6 +236,7 @@ pub fn register_dataset(dir: &Path, every: usize) -> Result<Registered, DatasetE
         frame_index,
         frame_error_mm,
         models,
+        paths: samples.iter().map(|(_, _, p)| p.clone()).collect(),
         exported,
     })
 }

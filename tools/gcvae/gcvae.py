@@ -17,9 +17,11 @@ ReduceMax); unpooling gathers (copies). No sparse tensors, no scatter.
 - Dual topology (paper §4.2, supplementary §9.2): skirts and dresses
   convolve over the skirt topology's neighbours (the inner legs joined;
   `levelL_skirt_edges`), the rest over the body's. Every network takes a
-  `topology` input (B × 1: 0 body, 1 skirt) and each convolution blends
-  the two neighbour sums by it, so one exported graph serves both. Data
-  without the skirt arrays uses the body's edges for both.
+  `topology` input (B × 1: 0 body, 1 skirt); each convolution sums over
+  the body's neighbours and adds, times that input, the skirt topology's
+  correction on the rows where its neighbours differ (`skirt_rows`), so
+  one exported graph serves both. Data without the skirt arrays has the
+  body's topology only.
 - Graph convolution: Chebyshev with K = 1, y = W0·x + W1·T1(L̂)·x, with
   L̂ = 2L/λmax − I and λmax taken as 2 (the usual bound for the normalised
   Laplacian L = I − D^-1/2 A D^-1/2), so T1(L̂)·x = −D^-1/2 A D^-1/2 x:
@@ -79,6 +81,31 @@ def neighbour_table(edges, n):
     return idx, wts
 
 
+def skirt_rows(idx, wts, sidx, swts):
+    """Where the skirt topology's neighbour table differs from the body's
+    (a few hundred rows of the graph's 4,728, around the seam and the
+    bridge): (rows R, their skirt neighbours R x K' and weights R x K' x 1,
+    and for every node 0, or 1 + its place in R), or Nones if no row
+    differs. A convolution on the skirt topology is the body's plus a
+    correction on those rows alone, gathered back into place: half the
+    work of summing both tables in full, with no scatter."""
+    def row(i, t, w):
+        return sorted((int(j), float(x)) for j, x in zip(t[i], w[i, :, 0]) if x != 0.0)
+
+    rows = [i for i in range(len(idx)) if row(i, idx, wts) != row(i, sidx, swts)]
+    if not rows:
+        return None, None, None, None
+    k = max(1, max(len(row(i, sidx, swts)) for i in rows))
+    r_idx = np.tile(np.array(rows, np.int64)[:, None], (1, k))
+    r_wts = np.zeros((len(rows), k, 1), np.float32)
+    for r, i in enumerate(rows):
+        for s, (j, x) in enumerate(row(i, sidx, swts)):
+            r_idx[r, s], r_wts[r, s, 0] = j, x
+    where = np.zeros(len(idx), np.int64)
+    where[rows] = np.arange(1, len(rows) + 1)
+    return np.array(rows, np.int64), r_idx, r_wts, where
+
+
 class Graph(nn.Module):
     """The hierarchy's tables, as buffers (they go into the ONNX graph as
     constants)."""
@@ -87,14 +114,21 @@ class Graph(nn.Module):
         super().__init__()
         self.depth = levels(data)
         self.sizes = []
+        self.skirt = []  # per level: whether the skirt topology differs there
         for level in range(self.depth):
             n = len(data[f"level{level}_segment"])
             self.sizes.append(n)
-            for prefix, key in (("", f"level{level}_edges"), ("s", f"level{level}_skirt_edges")):
-                edges = data[key] if key in data else data[f"level{level}_edges"]
-                idx, wts = neighbour_table(edges, n)
-                self.register_buffer(f"{prefix}nbr{level}", torch.from_numpy(idx))
-                self.register_buffer(f"{prefix}wts{level}", torch.from_numpy(wts))
+            idx, wts = neighbour_table(data[f"level{level}_edges"], n)
+            self.register_buffer(f"nbr{level}", torch.from_numpy(idx))
+            self.register_buffer(f"wts{level}", torch.from_numpy(wts))
+            key = f"level{level}_skirt_edges"
+            rows, sidx, swts, where = skirt_rows(idx, wts, *neighbour_table(data[key], n)) if key in data else [None] * 4
+            self.skirt.append(rows is not None)
+            if rows is not None:
+                self.register_buffer(f"drows{level}", torch.from_numpy(rows))
+                self.register_buffer(f"dnbr{level}", torch.from_numpy(sidx))
+                self.register_buffer(f"dwts{level}", torch.from_numpy(swts))
+                self.register_buffer(f"dmap{level}", torch.from_numpy(where))
             if level + 1 < self.depth:
                 self.register_buffer(f"pool{level}", torch.from_numpy(data[f"level{level}_pool"].astype(np.int64)))
                 self.register_buffer(f"unpool{level}", torch.from_numpy(data[f"level{level}_unpool"].astype(np.int64)))
@@ -123,10 +157,15 @@ class ChebConv(nn.Module):
 
     def forward(self, x, topo):
         nbr, wts = self.graph.buf("nbr", self.level), self.graph.buf("wts", self.level)
-        snbr, swts = self.graph.buf("snbr", self.level), self.graph.buf("swts", self.level)
-        body = (gather_nodes(x, nbr) * wts).sum(dim=2)
-        skirt = (gather_nodes(x, snbr) * swts).sum(dim=2)
-        t1 = body + topo * (skirt - body)
+        t1 = (gather_nodes(x, nbr) * wts).sum(dim=2)
+        if self.graph.skirt[self.level]:
+            g = self.graph
+            rows, dnbr, dwts, dmap = (g.buf(k, self.level) for k in ("drows", "dnbr", "dwts", "dmap"))
+            delta = (gather_nodes(x, dnbr) * dwts).sum(dim=2) - torch.index_select(t1, 1, rows)
+            # Row 0 of the padded corrections is the zero the unchanged
+            # rows gather.
+            padded = torch.cat([delta[:, :1] * 0.0, delta], dim=1)
+            t1 = t1 + topo * gather_nodes(padded, dmap)
         return self.w0(x) + self.w1(t1)
 
 

@@ -169,13 +169,14 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             )?;
             writeln!(
                 w,
-                "{:<28} {:>5} {:>11} {:>12} {:>9} {:>7}",
-                "", "rows", "surface mm", "normals rad", "mask IoU", "KL"
+                "{:<28} {:>5} {:>11} {:>12} {:>9} {:>7} {:>11}",
+                "", "rows", "surface mm", "normals rad", "mask IoU", "KL", "garment mm"
             )?;
             let line = |w: &mut dyn Write, name: &str, n: usize, m: &c3d::evaluate::Measures| {
+                let g = e.garment_mm.get(name).copied().unwrap_or(f64::NAN);
                 writeln!(
                     w,
-                    "{name:<28} {n:>5} {:>11.1} {:>12.2} {:>9.4} {:>7.3}",
+                    "{name:<28} {n:>5} {:>11.1} {:>12.2} {:>9.4} {:>7.3} {g:>11.1}",
                     m.surface_mm, m.normals_rad, m.mask_iou, m.kl
                 )
             };
@@ -185,8 +186,13 @@ pub fn run(cmd: ModelCmd, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             }
             writeln!(
                 w,
-                "{:<28} {:>5} {:>11.1} {:>12.2} {:>9.4} {:>7.3}",
-                "paper, all (Tab. 3)", "", 14.3, 1.04, 0.9518, 0.982
+                "{:<28} {:>5} {:>11.1} {:>12.2} {:>9.4} {:>7.3} {:>11}",
+                "paper, all (Tab. 3)", "", 14.3, 1.04, 0.9518, 0.982, "–"
+            )?;
+            writeln!(
+                w,
+                "surface: decoded against registered offsets, over the true mask's graph vertices; garment: the \
+                 true garment's vertices to the decoded surface"
             )?;
             Ok(Outcome::Success)
         }

@@ -744,7 +744,7 @@ fn static_samples_hold_the_rest_pose() {
     let (text, all) = model_eval(&[], &model, &out);
     let v: Vec<f64> = all.split_whitespace().skip(1).map(|x| x.parse().unwrap()).collect();
     assert!(
-        v.len() == 5 && v[0] >= 1.0 && v[1..].iter().all(|x| x.is_finite()) && (0.0..=1.0).contains(&v[3]),
+        v.len() == 6 && v[0] >= 1.0 && v[1..].iter().all(|x| x.is_finite()) && (0.0..=1.0).contains(&v[3]),
         "{text}"
     );
     let gen = tmp.path().join("gen");
