@@ -494,13 +494,15 @@ fn exports_training_data(dataset: &Path, tmp: &Path) {
     let mask = npz.i64("mask").unwrap().data;
     let kinds = npz.i64("garment").unwrap().data;
     let errors = npz.f32("registration_error_mm").unwrap().data;
+    let topology = npz.i64("topology").unwrap().data;
     for (row, (&kind, &e)) in kinds.iter().zip(&errors).enumerate() {
         let covered = mask[row * n..(row + 1) * n].iter().filter(|&&m| m == 1).count();
         assert!(covered > 300, "row {row}: {covered} graph vertices covered");
-        // Skirts and dresses bridge the legs, which the graph cannot (yet).
-        if kind != 3 && kind != 5 {
-            assert!(e < 5.0, "row {row} (garment {kind}): registration error {e} mm");
-        }
+        // Skirts and dresses register on the skirt topology (the legs
+        // bridged), where their panel between the legs is further out.
+        let skirt = kind == 3 || kind == 5;
+        assert_eq!(topology[row], i64::from(skirt), "row {row} (garment {kind})");
+        assert!(e < if skirt { 10.0 } else { 5.0 }, "row {row} (garment {kind}): registration error {e} mm");
     }
     // Tab. 4 for the committed DVAE on these frames, through the CLI: its
     // "all" row is the library's evaluation, beside the body alone.
