@@ -314,10 +314,7 @@ impl SkirtLegs {
             let f = if clash { [f[0], f[2], f[1]] } else { f };
             if (0..3).any(|k| have.contains(&(f[k], f[(k + 1) % 3]))) {
                 return Err(format!(
-                    "a bridge face cannot be wound consistently: {f:?} {:?} {:?} (seam {} vertices, crotch at {top}; front rim {} with the apex at {ia}) {:?}",
-                    f.map(|v| positions[v as usize]), f.map(|v| (seam.iter().position(|&x| x == v), front.iter().position(|&x| x == v))),
-                    seam.len(),
-                    front.len(), (0..3).map(|k| (have.contains(&(f[k], f[(k + 1) % 3])), have.contains(&(f[(k + 1) % 3], f[k])))).collect::<Vec<_>>()
+                    "a bridge face (vertices {f:?}) cannot be wound consistently with the faces it borders"
                 ));
             }
             have.extend((0..3).map(|k| (f[k], f[(k + 1) % 3])));
