@@ -133,27 +133,6 @@ fn static_cvar(reg: &crate::dataset::Registered, s: usize) -> Vec<f32> {
     c
 }
 
-/// The networks' topology input ([`crate::generate::TOPOLOGY_INPUT`]: 1
-/// on the skirt topology), for a model that takes one.
-pub(crate) fn topology(model: &Model, skirt: bool) -> Option<Tensor> {
-    let name = crate::generate::TOPOLOGY_INPUT;
-    model.input_names().iter().any(|n| n == name).then(|| Tensor::new(vec![1, 1], vec![f32::from(u8::from(skirt))]))
-}
-
-/// Runs `model` on `inputs` and, where it takes one, the topology input.
-pub(crate) fn run_on(
-    model: &mut Model,
-    inputs: &[(&str, &Tensor)],
-    skirt: bool,
-) -> Result<Vec<(String, Tensor)>, GenerateError> {
-    let t = topology(model, skirt);
-    let mut all = inputs.to_vec();
-    if let Some(t) = &t {
-        all.push((crate::generate::TOPOLOGY_INPUT, t));
-    }
-    Ok(model.run(&all)?)
-}
-
 /// (μ, log σ²) of one row's offsets and body (n × 3 each) through the
 /// encoder `enc` (opened from `path`), on the skirt topology if `skirt`.
 fn encode(
@@ -164,7 +143,7 @@ fn encode(
     skirt: bool,
 ) -> Result<(Vec<f32>, Vec<f32>), GenerateError> {
     let n = off.len() / 3;
-    let coded = run_on(
+    let coded = crate::generate::run_on(
         enc,
         &[
             ("offsets", &Tensor::new(vec![1, n, 3], off.to_vec())),
@@ -241,7 +220,11 @@ pub fn evaluate_dynamic(
         let off = &reg.frames.offsets[r * n * 3..(r + 1) * n * 3];
         let b = &reg.frames.body[r * n * 3..(r + 1) * n * 3];
         let (mu, logvar) = encode(&mut enc, encoder, (off, b), &cvar, skirt)?;
-        let decoded = run_on(&mut dec, &[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)], skirt)?;
+        let decoded = crate::generate::run_on(
+            &mut dec,
+            &[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)],
+            skirt,
+        )?;
         let p_off = output(&decoded, "offsets", decoder)?;
         if p_off.len() != n * 3 {
             return Err(GenerateError::Input(format!(
@@ -299,7 +282,11 @@ pub fn evaluate(
         let skirt = reg.topology[s] == 1;
         let faces = if skirt { &reg.skirt.faces } else { &reg.graph.faces };
         let (mu, logvar) = encode(&mut enc, encoder, (off, b), &cvar, skirt)?;
-        let decoded = run_on(&mut dec, &[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)], skirt)?;
+        let decoded = crate::generate::run_on(
+            &mut dec,
+            &[("z", &Tensor::new(vec![1, LATENT], mu.clone())), ("cvar", &cvar)],
+            skirt,
+        )?;
         let (p_off, p_mask) = (output(&decoded, "offsets", decoder)?, output(&decoded, "mask", decoder)?);
         if p_off.len() != n * 3 || p_mask.len() != n {
             return Err(GenerateError::Input(format!(

@@ -120,6 +120,21 @@ fn dress(
 /// The networks' input that picks the topology ([1, 1]: 0 body, 1 skirt).
 pub const TOPOLOGY_INPUT: &str = "topology";
 
+/// Runs `model` on `inputs` and, where the model takes one, the topology
+/// input ([1, 1]: 1 on the skirt topology).
+pub(crate) fn run_on(
+    model: &mut Model,
+    inputs: &[(&str, &Tensor)],
+    skirt: bool,
+) -> Result<Vec<(String, Tensor)>, GenerateError> {
+    let topology = Tensor::new(vec![1, 1], vec![f32::from(u8::from(skirt))]);
+    let mut all = inputs.to_vec();
+    if model.input_names().iter().any(|n| n == TOPOLOGY_INPUT) {
+        all.push((TOPOLOGY_INPUT, &topology));
+    }
+    Ok(model.run(&all)?)
+}
+
 pub const LATENT: usize = 128;
 /// SVAE's condition: β (10), gender, γ (2).
 pub const CVAR: usize = 13;
@@ -286,7 +301,7 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
     cvar.extend(req.tightness);
     let graph = if req.skirt { BodyGraph::skirt(model).map_err(GenerateError::Input)? } else { BodyGraph::new(model) };
     let t0 = std::time::Instant::now();
-    let out = crate::evaluate::run_on(
+    let out = run_on(
         decoder,
         &[("z", &Tensor::new(vec![1, LATENT], z.clone())), ("cvar", &Tensor::new(vec![1, CVAR], cvar.clone()))],
         req.skirt,
@@ -351,7 +366,7 @@ fn generate_with(decoder: &mut Model, dynamic: Option<&mut Model>, req: &Request
             }
             cond.extend(&z);
             let t0 = std::time::Instant::now();
-            let out = crate::evaluate::run_on(
+            let out = run_on(
                 dvae,
                 &[
                     ("z", &Tensor::new(vec![1, LATENT], vec![0.0; LATENT])),

@@ -66,6 +66,16 @@ pub struct SkirtLegs {
     neighbours: Vec<Vec<u32>>,
 }
 
+/// Each of `n` vertices' neighbours over `faces`, ascending.
+fn neighbours_of(n: usize, faces: &[[u32; 3]]) -> Vec<Vec<u32>> {
+    let mut out = vec![Vec::new(); n];
+    for [a, b] in crate::pool::mesh_edges(faces) {
+        out[a as usize].push(b);
+        out[b as usize].push(a);
+    }
+    out
+}
+
 /// Directed edge → the face that has it.
 fn directed(faces: &[[u32; 3]], alive: &[bool]) -> HashMap<(u32, u32), usize> {
     let mut map = HashMap::new();
@@ -202,18 +212,7 @@ impl SkirtLegs {
         let n = positions.len();
         let kept: Vec<[u32; 3]> = faces.iter().filter(|f| f.iter().all(|&v| keep[v as usize])).copied().collect();
         let normals = c3d_core::body::vertex_normals(positions, &kept);
-        let mut adjacent = vec![Vec::new(); n];
-        for f in &kept {
-            for k in 0..3 {
-                let (a, b) = (f[k], f[(k + 1) % 3]);
-                adjacent[a as usize].push(b);
-                adjacent[b as usize].push(a);
-            }
-        }
-        for a in &mut adjacent {
-            a.sort_unstable();
-            a.dedup();
-        }
+        let adjacent = neighbours_of(n, &kept);
         let boundary: HashSet<u32> = crate::register::boundary_edges(&kept).keys().flat_map(|&(a, b)| [a, b]).collect();
         // The crotch: the lowest pelvis vertex within 1 cm of the midline.
         let crotch = (0..n as u32)
@@ -338,25 +337,9 @@ impl SkirtLegs {
             })
             .map(|v| v as u32)
             .collect();
-        let mut nbr: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for f in &out {
-            if f.iter().all(|&v| keep[v as usize]) {
-                for k in 0..3 {
-                    let (a, b) = (f[k], f[(k + 1) % 3]);
-                    nbr[a as usize].push(b);
-                    nbr[b as usize].push(a);
-                }
-            }
-        }
-        let neighbours = smoothed
-            .iter()
-            .map(|&v| {
-                let mut x = std::mem::take(&mut nbr[v as usize]);
-                x.sort_unstable();
-                x.dedup();
-                x
-            })
-            .collect();
+        let graph: Vec<[u32; 3]> = out.iter().filter(|f| f.iter().all(|&v| keep[v as usize])).copied().collect();
+        let mut nbr = neighbours_of(n, &graph);
+        let neighbours = smoothed.iter().map(|&v| std::mem::take(&mut nbr[v as usize])).collect();
         Ok(SkirtLegs { faces: out, bridge, seam, smoothed, neighbours })
     }
 
