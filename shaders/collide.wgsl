@@ -165,19 +165,40 @@ fn inside_at_start(i: u32) -> bool {
 // How many triangles `walk` may step over.
 const WALK_STEPS: u32 = 8u;
 
+// How many triangles of a corner's fan `walk` looks at, each way round.
+const FAN_MOST: u32 = 12u;
+
 struct Walked {
     hit: Closest,
     tri: u32,
 }
 
-// From body triangle t, whose closest point to x is h, step to the
-// triangle across the edge that point lies on (at a corner, the nearer of
-// the two across its edges) while that one's closest point is nearer:
-// the body's locally nearest point, which the frame's candidates miss when
-// the vertex has slid off them within the frame. Its pseudo-normal is the
-// one that tells inside from outside; a far candidate's edge or corner
-// misjudges it (a dress hem read 3 mm inside a body edge 2.8 cm away and
-// was pulled back to it every substep, its edges at 5 × rest).
+// Which corner of f is body vertex v (3: none).
+fn corner_of(f: vec4<u32>, v: u32) -> u32 {
+    if f.x == v {
+        return 0u;
+    }
+    if f.y == v {
+        return 1u;
+    }
+    if f.z == v {
+        return 2u;
+    }
+    return 3u;
+}
+
+// From body triangle t, whose closest point to x is h, step to the nearest
+// triangle across the edge that point lies on, or round the whole fan of
+// the corner it is, while that one's closest point is nearer: the body's
+// locally nearest point, which the frame's candidates miss when the vertex
+// has slid off them within the frame. Its pseudo-normal is the one that
+// tells inside from outside; a far candidate's edge or corner misjudges it
+// (a dress hem read 3 mm inside a body edge 2.8 cm away and was pulled
+// back to it every substep, its edges at 5 × rest). At a corner, the two
+// triangles across its edges share it, so they are seldom nearer; the
+// rest of its fan can be (a dress's chest read 1 mm inside a corner 5.8 mm
+// away, 2.8 mm from a triangle two round the fan, and was pulled 3.6 mm
+// in: 117 % strain for a frame).
 fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
     var t = t0;
     var h = h0;
@@ -186,28 +207,57 @@ fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
         if h.feature == FACE {
             break;
         }
-        // The edges to look across: the feature's edge, or a corner's two.
-        var across = vec2<u32>(h.feature - EDGE, 3u);
-        if h.feature < EDGE {
-            across = vec2<u32>(h.feature, (h.feature + 2u) % 3u);
-        }
-        let adj = body_adjacent[t];
         var moved = false;
         var next = t;
         var next_h = h;
-        for (var j = 0u; j < 2u; j++) {
-            let k = across[j];
-            if k >= 3u || adj[k] >= p.body_tris {
-                continue;
+        if h.feature >= EDGE {
+            let u = body_adjacent[t][h.feature - EDGE];
+            if u < p.body_tris {
+                let hu = closest_on_body(x, u);
+                let d2 = dot(x - hu.point, x - hu.point);
+                if d2 < best {
+                    best = d2;
+                    next = u;
+                    next_h = hu;
+                    moved = true;
+                }
             }
-            let u = adj[k];
-            let hu = closest_on_body(x, u);
-            let d2 = dot(x - hu.point, x - hu.point);
-            if d2 < best {
-                best = d2;
-                next = u;
-                next_h = hu;
-                moved = true;
+        } else {
+            // Round the corner's fan one way from t, and the other way if
+            // that one met the body's boundary first.
+            let v = tris[t][h.feature];
+            for (var way = 0u; way < 2u; way++) {
+                var u = t;
+                var c = h.feature;
+                var closed = false;
+                for (var n = 0u; n < FAN_MOST; n++) {
+                    var k = c;
+                    if way == 1u {
+                        k = (c + 2u) % 3u;
+                    }
+                    let w = body_adjacent[u][k];
+                    if w >= p.body_tris || w == t {
+                        closed = w == t;
+                        break;
+                    }
+                    let cw = corner_of(tris[w], v);
+                    if cw == 3u {
+                        break;
+                    }
+                    let hw = closest_on_body(x, w);
+                    let d2 = dot(x - hw.point, x - hw.point);
+                    if d2 < best {
+                        best = d2;
+                        next = w;
+                        next_h = hw;
+                        moved = true;
+                    }
+                    u = w;
+                    c = cw;
+                }
+                if closed {
+                    break;
+                }
             }
         }
         if !moved {

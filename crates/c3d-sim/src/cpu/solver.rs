@@ -225,9 +225,17 @@ fn inside_at_start(
 /// `WALK_STEPS` in collide.wgsl.
 const WALK_STEPS: u32 = 8;
 
+/// `FAN_MOST` in collide.wgsl.
+const FAN_MOST: u32 = 12;
+
+/// `corner_of` in collide.wgsl: which corner of `f` is body vertex `v` (3: none).
+fn corner_of(f: [u32; 4], v: u32) -> u32 {
+    (0..3).find(|&k| f[k as usize] == v).unwrap_or(3)
+}
+
 /// `walk` in collide.wgsl: from triangle `t` (closest point `h` to `x`),
-/// across the edges that point lies on while the next triangle's closest
-/// point is nearer.
+/// to the nearest triangle across the edge that point lies on, or round
+/// the fan of the corner it is, while that one's closest point is nearer.
 fn walk(
     p: &StepParams,
     x: Vec3,
@@ -242,17 +250,41 @@ fn walk(
         if h.1 == FACE {
             break;
         }
-        let across = if h.1 < EDGE { [h.1, (h.1 + 2) % 3] } else { [h.1 - EDGE, 3] };
         let mut next = None;
-        for k in across {
-            let Some(&u) = adjacent[t as usize].get(k as usize).filter(|&&u| u < p.body_tris) else {
-                continue;
-            };
+        let mut consider = |u: u32| {
             let hu = closest_feature(x, corners(tris[u as usize]));
             let d2 = (x - hu.0).dot(x - hu.0);
             if d2 < best {
                 best = d2;
                 next = Some((u, hu));
+            }
+        };
+        if h.1 >= EDGE {
+            let u = adjacent[t as usize][(h.1 - EDGE) as usize];
+            if u < p.body_tris {
+                consider(u);
+            }
+        } else {
+            let v = tris[t as usize][h.1 as usize];
+            for way in 0..2 {
+                let (mut u, mut c, mut closed) = (t, h.1, false);
+                for _ in 0..FAN_MOST {
+                    let k = if way == 0 { c } else { (c + 2) % 3 };
+                    let w = adjacent[u as usize][k as usize];
+                    if w >= p.body_tris || w == t {
+                        closed = w == t;
+                        break;
+                    }
+                    let cw = corner_of(tris[w as usize], v);
+                    if cw == 3 {
+                        break;
+                    }
+                    consider(w);
+                    (u, c) = (w, cw);
+                }
+                if closed {
+                    break;
+                }
             }
         }
         let Some(n) = next else { break };
@@ -475,8 +507,13 @@ mod tests {
     /// cube, with the body candidates `candidates`; no friction.
     fn contact(x0: Vec3, x: Vec3, candidates: [u32; 4]) -> Vec3 {
         let (v, faces) = cube();
-        let adjacent = edge_neighbours(&faces);
-        let (vn, en) = pseudo_normals(&v, &faces, &adjacent);
+        contact_on(&v, &faces, x0, x, candidates)
+    }
+
+    /// `contact` beside the static body (`v`, `faces`).
+    fn contact_on(v: &[Vec3], faces: &[[u32; 3]], x0: Vec3, x: Vec3, candidates: [u32; 4]) -> Vec3 {
+        let adjacent = edge_neighbours(faces);
+        let (vn, en) = pseudo_normals(v, faces, &adjacent);
         let vertex: Vec<Vec4> = vn.iter().flat_map(|n| [n.extend(0.0); 2]).collect();
         let edge: Vec<Vec4> =
             en.iter().flat_map(|e| [e[0], e[1], e[2], e[0], e[1], e[2]].map(|n| n.extend(0.0))).collect();
@@ -555,5 +592,41 @@ mod tests {
         assert!(near.abs_diff_eq(Vec3::new(0.102, 0.0, 0.02), 1e-6), "{near}");
         let inside = contact(Vec3::new(0.09, 0.0, 0.02), Vec3::new(0.09, 0.0, 0.02), side);
         assert!(inside.abs_diff_eq(Vec3::new(0.094, 0.0, 0.02), 1e-6), "{inside}");
+    }
+
+    /// A fan of 8 triangles round a body vertex V at the origin, 1 cm
+    /// across, flat on one side and sloping down steeply on the other
+    /// (triangle k spans 45°·k to 45°·(k + 1); ring vertices 3 to 6 lie 2 cm
+    /// low). A cloth vertex 3 mm out from triangle 4, on the slope, has only
+    /// triangle 0 across the fan as its candidate. That triangle's closest
+    /// point is V, and so is each of its two neighbours': stepping across
+    /// V's two edges finds nothing nearer. V's pseudo-normal, mostly the
+    /// flat side's, reads the vertex 5.1 mm inside, and so it was pulled
+    /// 4 mm (the push's bound) toward V; I checked that this test fails so
+    /// with the fan cut to those two neighbours (`FAN_MOST` = 1). Looking
+    /// round V's whole fan finds triangle 4 3 mm away, outside beyond the
+    /// margin: the vertex stays where it is.
+    #[test]
+    fn a_vertex_off_its_candidates_is_judged_round_the_corners_fan() {
+        let r = 0.01;
+        let mut v = vec![Vec3::ZERO];
+        for k in 0..8 {
+            let phi = std::f32::consts::FRAC_PI_4 * k as f32;
+            let low = if (3..=6).contains(&k) { -2.0 * r } else { 0.0 };
+            v.push(Vec3::new(r * phi.cos(), r * phi.sin(), low));
+        }
+        let faces: Vec<[u32; 3]> = (0..8).map(|k| [0, 1 + k, 1 + (k + 1) % 8]).collect();
+        let tri = |t: usize| faces[t].map(|i| v[i as usize]);
+        let [a, b, c] = tri(4);
+        let x = 0.4 * (b + c) + 0.003 * (b - a).cross(c - a).normalize();
+        // The candidate and its two neighbours all have V as their closest point.
+        for t in [7, 0, 1] {
+            let (q, feature) = closest_feature(x, tri(t));
+            assert!(q.length() < 1e-9 && feature < EDGE, "triangle {t}: {q} ({feature})");
+        }
+        let (vn, _) = pseudo_normals(&v, &faces, &edge_neighbours(&faces));
+        assert!(x.dot(vn[0]) < -0.004, "V reads it {} mm deep", -1e3 * x.dot(vn[0]));
+        let y = contact_on(&v, &faces, x, x, [0, u32::MAX, u32::MAX, u32::MAX]);
+        assert!(y.distance(x) < 1e-7, "moved {} mm to {y}", 1e3 * y.distance(x));
     }
 }
