@@ -173,6 +173,12 @@ struct Walked {
     tri: u32,
 }
 
+struct Nearest {
+    d2: f32,
+    tri: u32,
+    hit: Closest,
+}
+
 // Which corner of f is body vertex v (3: none).
 fn corner_of(f: vec4<u32>, v: u32) -> u32 {
     if f.x == v {
@@ -199,6 +205,17 @@ fn corner_of(f: vec4<u32>, v: u32) -> u32 {
 // rest of its fan can be (a dress's chest read 1 mm inside a corner 5.8 mm
 // away, 2.8 mm from a triangle two round the fan, and was pulled 3.6 mm
 // in: 117 % strain for a frame).
+// The walk's nearest so far (`tri` and `hit` at squared distance `d2`),
+// with triangle u's closest point to x if that is nearer.
+fn keep_nearer(n: Nearest, x: vec3<f32>, u: u32) -> Nearest {
+    let h = closest_on_body(x, u);
+    let d2 = dot(x - h.point, x - h.point);
+    if d2 < n.d2 {
+        return Nearest(d2, u, h);
+    }
+    return n;
+}
+
 fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
     var t = t0;
     var h = h0;
@@ -207,20 +224,11 @@ fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
         if h.feature == FACE {
             break;
         }
-        var moved = false;
-        var next = t;
-        var next_h = h;
+        var n = Nearest(best, t, h);
         if h.feature >= EDGE {
             let u = body_adjacent[t][h.feature - EDGE];
             if u < p.body_tris {
-                let hu = closest_on_body(x, u);
-                let d2 = dot(x - hu.point, x - hu.point);
-                if d2 < best {
-                    best = d2;
-                    next = u;
-                    next_h = hu;
-                    moved = true;
-                }
+                n = keep_nearer(n, x, u);
             }
         } else {
             // Round the corner's fan one way from t, and the other way if
@@ -230,12 +238,12 @@ fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
                 var u = t;
                 var c = h.feature;
                 var closed = false;
-                for (var n = 0u; n < FAN_MOST; n++) {
-                    var k = c;
+                for (var k = 0u; k < FAN_MOST; k++) {
+                    var e = c;
                     if way == 1u {
-                        k = (c + 2u) % 3u;
+                        e = (c + 2u) % 3u;
                     }
-                    let w = body_adjacent[u][k];
+                    let w = body_adjacent[u][e];
                     if w >= p.body_tris || w == t {
                         closed = w == t;
                         break;
@@ -244,14 +252,7 @@ fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
                     if cw == 3u {
                         break;
                     }
-                    let hw = closest_on_body(x, w);
-                    let d2 = dot(x - hw.point, x - hw.point);
-                    if d2 < best {
-                        best = d2;
-                        next = w;
-                        next_h = hw;
-                        moved = true;
-                    }
+                    n = keep_nearer(n, x, w);
                     u = w;
                     c = cw;
                 }
@@ -260,11 +261,12 @@ fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
                 }
             }
         }
-        if !moved {
+        if n.tri == t {
             break;
         }
-        t = next;
-        h = next_h;
+        best = n.d2;
+        t = n.tri;
+        h = n.hit;
     }
     return Walked(h, t);
 }
@@ -404,13 +406,22 @@ fn nearest_face(x: vec3<f32>, cand: vec4<u32>) -> FaceHit {
     return hit;
 }
 
+// How far from its nearest inner face, in layer gaps, an outer vertex is
+// judged by it (1 cm at the default gap). An inner garment is an open
+// sheet: farther off, being "behind" its nearest face says nothing. A
+// running top's chest vertex read 11 cm behind a skirt's waistband face
+// 22 cm below it, whose normal points down, and a walking T-shirt's hem
+// 6 cm behind a trousers' crotch face; each was pulled 4 mm a substep
+// toward it, and its 1–3 mm edges reached 118 % and 412 % strain.
+const LAYER_REACH: f32 = 5.0;
+
 // Garment layering: a vertex of an outer garment is kept `layer_gap` in
 // front of the garment just inside it, whose normals point away from the
 // body. Only the outer vertex moves: one-sided, so the result is a
 // per-vertex gather.
 fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     let hit = nearest_face(x, layer_candidates[i]);
-    if hit.dist2 >= 1e30 {
+    if hit.dist2 >= LAYER_REACH * LAYER_REACH * p.layer_gap * p.layer_gap {
         return x;
     }
     let depth = dot(x - hit.point, hit.normal);
@@ -432,8 +443,8 @@ fn layer_contact(i: u32, x: vec3<f32>) -> vec3<f32> {
     // offset from the edge along the normal, and was snapped down onto it.
     let cos2 = depth * depth / max(hit.dist2, 1e-20);
     y = x + (y - x) * clamp((cos2 - 0.25) * 4.0, 0.0, 1.0) * beside_open_edge(hit.past);
-    // A vertex found far through the inner garment (tangled cloth) comes
-    // back over several substeps: at most two gaps per substep, so the
+    // A vertex found through the inner garment (tangled cloth, up to
+    // LAYER_REACH gaps) comes back over several substeps: at most two gaps per substep, so the
     // correction cannot turn into a burst of speed.
     let step = y - x;
     let len = length(step);

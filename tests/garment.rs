@@ -623,7 +623,7 @@ fn sampled_rest_garments_are_outside_their_body() {
 /// on 2 cores. `tools/quality/five_motions.sh OUT` runs the same 20 through
 /// the CLI, each a sample to look at and replay.
 #[test]
-#[ignore = "fails today (stop 35, on the self-collision-solved body): 1 of 30, the jump dress at 117 % max strain for one frame; deepest 1.0 mm; walk, run, turn and dance pass (at stop 34: 5 of 30, 107-111 % and 5.1-5.4 mm; at 2fdfa8c on the posed body: 8 of 30); 25 min"]
+#[ignore = "passes since stop 37 (0 of 30; worst max strain 95 %, deepest 1.6 mm; stop 35: 1 of 30, stop 34: 5, on the posed body at 2fdfa8c: 8), but takes 25 min on 2 cores; tools/quality/five_motions.sh runs the same 20 through the CLI"]
 fn every_garment_type_on_five_motions_at_the_defaults() {
     use c3d::garment::outfit::{sample, Whole};
     use c3d::garment::Kind;

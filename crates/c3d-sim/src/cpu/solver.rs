@@ -251,7 +251,7 @@ fn walk(
             break;
         }
         let mut next = None;
-        let mut consider = |u: u32| {
+        let mut keep_nearer = |u: u32| {
             let hu = closest_feature(x, corners(tris[u as usize]));
             let d2 = (x - hu.0).dot(x - hu.0);
             if d2 < best {
@@ -262,7 +262,7 @@ fn walk(
         if h.1 >= EDGE {
             let u = adjacent[t as usize][(h.1 - EDGE) as usize];
             if u < p.body_tris {
-                consider(u);
+                keep_nearer(u);
             }
         } else {
             let v = tris[t as usize][h.1 as usize];
@@ -279,7 +279,7 @@ fn walk(
                     if cw == 3 {
                         break;
                     }
-                    consider(w);
+                    keep_nearer(w);
                     (u, c) = (w, cw);
                 }
                 if closed {
@@ -415,10 +415,13 @@ fn self_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand
     x + normal * (gap - depth).min(2.0 * p.layer_gap)
 }
 
+/// `LAYER_REACH` in collide.wgsl.
+const LAYER_REACH: f32 = 5.0;
+
 /// `layer_contact` in collide.wgsl.
 fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
     let hit = nearest_face(x, work, faces, cand);
-    if hit.dist2 >= 1e30 {
+    if hit.dist2 >= LAYER_REACH * LAYER_REACH * p.layer_gap * p.layer_gap {
         return x;
     }
     let depth = (x - hit.point).dot(hit.normal);
@@ -503,6 +506,31 @@ mod tests {
         (v, faces)
     }
 
+    /// The step of these tests: one substep of 1/900 s, no friction, a 2 mm
+    /// margin and a 5 mm layer gap, beside a static body.
+    fn params(body_tris: u32, body_vertices: u32) -> StepParams {
+        StepParams {
+            gravity: [0.0; 3],
+            dt: 1.0 / 900.0,
+            drag: 0.0,
+            damping: 0.0,
+            margin: 0.002,
+            friction: 0.0,
+            alpha: 1.0,
+            count: 1,
+            body_tris,
+            substeps: 1,
+            flags: 0,
+            body_vertices,
+            layer_gap: 0.005,
+            cloth_faces: 0,
+            max_stretch: 0.0,
+            pad0: 0,
+            pad1: 0,
+            pad2: 0,
+        }
+    }
+
     /// `collide` on one cloth vertex moving from `x0` to `x` beside the static
     /// cube, with the body candidates `candidates`; no friction.
     fn contact(x0: Vec3, x: Vec3, candidates: [u32; 4]) -> Vec3 {
@@ -519,26 +547,7 @@ mod tests {
             en.iter().flat_map(|e| [e[0], e[1], e[2], e[0], e[1], e[2]].map(|n| n.extend(0.0))).collect();
         let body: Vec<Vec4> = v.iter().map(|p| p.extend(0.0)).collect();
         let tris: Vec<[u32; 4]> = faces.iter().map(|f| [f[0], f[1], f[2], 0]).collect();
-        let p = StepParams {
-            gravity: [0.0; 3],
-            dt: 1.0 / 900.0,
-            drag: 0.0,
-            damping: 0.0,
-            margin: 0.002,
-            friction: 0.0,
-            alpha: 1.0,
-            count: 1,
-            body_tris: tris.len() as u32,
-            substeps: 1,
-            flags: 0,
-            body_vertices: v.len() as u32,
-            layer_gap: 0.005,
-            cloth_faces: 0,
-            max_stretch: 0.0,
-            pad0: 0,
-            pad1: 0,
-            pad2: 0,
-        };
+        let p = params(tris.len() as u32, v.len() as u32);
         let none = [u32::MAX; 4];
         let mut pos = [Vec4::ZERO];
         let stretch = StretchEdges { offsets: &[0, 0], edges: &[] };
@@ -628,5 +637,25 @@ mod tests {
         assert!(x.dot(vn[0]) < -0.004, "V reads it {} mm deep", -1e3 * x.dot(vn[0]));
         let y = contact_on(&v, &faces, x, x, [0, u32::MAX, u32::MAX, u32::MAX]);
         assert!(y.distance(x) < 1e-7, "moved {} mm to {y}", 1e3 * y.distance(x));
+    }
+
+    /// Layering against one inner face (z = 0, normal +z; the gap is 5 mm
+    /// here, so the reach is 2.5 cm): a vertex 1 mm in front goes out to the
+    /// gap; one 5 mm behind comes back to it; one 2 cm behind comes back two
+    /// gaps (10 mm) this substep; one 3 cm behind, past the reach, is left
+    /// alone, since being behind an open sheet that far off says nothing (a
+    /// running top's chest vertex, 22 cm from a skirt's waistband face whose
+    /// normal points down, was pulled 4 mm a substep toward it).
+    #[test]
+    fn layering_judges_only_inner_faces_within_its_reach() {
+        let p = params(0, 0);
+        let work = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        let work = work.map(|v| v.extend(1.0));
+        let none = u32::MAX;
+        let layer = |z: f32| layer_contact(&p, Vec3::new(0.0, 0.0, z), &work, &[[0, 1, 2, 0]], &[0, none, none, none]);
+        for (from, to) in [(0.001, 0.005), (-0.005, 0.005), (-0.02, -0.01), (-0.03, -0.03)] {
+            let y = layer(from);
+            assert!(y.abs_diff_eq(Vec3::new(0.0, 0.0, to), 1e-6), "{from} m: {y}");
+        }
     }
 }
