@@ -193,6 +193,17 @@ fn corner_of(f: vec4<u32>, v: u32) -> u32 {
     return 3u;
 }
 
+// The walk's nearest so far (`tri` and `hit` at squared distance `d2`),
+// with triangle u's closest point to x if that is nearer.
+fn keep_nearer(n: Nearest, x: vec3<f32>, u: u32) -> Nearest {
+    let h = closest_on_body(x, u);
+    let d2 = dot(x - h.point, x - h.point);
+    if d2 < n.d2 {
+        return Nearest(d2, u, h);
+    }
+    return n;
+}
+
 // From body triangle t, whose closest point to x is h, step to the nearest
 // triangle across the edge that point lies on, or round the whole fan of
 // the corner it is, while that one's closest point is nearer: the body's
@@ -205,26 +216,14 @@ fn corner_of(f: vec4<u32>, v: u32) -> u32 {
 // rest of its fan can be (a dress's chest read 1 mm inside a corner 5.8 mm
 // away, 2.8 mm from a triangle two round the fan, and was pulled 3.6 mm
 // in: 117 % strain for a frame).
-// The walk's nearest so far (`tri` and `hit` at squared distance `d2`),
-// with triangle u's closest point to x if that is nearer.
-fn keep_nearer(n: Nearest, x: vec3<f32>, u: u32) -> Nearest {
-    let h = closest_on_body(x, u);
-    let d2 = dot(x - h.point, x - h.point);
-    if d2 < n.d2 {
-        return Nearest(d2, u, h);
-    }
-    return n;
-}
-
 fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
-    var t = t0;
-    var h = h0;
-    var best = dot(x - h.point, x - h.point);
+    var n = Nearest(dot(x - h0.point, x - h0.point), t0, h0);
     for (var step = 0u; step < WALK_STEPS; step++) {
+        let t = n.tri;
+        let h = n.hit;
         if h.feature == FACE {
             break;
         }
-        var n = Nearest(best, t, h);
         if h.feature >= EDGE {
             let u = body_adjacent[t][h.feature - EDGE];
             if u < p.body_tris {
@@ -264,11 +263,8 @@ fn walk(x: vec3<f32>, t0: u32, h0: Closest) -> Walked {
         if n.tri == t {
             break;
         }
-        best = n.d2;
-        t = n.tri;
-        h = n.hit;
     }
-    return Walked(h, t);
+    return Walked(n.hit, n.tri);
 }
 
 // Body contact of cloth vertex i at x: the pushed-out position (or x).
