@@ -38,9 +38,6 @@ pub struct CgState {
     /// Per hinge: h²·κ·∇θ·d, the factor `product` applies to each of its
     /// gradients (the shader's product multiplies it out per reference).
     pub hinge_scaled: Vec<f32>,
-    /// Per vertex, this pass's term of a dot product (before its
-    /// workgroup sum); reused so that no pass allocates.
-    pub terms: Vec<f32>,
 }
 
 impl CgState {
@@ -58,7 +55,6 @@ impl CgState {
             hinge_grads: vec![Vec4::ZERO; 4 * hinges],
             hinge_dots: vec![0.0; hinges],
             hinge_scaled: vec![0.0; hinges],
-            terms: vec![0.0; n],
         }
     }
 }
@@ -87,13 +83,21 @@ fn total(cg: &CgParams, partials: &[f32], base: usize) -> f32 {
     tree(lanes)
 }
 
-/// Per-workgroup sums of `values` into `out`.
-fn workgroup_sums(values: &[f32], out: &mut [f32]) {
-    for (g, chunk) in values.chunks(WG).enumerate() {
+/// A pass over the vertices by workgroup, as the shader runs it: `group`
+/// gets workgroup g's first vertex and a lane array to fill with each
+/// vertex's term of a dot product (lanes past the last vertex stay 0), and
+/// its sum in lane order goes to `sums[g]`. The sum is taken inside the
+/// parallel pass, so no serial pass over the vertices follows it.
+fn by_workgroup<T: Send>(
+    chunks: impl IndexedParallelIterator<Item = T>,
+    sums: &mut [f32],
+    group: impl Fn(usize, T, &mut [f32; WG]) + Sync + Send,
+) {
+    chunks.zip(sums.par_iter_mut()).enumerate().for_each(|(g, (c, sum))| {
         let mut lanes = [0.0f32; WG];
-        lanes[..chunk.len()].copy_from_slice(chunk);
-        out[g] = tree(lanes);
-    }
+        group(g * WG, c, &mut lanes);
+        *sum = tree(lanes);
+    });
 }
 
 /// Spring entry `e` as `init` cached it: `spring`'s values.
@@ -204,13 +208,12 @@ pub fn init(
     });
     let coef = &s.coef;
     let (grads, dots) = (&s.hinge_grads, &s.hinge_dots);
-    let rows = (&mut s.res[..n], &mut s.pre[..n], s.dinv[..3 * n].par_chunks_mut(3), &mut s.terms[..n]);
-    rows.into_par_iter().enumerate().for_each(|(i, (res, pre, dinv, rz))| {
+    let row = |i: usize, res: &mut Vec4, pre: &mut Vec4, dinv: &mut [Vec4]| -> f32 {
         let x = prev[i];
         if x.w <= 0.0 {
-            (*res, *pre, *rz) = (Vec4::ZERO, Vec4::ZERO, 0.0);
+            (*res, *pre) = (Vec4::ZERO, Vec4::ZERO);
             dinv.fill(Vec4::ZERO);
-            return;
+            return 0.0;
         }
         let (h, h2, m) = (p.dt, p.dt * p.dt, 1.0 / x.w);
         let mut b = m * h * v3(vel[i]);
@@ -237,12 +240,18 @@ pub fn init(
         let r = b - adx;
         let inv = block_inverse(a, m);
         let z = Vec3A::new(inv[0].dot(r), inv[1].dot(r), inv[2].dot(r));
-        (*res, *pre, *rz) = (r.extend(0.0), z.extend(0.0), r.dot(z));
+        (*res, *pre) = (r.extend(0.0), z.extend(0.0));
         for k in 0..3 {
             dinv[k] = inv[k].extend(0.0);
         }
+        r.dot(z)
+    };
+    let chunks = (s.res[..n].par_chunks_mut(WG), s.pre[..n].par_chunks_mut(WG), s.dinv[..3 * n].par_chunks_mut(3 * WG));
+    by_workgroup(chunks.into_par_iter(), &mut s.partials[..n.div_ceil(WG)], |first, (res, pre, dinv), lanes| {
+        for l in 0..res.len() {
+            lanes[l] = row(first + l, &mut res[l], &mut pre[l], &mut dinv[3 * l..3 * l + 3]);
+        }
     });
-    workgroup_sums(&s.terms[..n], &mut s.partials[..n.div_ceil(WG)]);
 }
 
 /// `product`; it also sets `dir` (from `pre` and `dir_old`). The caller
@@ -293,12 +302,12 @@ pub fn product(
     let (k, g, n) = (cg.iter as usize, cg.groups as usize, p.count as usize);
     let h2 = p.dt * p.dt;
     let (dir, coef, grads, scaled) = (&s.dir, &s.coef, &s.hinge_grads, &s.hinge_scaled);
-    (&mut s.prod[..n], &mut s.terms[..n]).into_par_iter().enumerate().for_each(|(i, (out, term))| {
+    let row = |i: usize, out: &mut Vec4| -> f32 {
         let d = v3(dir[i]);
         let x = prev[i];
         if x.w <= 0.0 {
-            (*out, *term) = (Vec4::ZERO, 0.0);
-            return;
+            *out = Vec4::ZERO;
+            return 0.0;
         }
         let mut q = d / x.w;
         for e in offsets[i] as usize..offsets[i + 1] as usize {
@@ -309,10 +318,15 @@ pub fn product(
             let r = r as usize;
             q += scaled[r >> 2] * v3(grads[r]);
         }
-        (*out, *term) = (q.extend(0.0), d.dot(q));
-    });
+        *out = q.extend(0.0);
+        d.dot(q)
+    };
     let at = (2 * k + 1) * g;
-    workgroup_sums(&s.terms[..n], &mut s.partials[at..at + g]);
+    by_workgroup(s.prod[..n].par_chunks_mut(WG), &mut s.partials[at..at + g], |first, out, lanes| {
+        for l in 0..out.len() {
+            lanes[l] = row(first + l, &mut out[l]);
+        }
+    });
 }
 
 pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState) {
@@ -322,18 +336,19 @@ pub fn update(p: &StepParams, cg: &CgParams, work: &mut [Vec4], s: &mut CgState)
     let rz0 = total(cg, &s.partials, 0);
     let alpha = if dq > 0.0 && rz > cg.tolerance * cg.tolerance * rz0 { rz / dq } else { 0.0 };
     let (dir, prod, dinv) = (&s.dir, &s.prod, &s.dinv);
-    (&mut work[..n], &mut s.res[..n], &mut s.pre[..n], &mut s.terms[..n]).into_par_iter().enumerate().for_each(
-        |(i, (x, res, pre, rz))| {
-            *x = (x.xyz() + alpha * dir[i].xyz()).extend(x.w);
-            let r = res.xyz() - alpha * prod[i].xyz();
-            let z = precondition(dinv, i, r);
-            *res = r.extend(0.0);
-            *pre = z.extend(0.0);
-            *rz = r.dot(z);
-        },
-    );
     let at = 2 * (k + 1) * g;
-    workgroup_sums(&s.terms[..n], &mut s.partials[at..at + g]);
+    let chunks = (work[..n].par_chunks_mut(WG), s.res[..n].par_chunks_mut(WG), s.pre[..n].par_chunks_mut(WG));
+    by_workgroup(chunks.into_par_iter(), &mut s.partials[at..at + g], |first, (x, res, pre), lanes| {
+        for l in 0..x.len() {
+            let i = first + l;
+            x[l] = (x[l].xyz() + alpha * dir[i].xyz()).extend(x[l].w);
+            let r = res[l].xyz() - alpha * prod[i].xyz();
+            let z = precondition(dinv, i, r);
+            res[l] = r.extend(0.0);
+            pre[l] = z.extend(0.0);
+            lanes[l] = r.dot(z);
+        }
+    });
 }
 
 #[cfg(test)]
