@@ -1387,10 +1387,11 @@ impl<'g> Solver<'g> {
                     best = (d, (x - q).dot(n), cpu::solver::past_open_edge(x, f, n, self.faces4[t as usize][3]));
                 }
             }
-            // Behind the nearest inner triangle, within 1 cm, and under it
-            // rather than beside its edge or past its open edge (the
-            // layering contact's rule).
-            if best.0 < 0.01 * 0.01 && best.1 < 0.0 && best.1 * best.1 >= 0.25 * best.0 && best.2 <= 0.0 {
+            // Behind the nearest inner triangle, within the layering's reach
+            // (1 cm at the default gap), and under it rather than beside its
+            // edge or past its open edge (the layering contact's rule).
+            let reach = cpu::solver::LAYER_REACH * self.config.layer_gap;
+            if best.0 < reach * reach && best.1 < 0.0 && best.1 * best.1 >= 0.25 * best.0 && best.2 <= 0.0 {
                 q.inside_inner += 1;
             }
         }

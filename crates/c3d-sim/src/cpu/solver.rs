@@ -415,8 +415,9 @@ fn self_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand
     x + normal * (gap - depth).min(2.0 * p.layer_gap)
 }
 
-/// `LAYER_REACH` in collide.wgsl.
-const LAYER_REACH: f32 = 5.0;
+/// `LAYER_REACH` in collide.wgsl: layering judges inner faces within
+/// this many gaps (quality's `inside_inner` too).
+pub const LAYER_REACH: f32 = 5.0;
 
 /// `layer_contact` in collide.wgsl.
 fn layer_contact(p: &StepParams, x: Vec3, work: &[Vec4], faces: &[[u32; 4]], cand: &[u32; 4]) -> Vec3 {
