@@ -155,9 +155,10 @@ pub fn build(
         };
         *t = c3d_garment::remesh::collapse_shorter_than(t, 1.1 * c3d_garment::template::SLIVER * mean);
     }
-    if params.whole.is_none() {
+    if params.whole.is_none() && made.len() > 1 {
         // The upper garment is the outer one (see below): it starts outside
-        // the lower one's waist, as the solver's layering needs.
+        // the lower one's waist, as the solver's layering needs. (An
+        // outfit.json edited down to one garment has nothing to clear.)
         let (upper, lower) = made.split_at_mut(1);
         c3d_garment::layer::clear_of(&mut upper[0].mesh, &lower[0].mesh);
     }

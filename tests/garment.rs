@@ -305,6 +305,26 @@ fn resizing_follows_the_body() {
     assert!(worst > 0.0, "a resized garment vertex is {worst} m inside the body");
 }
 
+/// An outfit of one garment (an outfit.json edited down to its trousers)
+/// builds that garment, attached at the waist, where it panicked on the
+/// layering of an upper garment over a lower one.
+#[test]
+fn an_outfit_of_one_garment_builds_it() {
+    use c3d::garment::outfit::sample;
+    let m = default_model(Gender::Male);
+    let mut params = sample(0, true, None);
+    params.whole = None;
+    params.garments.retain(|g| matches!(g.kind, Kind::Trousers | Kind::Skirt));
+    params.garments.truncate(1);
+    assert_eq!(params.garments.len(), 1, "seed 0 draws a lower garment");
+    let shape = c3d::garment::garment_betas(&[], params.tightness, m.size_betas_grow());
+    let body = m.pose(&shape, &rest_pose(), Vec3::ZERO).unwrap();
+    let built = c3d::outfit::build(m, &shape, &params, &body.vertices).unwrap();
+    assert_eq!(built.len(), 1);
+    assert!(is_oriented_manifold(&built[0].mesh.faces));
+    assert!(!built[0].spec.attach.is_empty(), "its waist is attached to the body");
+}
+
 /// A sewn dress is manifold and holds both parts, joined by sewing springs
 /// along the whole waist, its seam closed in the rest shape.
 #[test]
