@@ -21,8 +21,8 @@
 @group(0) @binding(4) var<storage, read_write> work: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> body_from: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> body_to: array<vec4<f32>>;
-// xyz = offset in the attachment's frame (see `attached`), w = 3 x body
-// triangle + corner, or -1 if not attached.
+// xy = barycentric (u, v) on body triangle w's plane, z = height above it
+// (see `attached`), or w = -1 if not attached.
 @group(0) @binding(7) var<storage, read> attach: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> body_now: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read> tris: array<vec4<u32>>;

@@ -842,6 +842,66 @@ fn self_contact_keeps_a_garment_from_passing_through_itself() {
 /// attached vertex ends where the turn carries it, on both executors. (A
 /// world-fixed offset would leave it 1.4 cm off, pushed into the body on
 /// one side.)
+/// An attachment holds its vertex where the vertex starts, on the body
+/// triangle beneath it, whatever offset the spec gives (one measured on
+/// another body) and however the body moves elsewhere: the offset was
+/// applied as given, and in the frame of one triangle at the body vertex,
+/// so a waistband vertex jumped 19 mm on the first frame where the body
+/// stage had moved that vertex, and swung with a neighbour the body stage
+/// let go (an edge held at 2.7 × its rest for a whole sample).
+#[test]
+fn an_attachment_holds_its_vertex_on_the_skin_beneath_it() {
+    // A flat body: 2 cm triangles in the x–z plane, facing ±y.
+    let body = grid(0.1, 0.1, 0.02, 0.05);
+    let faces = [7usize, 12, 21];
+    let centroid = |f: usize| body.faces[f].iter().map(|&v| body.positions[v as usize]).sum::<Vec3>() / 3.0;
+    let mesh = TriMesh {
+        positions: faces.iter().map(|&f| centroid(f) + Vec3::Y * 0.005).collect(),
+        faces: vec![[0, 1, 2]],
+        ..Default::default()
+    };
+    let mut spec = ClothSpec::default();
+    for (v, p) in mesh.positions.iter().enumerate() {
+        let (b, q) = body
+            .positions
+            .iter()
+            .enumerate()
+            .min_by(|x, y| x.1.distance_squared(*p).total_cmp(&y.1.distance_squared(*p)))
+            .unwrap();
+        // 1 cm off: measured on some other body.
+        spec.attach.push((v as u32, b as u32, *p - *q + Vec3::X * 0.01));
+    }
+    // Every body vertex but the corners of the triangles beneath the cloth
+    // bulges 2 cm; then the whole body moves 3 cm.
+    let beneath: Vec<u32> = faces.iter().flat_map(|&f| body.faces[f]).collect();
+    let bulged: Vec<Vec3> = body
+        .positions
+        .iter()
+        .enumerate()
+        .map(|(v, p)| if beneath.contains(&(v as u32)) { *p } else { *p + Vec3::Y * 0.02 })
+        .collect();
+    let shift = Vec3::new(0.03, 0.01, -0.02);
+    let moved: Vec<Vec3> = bulged.iter().map(|p| *p + shift).collect();
+    let fabric = Fabric::preset("cotton").unwrap();
+    for gpu in [Some(gpu()), None] {
+        let cloth = Cloth::new(&mesh, &fabric, &spec).unwrap();
+        let mut s = Solver::new(gpu, cloth, fabric.clone(), Config::default(), &body.faces, body.positions.len());
+        let off = |s: &Solver, at: Vec3| {
+            s.positions().iter().zip(&mesh.positions).map(|(x, p)| x.distance(*p + at)).fold(0.0, f32::max)
+        };
+        s.step_frame(&body.positions, &bulged).unwrap();
+        let still = off(&s, Vec3::ZERO);
+        s.step_frame(&bulged, &moved).unwrap();
+        let carried = off(&s, shift);
+        eprintln!(
+            "{:?}: {still:.2e} m from the start as the body bulged round, {carried:.2e} m once it moved",
+            s.backend()
+        );
+        assert!(still < 1e-5, "an attached vertex moved {still} m from where it started");
+        assert!(carried < 1e-5, "an attached vertex is {carried} m from where the body carried it");
+    }
+}
+
 #[test]
 fn attachments_turn_with_the_body() {
     use c3d::glam::Quat;

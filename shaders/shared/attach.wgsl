@@ -1,17 +1,17 @@
-// A body attachment's position: `a.xyz` is the offset in the frame of body
-// triangle t at its corner k (`a.w` = 3t + k): origin the corner's vertex,
-// e1 along the edge to the next corner, n the triangle's normal, e2 = n x e1.
-// The offset turns with the body. Needs `tris` and `body_at(v)` (the body's
+// A body attachment's position: body triangle t = (p0, p1, p2) (`a.w` = t),
+// and the attachment's foot in its plane at p0 + u (p1 - p0) + v (p2 - p0)
+// (`a.xy` = (u, v), unclamped), raised by `a.z` along the triangle's unit
+// normal. The triangle is the body's nearest to the attached cloth vertex
+// when it was attached, so the attachment moves with the skin beneath it:
+// neighbouring attachments stay as far apart as the skin between them is
+// stretched, and turn with it. Needs `tris` and `body_at(v)` (the body's
 // vertex v at this substep). CPU twin: crates/c3d-sim/src/cpu/solver.rs
 // `attached`.
 fn attached(a: vec4<f32>) -> vec3<f32> {
-    let code = u32(a.w);
-    let t = tris[code / 3u];
-    let k = code % 3u;
-    let b = body_at(t[k]);
-    let c = body_at(t[(k + 1u) % 3u]);
-    let d = body_at(t[(k + 2u) % 3u]);
-    let e1 = normalize(c - b);
-    let n = normalize(cross(c - b, d - b));
-    return b + e1 * a.x + cross(n, e1) * a.y + n * a.z;
+    let t = tris[u32(a.w)];
+    let p0 = body_at(t[0]);
+    let e1 = body_at(t[1]) - p0;
+    let e2 = body_at(t[2]) - p0;
+    let n = normalize(cross(e1, e2));
+    return p0 + e1 * a.x + e2 * a.y + n * a.z;
 }

@@ -144,8 +144,14 @@ pub struct ClothSpec {
     pub elastic: Vec<bool>,
     /// Vertex pairs sewn together.
     pub sewing: Vec<(u32, u32)>,
-    /// Cloth vertices attached to body vertices: (cloth vertex, body vertex,
-    /// offset). They follow the body instead of being simulated.
+    /// Cloth vertices attached to the body near body vertices: (cloth
+    /// vertex, body vertex, offset from it). They follow the body instead
+    /// of being simulated. The solver holds each where the vertex is on the
+    /// first frame, on the body triangle nearest to it within two edges of
+    /// the body vertex, and moves it with that triangle; the offset, as
+    /// measured by whoever made the spec (on the body the garment was
+    /// shaped on, which the body stage's fold smoothing may since have
+    /// moved), is not used for that.
     pub attach: Vec<(u32, u32, Vec3)>,
 }
 

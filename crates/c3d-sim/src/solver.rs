@@ -359,10 +359,10 @@ pub struct Solver<'g> {
     body_adjacent: Vec<[u32; 3]>,
     /// Each body triangle's part ([`Solver::set_body_parts`]).
     body_parts: Option<Vec<u32>>,
-    /// Body attachments as the kernels read them: the offset in the frame
-    /// of a triangle at the attached body vertex, w = 3 × triangle + corner
-    /// (-1: none); converted from [`Cloth::attach`]'s world offsets on the
-    /// first frame's body (`attach_local`).
+    /// Body attachments as the kernels read them: (u, v) on the plane of
+    /// body triangle w and the height above it (w = -1: none; see
+    /// shaders/shared/attach.wgsl); converted from [`Cloth::attach`]'s
+    /// world offsets on the first frame's body (`attach_local`).
     attach: Vec<Vec4>,
     attach_local: bool,
     /// Positions (w = inverse mass) and velocities after the last frame.
@@ -783,32 +783,50 @@ impl<'g> Solver<'g> {
     }
 
     /// Re-expresses each attachment's world offset (on `body`, the body
-    /// the garment was attached on: the first frame's start) in the frame
-    /// of the first body triangle at its body vertex, so that it turns with
-    /// the body (a waistband on a turning pelvis stays outside it).
+    /// the garment was attached on: the first frame's start) on the body
+    /// triangle nearest to the attached point, among those within two
+    /// edges of its body vertex (`cpu::solver::attachment_on`), so that it
+    /// moves with the skin beneath it. (In the frame of one triangle at the
+    /// body vertex, a 17 mm offset swung with that triangle: when the body
+    /// stage's fold smoothing let a vertex of it go, 19 mm, during a shape
+    /// transition, two waistband neighbours ended 20.7 mm apart, 2.7 × their
+    /// rest, for the whole sample.)
     fn hold_attachments(&mut self, body: &[Vec3]) {
-        let mut corner_of = vec![u32::MAX; self.body_vertices];
+        let mut faces_of: Vec<Vec<u32>> = vec![Vec::new(); self.body_vertices];
         for (t, f) in self.body_faces.iter().enumerate() {
-            for (k, &v) in f.iter().enumerate() {
-                if corner_of[v as usize] == u32::MAX {
-                    corner_of[v as usize] = 3 * t as u32 + k as u32;
+            for &v in f {
+                if let Some(list) = faces_of.get_mut(v as usize) {
+                    list.push(t as u32);
                 }
             }
         }
-        for a in &mut self.attach {
+        let tri = |t: u32| self.body_faces[t as usize].map(|v| body[v as usize]);
+        for (a, x) in self.attach.iter_mut().zip(&self.pos) {
             if a.w < 0.0 {
                 continue;
             }
-            let code = corner_of.get(a.w as usize).copied().unwrap_or(u32::MAX);
-            if code == u32::MAX {
-                continue;
+            let b = a.w as usize;
+            let p = x.xyz();
+            // The triangles within two edges of b, in index order.
+            let mut near: Vec<u32> = Vec::new();
+            for &t in faces_of.get(b).into_iter().flatten() {
+                for &v in &self.body_faces[t as usize] {
+                    near.extend(&faces_of[v as usize]);
+                }
             }
-            let f = self.body_faces[(code / 3) as usize];
-            let k = (code % 3) as usize;
-            let b = body[f[k] as usize];
-            let frame = cpu::solver::attach_frame(b, body[f[(k + 1) % 3] as usize], body[f[(k + 2) % 3] as usize]);
-            let o = a.xyz();
-            *a = Vec4::new(o.dot(frame[0]), o.dot(frame[1]), o.dot(frame[2]), code as f32);
+            near.sort_unstable();
+            near.dedup();
+            let mut best: Option<(f32, Vec4)> = None;
+            for &t in &near {
+                let Some(held) = cpu::solver::attachment_on(p, tri(t), t) else { continue };
+                let d = p.distance_squared(cpu::solver::closest_on_triangle(p, tri(t)));
+                if best.is_none_or(|(e, _)| d < e) {
+                    best = Some((d, held));
+                }
+            }
+            // A body vertex on no sound triangle holds nothing: the vertex
+            // is left free.
+            *a = best.map_or(Vec4::new(0.0, 0.0, 0.0, -1.0), |(_, held)| held);
         }
         if let Exec::Gpu(gpu, s) = &self.exec {
             gpu.queue.write_buffer(&s.attach, 0, bytemuck::cast_slice(&self.attach));

@@ -61,23 +61,34 @@ pub fn predict(
         });
 }
 
-/// A body attachment's frame at corner `b` of a body triangle (b, c, d):
-/// e1 along b→c, e2 = n × e1, n the triangle's normal.
-pub fn attach_frame(b: Vec3, c: Vec3, d: Vec3) -> [Vec3; 3] {
-    let e1 = (c - b).normalize();
-    let n = (c - b).cross(d - b).normalize();
-    [e1, n.cross(e1), n]
+/// `attached` in shaders/shared/attach.wgsl: the position of an attachment
+/// `a` ((u, v) on body triangle w's plane, raised by z along its unit
+/// normal) on the body `body_at`.
+pub fn attached(a: Vec4, tris: &[[u32; 4]], body_at: impl Fn(u32) -> Vec3) -> Vec3 {
+    let t = tris[a.w as usize];
+    let p0 = body_at(t[0]);
+    let (e1, e2) = (body_at(t[1]) - p0, body_at(t[2]) - p0);
+    let n = e1.cross(e2).normalize();
+    p0 + e1 * a.x + e2 * a.y + n * a.z
 }
 
-/// `attached` in shaders/shared/attach.wgsl: the position of an attachment
-/// `a` (offset in its frame, w = 3 × triangle + corner) on the body
-/// `body_at`.
-pub fn attached(a: Vec4, tris: &[[u32; 4]], body_at: impl Fn(u32) -> Vec3) -> Vec3 {
-    let code = a.w as u32;
-    let (t, k) = (tris[(code / 3) as usize], (code % 3) as usize);
-    let b = body_at(t[k]);
-    let [e1, e2, n] = attach_frame(b, body_at(t[(k + 1) % 3]), body_at(t[(k + 2) % 3]));
-    b + e1 * a.x + e2 * a.y + n * a.z
+/// The attachment (`attached`'s a) of a point `p` to body triangle
+/// `[p0, p1, p2]` numbered `t`: p's foot in the triangle's plane in
+/// (unclamped) barycentric coordinates, and its height along the unit
+/// normal. None for a degenerate triangle.
+pub fn attachment_on(p: Vec3, [p0, p1, p2]: [Vec3; 3], t: u32) -> Option<Vec4> {
+    let (e1, e2) = (p1 - p0, p2 - p0);
+    let n = e1.cross(e2).normalize_or_zero();
+    let (a11, a12, a22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+    let det = a11 * a22 - a12 * a12;
+    if n == Vec3::ZERO || det <= 1e-6 * a11 * a22 {
+        return None;
+    }
+    let q = p - p0;
+    let height = q.dot(n);
+    let foot = q - height * n;
+    let (b1, b2) = (foot.dot(e1), foot.dot(e2));
+    Some(Vec4::new((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det, height, t as f32))
 }
 
 /// The shader's `closest` is the WGSL copy of this.
