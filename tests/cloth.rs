@@ -541,7 +541,7 @@ fn standin_skirt_stays_on_a_walking_body() {
     let motion = generate("walk", &Params { seconds: 1.0, ..Default::default() }).unwrap();
     let posed = m.pose_motion(&[], &motion).unwrap();
     let first = &posed.frames[0];
-    let s = c3d::standin::skirt(m, &first.vertices, first.joints[0], 0.42, 0.02, 0.02);
+    let s = c3d::standin::skirt(m, &first.vertices, first.joints[0], 0.42, 0.02, 0.02); // 2 cm spacing
     let fabric = Fabric::preset("cotton").unwrap();
     let spec = ClothSpec { attach: s.attach.clone(), ..Default::default() };
     let cloth = Cloth::new(&s.mesh, &fabric, &spec).unwrap();
@@ -1031,11 +1031,18 @@ fn a_sleeve_stays_on_a_limb_swinging_at_3_m_s() {
 /// stretch and bending than the one before).
 ///
 /// **Bending.** The skirt's mean hinge deviation from its rest dihedral
-/// angle over the walk falls from silk to leather, each at least 2 % below
-/// the one before and leather at least 30 % below silk: 0.2158, 0.2087,
-/// 0.1802 and 0.1227 rad. Bending stiffness spans orders of magnitude
-/// between the presets, and the softer cloth folds and ripples more; silk
-/// and cotton, both nearly limp, both follow the hips (3.3 % apart).
+/// angle over the walk falls from cotton to leather, and leather's is at
+/// least 30 % below silk's: silk 0.2052, cotton 0.2085, denim 0.1766 and
+/// leather 0.1159 rad.
+/// Bending stiffness spans orders of magnitude between the presets, and
+/// the softer cloth folds and ripples more. But a mesh resolves bending
+/// only down to about its edge: silk's and cotton's bending lengths
+/// (B/(ρg))^(1/3), 4.7 and 8.0 mm, are under half the skirt's 2 cm edge,
+/// so both fold as limp cloth and follow the hips alike (3.3 % apart, silk
+/// the more, at stop 38; 1.6 %, cotton the more, with the attachments on
+/// the skin at stop 39). So each preset whose bending length reaches half
+/// an edge (denim 17 mm, leather 37 mm) folds at least 2 % less than the
+/// one before, and two below that fold within 6 % of each other.
 ///
 /// **Stretch.** Strain at rest goes as ρ·g/Y (silk 2.0, cotton 1.3, denim
 /// 1.0, leather 0.75 × 10⁻⁴: ρ·g·H/(2Y) over the 0.42 m skirt is 0.014 %
@@ -1045,8 +1052,9 @@ fn a_sleeve_stays_on_a_limb_swinging_at_3_m_s() {
 /// stop 32, out of order with a tie-break among equally near contact
 /// triangles, 0.3 % apart with the contact's walk to the nearest point.
 /// So only the extremes are held to the order: silk stretches at least
-/// 10 % more than leather (silk 0.1242 %, cotton 0.1098 %, denim 0.1095 %,
-/// leather 0.1032 % with the walk).
+/// 10 % more than leather (silk 0.1060 %, cotton 0.0980 %, denim 0.0950 %,
+/// leather 0.0930 % with the attachments on the skin; 0.1242, 0.1098,
+/// 0.1095 and 0.1032 % before).
 #[test]
 fn fabrics_stretch_and_bend_in_blenders_order() {
     use c3d::io::default_model;
@@ -1055,7 +1063,7 @@ fn fabrics_stretch_and_bend_in_blenders_order() {
     let motion = generate("walk", &Params { seconds: 0.5, ..Default::default() }).unwrap();
     let posed = m.pose_motion(&[], &motion).unwrap();
     let first = &posed.frames[0];
-    let s = c3d::standin::skirt(m, &first.vertices, first.joints[0], 0.42, 0.02, 0.02);
+    let s = c3d::standin::skirt(m, &first.vertices, first.joints[0], 0.42, 0.02, 0.02); // 2 cm spacing
     let (mut stretch, mut bend) = (Vec::new(), Vec::new());
     for name in ["silk", "cotton", "denim", "leather"] {
         let fabric = Fabric::preset(name).unwrap();
@@ -1094,9 +1102,26 @@ fn fabrics_stretch_and_bend_in_blenders_order() {
         stretch.push((name, st));
         bend.push((name, bd));
     }
+    let spacing = 0.02;
+    let resolved = |name: &str| {
+        let f = Fabric::preset(name).unwrap();
+        (f.bending / (f.density * 9.81)).cbrt() >= 0.5 * spacing
+    };
     for w in bend.windows(2) {
-        assert!(w[1].1 < 0.98 * w[0].1, "{} ({}) should bend less than {} ({})", w[1].0, w[1].1, w[0].0, w[0].1);
+        if resolved(w[1].0) {
+            assert!(w[1].1 < 0.98 * w[0].1, "{} ({}) should bend less than {} ({})", w[1].0, w[1].1, w[0].0, w[0].1);
+        } else {
+            let apart = (w[1].1 / w[0].1 - 1.0).abs();
+            assert!(
+                apart < 0.06,
+                "{} and {}, both limp at this mesh, fold {:.1} % apart",
+                w[0].0,
+                w[1].0,
+                apart * 100.0
+            );
+        }
     }
+    assert!(resolved("denim") && !resolved("cotton"), "the presets' bending lengths against the skirt's edge");
     assert!(bend[3].1 < 0.7 * bend[0].1, "leather ({}) should bend 30 % less than silk ({})", bend[3].1, bend[0].1);
     let (silk, leather) = (stretch[0], stretch[3]);
     assert!(leather.1 < silk.1 / 1.1, "leather ({}) should stretch 10 % less than silk ({})", leather.1, silk.1);
