@@ -39,6 +39,16 @@ def obj_uvs(path):
     return uvs, corners
 
 
+def obj_faces(path):
+    return [[int(c.split("/")[0]) - 1 for c in l.split()[1:]] for l in open(path) if l.startswith("f ")]
+
+
+def projected_area(corners):
+    """The area in px² of a triangle given by its three projected corners."""
+    (a, b, c) = corners
+    return 0.5 * abs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+
+
 def camera_pixels(cam_loc, points):
     """The kit's camera: P = K [R | -R camLoc], R taking world (x, y, z) to
     camera (y, -z, -x); 640 x 480, a 50 mm lens on a 36 mm sensor."""
@@ -174,6 +184,7 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
         from PIL import Image
 
         names = list(info["outfit"]._fieldnames)
+        faces = {name: obj_faces(d / f"{name}.obj") for name in names}
         for f in range(n):
             segm = np.asarray(Image.open(rendered / "segm" / f"{f + 1:04}.png"))
             assert segm.shape == (480, 640) and set(np.unique(segm)) == set(range(len(names) + 2)), np.unique(segm)
@@ -189,7 +200,20 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
                     for dv in (-1, 0, 1):
                         u, v = np.clip(px[:, 0] + du, 0, 639), np.clip(px[:, 1] + dv, 0, 479)
                         near |= segm[v, u] > 0
-                assert near.all(), (name, f, (~near).sum())
+                # The rasteriser lights a pixel whose centre a triangle
+                # covers, so a rim seen edge-on (a collar's back, on frame 1
+                # of this test's loose T-shirt: its two triangles project to
+                # 0.03 px²) may reach a few pixels past the lit silhouette.
+                # A vertex off the person must be on such slivers only.
+                off = np.nonzero(~near)[0]
+                assert len(off) <= max(1, len(px) // 1000), (name, f, len(off))
+                if len(off):
+                    q = camera_pixels(cam, world)
+                    lit = np.argwhere(segm > 0)[:, ::-1] + 0.5
+                    for i in off:
+                        assert np.hypot(*(lit - q[i]).T).min() < 4, (name, f, i, "over 4 px off the person")
+                        fan = [c for c in faces[name] if i in c]
+                        assert fan and all(projected_area(q[c]) < 0.5 for c in fan), (name, f, i, "off the person on a lit triangle")
                 # The garment's own label covers some of its vertices' pixels.
                 assert (segm[px[:, 1], px[:, 0]] == k + 2).mean() > 0.2, (name, f)
                 # Depth in mm along the view axis: the surface at a vertex's
