@@ -194,21 +194,21 @@ def test_dataset_reads_the_cloth3d_way(tmp_path):
             assert segm[int(root[1]), int(root[0])] > 0, ("the root joint's pixel", root)
             for k, name in enumerate(names):
                 world = (rz @ (read_pc16(d / f"{name}.pc16")[f] + trans[:, f]).T).T
-                px = np.floor(camera_pixels(cam, world)).astype(int)
+                q = camera_pixels(cam, world)
+                px = np.floor(q).astype(int)
                 near = np.zeros(len(px), dtype=bool)
                 for du in (-1, 0, 1):
                     for dv in (-1, 0, 1):
                         u, v = np.clip(px[:, 0] + du, 0, 639), np.clip(px[:, 1] + dv, 0, 479)
                         near |= segm[v, u] > 0
                 # The rasteriser lights a pixel whose centre a triangle
-                # covers, so a rim seen edge-on (a collar's back, on frame 1
-                # of this test's loose T-shirt: its two triangles project to
+                # covers, so a rim seen edge-on (the collar of the open front
+                # on frame 1 of this test's loose T-shirt: its two triangles project to
                 # 0.03 px²) may reach a few pixels past the lit silhouette.
                 # A vertex off the person must be on such slivers only.
                 off = np.nonzero(~near)[0]
                 assert len(off) <= max(1, len(px) // 1000), (name, f, len(off))
                 if len(off):
-                    q = camera_pixels(cam, world)
                     lit = np.argwhere(segm > 0)[:, ::-1] + 0.5
                     for i in off:
                         assert np.hypot(*(lit - q[i]).T).min() < 4, (name, f, i, "over 4 px off the person")
