@@ -29,6 +29,7 @@ fn dataset(c: &mut Criterion) {
         frames: 30,
         motions: None,
         substeps: Config::default().substeps,
+        cg_iterations: Config::default().cg_iterations,
         body_models: None,
         still: false,
         renders: Vec::new(),

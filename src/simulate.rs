@@ -189,6 +189,8 @@ pub struct Report {
     pub frames_simulated: usize,
     pub frames_recorded: usize,
     pub substeps_per_frame: u32,
+    /// The implicit solve's conjugate-gradient iterations per substep.
+    pub cg_iterations: u32,
     pub seconds: f64,
     pub fabric: Fabric,
     pub quality: Vec<FrameQualityRecord>,
@@ -482,6 +484,7 @@ pub fn run(
         frames_simulated: total,
         frames_recorded: recorded,
         substeps_per_frame: req.config.substeps,
+        cg_iterations: req.config.cg_iterations.max(1),
         seconds: start.elapsed().as_secs_f64(),
         fabric: outer_fabric,
         quality,

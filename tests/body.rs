@@ -305,6 +305,7 @@ fn the_body_stage_keeps_the_drawn_motion_mix() {
         frames: 300,
         motions: None,
         substeps: c3d::sim::solver::Config::default().substeps,
+        cg_iterations: c3d::sim::solver::Config::default().cg_iterations,
         body_models: None,
         still: false,
         renders: Vec::new(),

@@ -85,6 +85,11 @@ pub struct Plan {
     /// `--motions DIR`.
     pub motions: Option<PathBuf>,
     pub substeps: u32,
+    /// The implicit solve's conjugate-gradient iterations per substep
+    /// (`--cg-iterations`). A dataset made before this setting existed
+    /// used the solver's default, which is what its record reads as.
+    #[serde(default = "default_cg_iterations")]
+    pub cg_iterations: u32,
     /// The user's SMPL-layout models (default: c3d's open body).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub body_models: Option<BodyModels>,
@@ -97,6 +102,10 @@ pub struct Plan {
     /// written, inside its atomic folder ([`crate::render`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub renders: Vec<crate::render::Mode>,
+}
+
+fn default_cg_iterations() -> u32 {
+    Config::default().cg_iterations
 }
 
 /// A pair of SMPL-layout body models, one per gender: the whole dataset
@@ -451,7 +460,7 @@ fn request<'a>(
         collider: None,
         frames: Some(plan.frames),
         record_transitions: false,
-        config: Config { substeps: plan.substeps, ..Default::default() },
+        config: Config { substeps: plan.substeps, cg_iterations: plan.cg_iterations, ..Default::default() },
         self_collision: true,
         stop_if,
         slide_limit: slide,

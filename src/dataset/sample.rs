@@ -137,6 +137,7 @@ pub(super) struct InfoJson<'a> {
     conventions: &'static str,
     thresholds: &'a Thresholds,
     substeps: u32,
+    cg_iterations: u32,
 }
 
 #[derive(serde::Serialize)]
@@ -236,6 +237,7 @@ fn fill_sample(dir: &Path, d: &Draw, s: &Simulated, plan: &Plan, t: &Thresholds)
         conventions: CONVENTIONS,
         thresholds: t,
         substeps: plan.substeps,
+        cg_iterations: plan.cg_iterations,
     };
     let json = serde_json::to_string_pretty(&info).map_err(|e| DatasetError::Input(e.to_string()))?;
     std::fs::write(dir.join("info.json"), json).map_err(io_err(dir))?;

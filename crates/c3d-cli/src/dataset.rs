@@ -90,6 +90,11 @@ pub struct GenerateArgs {
     quiet: bool,
     #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
     steps_per_frame: u32,
+    /// Conjugate-gradient iterations per substep (the implicit solve's
+    /// cap). Fewer are faster and stretch more: see the README's
+    /// throughput table.
+    #[arg(long, default_value_t = Config::default().cg_iterations, value_parser = clap::value_parser!(u32).range(1..=500))]
+    cg_iterations: u32,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
     /// The user's female SMPL-layout .npz (with --body-model-male): the
@@ -185,8 +190,8 @@ fn print_draw(plan: &Plan, d: &c3d::dataset::Draw, w: &mut dyn Write) -> anyhow:
     };
     writeln!(
         w,
-        "  c3d simulate --outfit {tag}/outfit {motion} --frames {} --steps-per-frame {} --solve-self-collisions --out {tag}/sim",
-        plan.frames, plan.substeps
+        "  c3d simulate --outfit {tag}/outfit {motion} --frames {} --steps-per-frame {} --cg-iterations {} --solve-self-collisions --out {tag}/sim",
+        plan.frames, plan.substeps, plan.cg_iterations
     )?;
     Ok(())
 }
@@ -200,6 +205,7 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             frames: a.frames.unwrap_or(if a.still { 1 } else { 300 }) as usize,
             motions: a.motions.clone(),
             substeps: a.steps_per_frame,
+            cg_iterations: a.cg_iterations,
             body_models: match (&a.body_model_female, &a.body_model_male, &a.body_models) {
                 (Some(f), Some(m), _) => Some(c3d::dataset::BodyModels { female: f.clone(), male: m.clone() }),
                 (_, _, Some(dir)) => Some(c3d::dataset::BodyModels::in_folder(dir)?),

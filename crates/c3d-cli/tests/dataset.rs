@@ -708,6 +708,7 @@ fn static_samples_hold_the_rest_pose() {
         frames: 300,
         motions: None,
         substeps: c3d::sim::solver::Config::default().substeps,
+        cg_iterations: c3d::sim::solver::Config::default().cg_iterations,
         body_models: None,
         still: false,
         renders: Vec::new(),
@@ -818,4 +819,46 @@ fn model_eval(extra: &[&std::ffi::OsStr], model: &Path, data: &Path) -> (String,
 fn ort_library() -> PathBuf {
     c3d::model::env_or_venv_library(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv"))
         .expect("no ONNX Runtime: set ORT_DYLIB_PATH or run tools/test.sh")
+}
+
+/// `--cg-iterations` is a dataset setting like `--steps-per-frame`: it
+/// reaches the solver (the sample differs from the default's), each
+/// sample's info.json and the dataset's record keep it, a resume at another
+/// cap is refused, and a record from before the setting existed reads as
+/// the solver's default.
+#[test]
+fn the_cg_cap_is_a_dataset_setting() {
+    let tmp = tempfile::tempdir().unwrap();
+    let args = ["--sequences", "1", "--frames", "1", "--seed", "5", "--quiet"];
+    let make = |out: &Path, extra: &[&str]| {
+        c3d().args(["dataset", "generate", "--out"]).arg(out).args(args).args(extra).assert()
+    };
+    let (k4, k8) = (tmp.path().join("k4"), tmp.path().join("k8"));
+    make(&k4, &["--cg-iterations", "4"]).success();
+    make(&k8, &[]).success();
+    let read =
+        |p: PathBuf| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    let default = c3d::sim::solver::Config::default().cg_iterations;
+    assert_ne!(default, 4);
+    let (s4, s8) = (first_sample(&k4), first_sample(&k8));
+    assert_eq!(s4.file_name(), s8.file_name(), "the same draw");
+    assert_eq!(read(s4.join("info.json"))["cg_iterations"], 4);
+    assert_eq!(read(s8.join("info.json"))["cg_iterations"], default);
+    assert_eq!(read(k4.join("dataset.json"))["plan"]["cg_iterations"], 4);
+    let garment = std::fs::read_dir(&s4)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|e| e == "pc16"))
+        .expect("a PC16");
+    let other = s8.join(garment.file_name().unwrap());
+    assert_ne!(std::fs::read(&garment).unwrap(), std::fs::read(other).unwrap(), "the cap reached the solver");
+
+    make(&k4, &["--resume"]).failure().stderr(predicate::str::contains("made with other settings"));
+    // The record as c3d wrote it before the setting: no cg_iterations.
+    let record = k8.join("dataset.json");
+    let mut old = read(record.clone());
+    old["plan"].as_object_mut().unwrap().remove("cg_iterations");
+    std::fs::write(&record, serde_json::to_string_pretty(&old).unwrap()).unwrap();
+    make(&k8, &["--resume"]).success().stdout(predicate::str::contains("made 0 samples"));
 }
