@@ -7,7 +7,6 @@ use std::time::Instant;
 
 use anyhow::Context;
 use c3d::dataset::{Event, Options, Plan, Thresholds};
-use c3d::sim::Config;
 use clap::{Args, Subcommand};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -88,13 +87,8 @@ pub struct GenerateArgs {
     /// No progress bars, only the summary.
     #[arg(long)]
     quiet: bool,
-    #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
-    steps_per_frame: u32,
-    /// Conjugate-gradient iterations per substep (the implicit solve's
-    /// cap). Fewer are faster and stretch more: see the README's
-    /// throughput table.
-    #[arg(long, default_value_t = Config::default().cg_iterations, value_parser = clap::value_parser!(u32).range(1..=500))]
-    cg_iterations: u32,
+    #[command(flatten)]
+    solver: crate::simulate::SolverArgs,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
     /// The user's female SMPL-layout .npz (with --body-model-male): the
@@ -204,8 +198,8 @@ fn generate(a: GenerateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
             sequences: a.sequences,
             frames: a.frames.unwrap_or(if a.still { 1 } else { 300 }) as usize,
             motions: a.motions.clone(),
-            substeps: a.steps_per_frame,
-            cg_iterations: a.cg_iterations,
+            substeps: a.solver.steps_per_frame,
+            cg_iterations: a.solver.cg_iterations,
             body_models: match (&a.body_model_female, &a.body_model_male, &a.body_models) {
                 (Some(f), Some(m), _) => Some(c3d::dataset::BodyModels { female: f.clone(), male: m.clone() }),
                 (_, _, Some(dir)) => Some(c3d::dataset::BodyModels::in_folder(dir)?),

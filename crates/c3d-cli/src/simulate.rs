@@ -21,6 +21,19 @@ pub enum BackendArg {
     Cpu,
 }
 
+/// The solver's work per frame, as `simulate` and `dataset generate` take it.
+#[derive(Args)]
+pub struct SolverArgs {
+    /// Solver substeps per frame.
+    #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub steps_per_frame: u32,
+    /// Conjugate-gradient iterations per substep (the implicit solve's
+    /// cap). Fewer are faster, and a released cloth's stretch settles
+    /// slower: see the README's table of the CG cap.
+    #[arg(long, default_value_t = Config::default().cg_iterations, value_parser = clap::value_parser!(u32).range(1..=500))]
+    pub cg_iterations: u32,
+}
+
 #[derive(Args)]
 pub struct SimulateArgs {
     /// Fabric preset: cotton, denim, leather, rubber or silk.
@@ -73,12 +86,8 @@ pub struct SimulateArgs {
     /// Vertex spacing of the built-in skirt, m (0.01 gives about 5k vertices, 0.005 about 20k).
     #[arg(long, default_value_t = 0.01, value_parser = spacing)]
     skirt_spacing: f32,
-    /// Solver substeps per frame.
-    #[arg(long, default_value_t = Config::default().substeps, value_parser = clap::value_parser!(u32).range(1..=1000))]
-    steps_per_frame: u32,
-    /// Conjugate-gradient iterations per substep (the implicit solve's cap).
-    #[arg(long, default_value_t = Config::default().cg_iterations, value_parser = clap::value_parser!(u32).range(1..=500))]
-    cg_iterations: u32,
+    #[command(flatten)]
+    solver: SolverArgs,
     #[arg(long, value_enum, default_value = "auto")]
     backend: BackendArg,
     /// Also keep each garment from passing through itself (slow: a
@@ -162,8 +171,8 @@ pub fn run(a: SimulateArgs, w: &mut dyn Write) -> anyhow::Result<Outcome> {
         frames: a.frames,
         record_transitions: a.record_transitions,
         config: Config {
-            substeps: a.steps_per_frame,
-            cg_iterations: a.cg_iterations,
+            substeps: a.solver.steps_per_frame,
+            cg_iterations: a.solver.cg_iterations,
             self_contact: a.self_contact,
             ..Default::default()
         },

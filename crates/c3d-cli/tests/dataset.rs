@@ -40,6 +40,11 @@ fn samples(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 }
 
 /// The manifest's lines, sorted (jobs finish in any order).
+/// A JSON file c3d wrote.
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 fn manifest(dir: &Path) -> Vec<String> {
     let mut lines: Vec<String> =
         std::fs::read_to_string(dir.join("manifest.jsonl")).unwrap().lines().map(str::to_string).collect();
@@ -167,7 +172,7 @@ fn draws_again_what_each_sample_was_made_from(dataset: &Path) {
         }
         let info_path =
             dataset.join(e["split"].as_str().unwrap()).join(e["sample"].as_str().unwrap()).join("info.json");
-        let info: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(info_path).unwrap()).unwrap();
+        let info = read_json(&info_path);
         let (slot, attempt) = (e["slot"].to_string(), e["attempt"].to_string());
         let out = c3d()
             .args(["dataset", "draw"])
@@ -720,8 +725,7 @@ fn static_samples_hold_the_rest_pose() {
     assert_eq!((again.outfit.seed, again.gender), (dynamic.outfit.seed, dynamic.gender));
     assert!(matches!(&dynamic.motion, c3d::dataset::MotionSource::Builtin { name, .. } if name != "rest"));
     // One settled frame per garment.
-    let quality: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(sample.join("quality.json")).unwrap()).unwrap();
+    let quality = read_json(&sample.join("quality.json"));
     let frames = quality["quality"].as_array().unwrap();
     assert_eq!(frames.len(), 1);
     // Settled: under 1 mJ, as if an outfit of half a kilogram moved at
@@ -735,8 +739,7 @@ fn static_samples_hold_the_rest_pose() {
             assert_eq!(c3d::io::PointCache::read(e.path()).unwrap().samples(), 1, "{}", e.path().display());
         }
     }
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("dataset.json")).unwrap()).unwrap();
+    let json = read_json(&out.join("dataset.json"));
     assert_eq!(json["plan"]["static"], true, "{json}");
     c3d().args(["dataset", "verify"]).arg(&out).assert().success().stdout(predicate::str::contains("0 problems"));
     c3d().args(["model", "export-data"]).arg(&out).arg("--out").arg(tmp.path().join("static.npz")).assert().success();
@@ -836,15 +839,13 @@ fn the_cg_cap_is_a_dataset_setting() {
     let (k4, k8) = (tmp.path().join("k4"), tmp.path().join("k8"));
     make(&k4, &["--cg-iterations", "4"]).success();
     make(&k8, &[]).success();
-    let read =
-        |p: PathBuf| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
     let default = c3d::sim::solver::Config::default().cg_iterations;
     assert_ne!(default, 4);
     let (s4, s8) = (first_sample(&k4), first_sample(&k8));
     assert_eq!(s4.file_name(), s8.file_name(), "the same draw");
-    assert_eq!(read(s4.join("info.json"))["cg_iterations"], 4);
-    assert_eq!(read(s8.join("info.json"))["cg_iterations"], default);
-    assert_eq!(read(k4.join("dataset.json"))["plan"]["cg_iterations"], 4);
+    assert_eq!(read_json(&s4.join("info.json"))["cg_iterations"], 4);
+    assert_eq!(read_json(&s8.join("info.json"))["cg_iterations"], default);
+    assert_eq!(read_json(&k4.join("dataset.json"))["plan"]["cg_iterations"], 4);
     let garment = std::fs::read_dir(&s4)
         .unwrap()
         .flatten()
@@ -857,7 +858,7 @@ fn the_cg_cap_is_a_dataset_setting() {
     make(&k4, &["--resume"]).failure().stderr(predicate::str::contains("made with other settings"));
     // The record as c3d wrote it before the setting: no cg_iterations.
     let record = k8.join("dataset.json");
-    let mut old = read(record.clone());
+    let mut old = read_json(&record);
     old["plan"].as_object_mut().unwrap().remove("cg_iterations");
     std::fs::write(&record, serde_json::to_string_pretty(&old).unwrap()).unwrap();
     make(&k8, &["--resume"]).success().stdout(predicate::str::contains("made 0 samples"));
